@@ -1,0 +1,334 @@
+"""Scenario configuration: complete, typed, TOML-serialisable descriptions of a run.
+
+A :class:`ScenarioConfig` has one frozen section per concept (finger, coupling, actuation,
+contact, object, impedance, reflex, command, simulation). Every key carries its unit in its name;
+defaults are the paper's values. :func:`to_toml` writes a config that :func:`from_toml` reads back
+to an equal config. Reading rejects unknown keys, wrong types and non-physical values with a
+:class:`ConfigError` whose one-line message names the key and the value.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import typing
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from bionic_reflex.params import PAPER_LINK_LENGTHS_M, PAPER_LINK_MASSES_KG
+
+
+class ConfigError(ValueError):
+    """A scenario configuration is invalid; the message names the key and the value."""
+
+
+@dataclass(frozen=True)
+class FingerSection:
+    """The finger's links (see :class:`bionic_reflex.FingerParams`); paper Sec. IV-A."""
+
+    link_lengths_m: tuple[float, ...] = PAPER_LINK_LENGTHS_M
+    link_masses_kg: tuple[float, ...] = PAPER_LINK_MASSES_KG
+    com_distances_m: tuple[float, ...] = tuple(0.5 * v for v in PAPER_LINK_LENGTHS_M)
+    link_inertias_kg_m2: tuple[float, ...] = tuple(
+        m * v * v / 12.0 for m, v in zip(PAPER_LINK_MASSES_KG, PAPER_LINK_LENGTHS_M, strict=True)
+    )
+
+
+@dataclass(frozen=True)
+class CouplingSection:
+    """Joint coupling ``A q = c``; paper Eqs. (2)-(3)."""
+
+    matrix: tuple[tuple[float, ...], ...] = ((1.0, -0.8, 0.0), (1.0, 0.0, -1.2))
+    offset_rad: tuple[float, ...] = (0.0, 0.0)
+    independent_joint: int = 0
+
+
+@dataclass(frozen=True)
+class ActuationSection:
+    """``tau = r tau_a`` (Eq. (8)); the paper gives no r: one motor on the proximal joint."""
+
+    actuation_vector: tuple[float, ...] = (1.0, 0.0, 0.0)
+    torque_limit_n_m: float = math.inf
+
+
+@dataclass(frozen=True)
+class ContactSection:
+    """The object face at ``theta1e`` and its spring (Sec. IV-B: 10 kN/m)."""
+
+    enabled: bool = True
+    object_angle_rad: float = 0.5
+    stiffness_n_per_m: float = 10_000.0
+    damping_n_s_per_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class ObjectSection:
+    """The object that slips under gravity (Eqs. (15)-(16)); m/mu schedule of Sec. IV-C."""
+
+    can_slip: bool = False
+    gravity_m_s2: float = 9.81
+    mass_over_mu_times_s: tuple[float, ...] = (0.0, 5.0, 10.0)
+    mass_over_mu_kg: tuple[float, ...] = (0.05, 0.07, 0.08)
+
+
+@dataclass(frozen=True)
+class ImpedanceSection:
+    """Target impedance M, B, K (Sec. IV-A) and the phase switch; units by ``gain_units``."""
+
+    desired_inertia: float = 1.0
+    desired_damping: float = 190.0
+    desired_stiffness: float = 9025.0
+    gain_units: str = "contact-normal"
+    contact_on_force_n: float = 0.02
+    contact_off_force_n: float = 0.01
+
+
+@dataclass(frozen=True)
+class ReflexSection:
+    """The bionic reflex (Sec. IV-C: alpha = 320, b = 20)."""
+
+    enabled: bool = False
+    adaptive_gain_per_n2_s: float = 320.0
+    slip_gain_per_s: float = 20.0
+    initial_estimate_kg: float = 0.05
+    estimate_min_kg: float = 1e-3
+    estimate_max_kg: float = 10.0
+    slip_threshold_m_s: float = 1e-4
+    derivative_filter_time_s: float = 1e-3
+
+
+@dataclass(frozen=True)
+class CommandSection:
+    """References: the free-space set-point of theta1 and the desired force (without reflex)."""
+
+    setpoint_times_s: tuple[float, ...] = (0.0,)
+    setpoint_rad: tuple[float, ...] = (0.5,)
+    force_times_s: tuple[float, ...] = (0.0,)
+    force_n: tuple[float, ...] = (0.0,)
+
+
+@dataclass(frozen=True)
+class SimulationSection:
+    """Duration, rates and initial state."""
+
+    duration_s: float = 1.0
+    control_rate_hz: float = 10_000.0
+    integration_substeps: int = 1
+    record_rate_hz: float = 1_000.0
+    initial_angle_rad: float = 0.0
+    settled_grasp: bool = False
+
+
+SECTIONS: dict[str, type] = {
+    "finger": FingerSection,
+    "coupling": CouplingSection,
+    "actuation": ActuationSection,
+    "contact": ContactSection,
+    "object": ObjectSection,
+    "impedance": ImpedanceSection,
+    "reflex": ReflexSection,
+    "command": CommandSection,
+    "simulation": SimulationSection,
+}
+
+
+@dataclass(frozen=True)
+class ScenarioConfig:
+    """A complete scenario: every parameter of a run."""
+
+    name: str = "custom"
+    description: str = ""
+    finger: FingerSection = field(default_factory=FingerSection)
+    coupling: CouplingSection = field(default_factory=CouplingSection)
+    actuation: ActuationSection = field(default_factory=ActuationSection)
+    contact: ContactSection = field(default_factory=ContactSection)
+    object: ObjectSection = field(default_factory=ObjectSection)
+    impedance: ImpedanceSection = field(default_factory=ImpedanceSection)
+    reflex: ReflexSection = field(default_factory=ReflexSection)
+    command: CommandSection = field(default_factory=CommandSection)
+    simulation: SimulationSection = field(default_factory=SimulationSection)
+
+    def with_overrides(self, overrides: dict[str, Any]) -> ScenarioConfig:
+        """A copy with ``{"section.key": value}`` or ``{"section": {key: value}}`` applied."""
+        nested: dict[str, dict[str, Any]] = {}
+        top: dict[str, Any] = {}
+        for key, value in overrides.items():
+            if key in SECTIONS and isinstance(value, dict):
+                nested.setdefault(key, {}).update(value)
+            elif "." in key:
+                section, sub = key.split(".", 1)
+                nested.setdefault(section, {})[sub] = value
+            else:
+                top[key] = value
+        return _apply(self, {**top, **nested}, "")
+
+
+# --- reading -------------------------------------------------------------------------------
+
+
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        args = typing.get_args(tp)
+        inner = _type_name(args[0])
+        return f"list of {inner}"
+    return {float: "number", int: "integer", bool: "boolean", str: "string"}.get(tp, str(tp))
+
+
+def _coerce(value: Any, tp: Any, key: str) -> Any:
+    """Check ``value`` against the annotated type ``tp`` and convert it; raise naming ``key``."""
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{key} must be a {_type_name(tp)}, got {value!r}")
+        inner = typing.get_args(tp)[0]
+        return tuple(_coerce(v, inner, key) for v in value)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{key} must be true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{key} must be an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{key} must be a number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{key} must be a string, got {value!r}")
+        return value
+    raise ConfigError(f"{key}: unsupported type {tp!r}")  # pragma: no cover - schema bug
+
+
+def _apply(obj: Any, data: dict[str, Any], prefix: str) -> Any:
+    """Return a copy of dataclass ``obj`` with the entries of ``data`` applied, strictly."""
+    hints = typing.get_type_hints(type(obj))
+    known = {f.name for f in fields(obj)}
+    changes: dict[str, Any] = {}
+    for key, value in data.items():
+        path = f"{prefix}{key}"
+        if key not in known:
+            options = ", ".join(sorted(known))
+            raise ConfigError(f"unknown key {path!r} (known here: {options})")
+        tp = hints[key]
+        if dataclasses.is_dataclass(tp) or (isinstance(tp, type) and dataclasses.is_dataclass(tp)):
+            if not isinstance(value, dict):
+                raise ConfigError(f"{path} must be a table of keys, got {value!r}")
+            changes[key] = _apply(getattr(obj, key), value, f"{path}.")
+        else:
+            changes[key] = _coerce(value, tp, path)
+    return replace(obj, **changes)
+
+
+def from_dict(data: dict[str, Any], base: ScenarioConfig | None = None) -> ScenarioConfig:
+    """Build a config from nested dicts, starting from ``base`` (default: the paper defaults)."""
+    return _apply(base if base is not None else ScenarioConfig(), data, "")
+
+
+def load_toml(path: str | Path, registry: dict[str, ScenarioConfig] | None = None) -> ScenarioConfig:
+    """Read a scenario from a TOML file.
+
+    Keys the file omits take the values of the registered scenario named by its top-level
+    ``base`` key, or of its ``name`` if that is registered, else the paper defaults.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise ConfigError(f"cannot read config file {str(p)!r}: {exc.strerror}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
+    registry = registry or {}
+    base_name = data.pop("base", None)
+    if base_name is not None:
+        if not isinstance(base_name, str) or base_name not in registry:
+            raise ConfigError(
+                f"base = {base_name!r} is not a registered scenario (known: {', '.join(registry)})"
+            )
+        base = registry[base_name]
+    else:
+        base = registry.get(data.get("name", ""), ScenarioConfig())
+    return from_dict(data, base)
+
+
+# --- writing -------------------------------------------------------------------------------
+
+_SECTION_NOTES = {
+    "impedance": (
+        "gain_units: 'contact-normal' = M kg, B N s/m, K N/m along the contact normal (default); "
+        "'joint-n-mm' = kg mm^2, N mm s/rad, N mm/rad; 'joint-si' = kg m^2, N m s/rad, N m/rad"
+    ),
+    "coupling": "A q = c with q in rad; independent_joint is theta1 (0-based)",
+    "actuation": "tau = r tau_a; torque_limit_n_m = inf for none",
+    "object": "m/mu schedule: mass_over_mu_kg[i] holds from mass_over_mu_times_s[i] on",
+    "command": "piecewise-constant: value[i] holds from times_s[i] on",
+    "reflex": "adaptive gain alpha in 1/(N^2 s); b in 1/s",
+}
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        if math.isnan(value):
+            return "nan"
+        return repr(value)
+    if isinstance(value, str):
+        escaped = value.replace("\\", "\\\\").replace('"', '\\"').replace("\n", "\\n")
+        return f'"{escaped}"'
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")  # pragma: no cover - schema bug
+
+
+def to_toml(config: ScenarioConfig) -> str:
+    """The full config as TOML text, with units in the keys; :func:`from_dict` reads it back."""
+    lines = [
+        f"# bionic-reflex scenario {config.name!r}. Every key's unit is in its name (SI).",
+        f"name = {_toml_value(config.name)}",
+        f"description = {_toml_value(config.description)}",
+    ]
+    for section in SECTIONS:
+        lines.append("")
+        lines.append(f"[{section}]")
+        if section in _SECTION_NOTES:
+            lines.append(f"# {_SECTION_NOTES[section]}")
+        obj = getattr(config, section)
+        for f in fields(obj):
+            lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}")
+    return "\n".join(lines) + "\n"
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse a command-line override ``section.key=value`` (the value in TOML syntax)."""
+    if "=" not in text:
+        raise ConfigError(f"override {text!r} must look like section.key=value")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        # A bare word is taken as a string, so gain_units=joint-si works without quotes.
+        value = raw.strip()
+    return key, value
+
+
+__all__ = [
+    "SECTIONS",
+    "ConfigError",
+    "ScenarioConfig",
+    "from_dict",
+    "load_toml",
+    "parse_override",
+    "to_toml",
+]

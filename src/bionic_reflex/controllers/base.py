@@ -1,0 +1,50 @@
+"""The discrete-time controller protocol shared by every plant (built-in model, MuJoCo, a hand).
+
+A controller is an immutable object with ``init() -> state`` and
+``step(state, measurement) -> (command, state)``, called once per control period. Its state is
+explicit and returned, never hidden in an attribute, so the same object can drive several plants
+or be restarted from any saved state.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple, Protocol, runtime_checkable
+
+
+class Measurement(NamedTuple):
+    """What the grip controller reads at each control period.
+
+    Attributes
+    ----------
+    time_s : float
+        Time of the sample (s); the controller's references are scheduled in time.
+    theta1_rad : float
+        Independent joint angle ``theta1`` (rad).
+    theta1_rate_rad_s : float
+        Its rate (rad/s).
+    contact_force_n : float
+        Normal contact force magnitude ``|f_e|`` (N), from a fingertip force sensor.
+    slip_velocity_m_s : float
+        Object slip velocity along -Z (m/s), from a slip/velocity sensor (paper ref. [11]).
+    """
+
+    time_s: float
+    theta1_rad: float
+    theta1_rate_rad_s: float
+    contact_force_n: float
+    slip_velocity_m_s: float = 0.0
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """Discrete-time controller with explicit state."""
+
+    control_period_s: float
+
+    def init(self) -> Any:
+        """Return the initial controller state."""
+        ...
+
+    def step(self, state: Any, measurement: Measurement) -> tuple[Any, Any]:
+        """Return ``(command, next_state)`` for one control period."""
+        ...

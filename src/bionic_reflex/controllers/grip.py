@@ -1,0 +1,194 @@
+"""The grip controller: the bionic reflex feeding the force-tracking impedance law (paper Fig. 2).
+
+One object drives any plant: ``init()`` gives the state, ``step(state, measurement)`` gives the
+actuator command and the next state once per control period. Its references, the position
+set-point and (without the reflex) the desired force, are schedules in time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from bionic_reflex._validation import positive
+from bionic_reflex.controllers.base import Measurement
+from bionic_reflex.controllers.impedance import ForceTrackingImpedance, impedance_step
+from bionic_reflex.controllers.reflex import BionicReflex, ReflexParams, reflex_step
+from bionic_reflex.schedule import Schedule, schedule_value
+
+# Layout of the packed state that compiled code updates in place.
+_IN_CONTACT, _A_HAT, _V_PREV, _U_FILT, _F_FILT, _PRIMED = range(6)
+N_GRIP_STATE = 6
+
+
+class GripState(NamedTuple):
+    """Explicit state of :class:`GripController`: the impedance phase and the reflex memory.
+
+    Attributes
+    ----------
+    in_contact : bool
+        Phase of the impedance law (True: contact, K = 0).
+    a_hat_per_kg : float
+        Reflex estimate ``a_hat = -1/m_hat`` (1/kg).
+    previous_velocity_m_s : float
+        Last measured slip velocity (m/s).
+    filtered_slip_accel_m_s2 : float
+        Low-passed ``u = v_d - g`` (m/s^2).
+    filtered_force_n : float
+        Low-passed contact force (N).
+    primed : bool
+        False until the first sample.
+    """
+
+    in_contact: bool
+    a_hat_per_kg: float
+    previous_velocity_m_s: float = 0.0
+    filtered_slip_accel_m_s2: float = 0.0
+    filtered_force_n: float = 0.0
+    primed: bool = False
+
+    @property
+    def mass_over_mu_estimate_kg(self) -> float:
+        """``m_hat = -1/a_hat`` (kg)."""
+        return -1.0 / self.a_hat_per_kg
+
+
+class GripCommand(NamedTuple):
+    """Output of one control period.
+
+    Attributes
+    ----------
+    actuator_torque_n_m : float
+        ``tau_a`` (N m); the joint torques are ``r tau_a``.
+    desired_force_n : float
+        Grip force demanded at this period (N).
+    setpoint_rad : float
+        Free-space position set-point at this period (rad).
+    """
+
+    actuator_torque_n_m: float
+    desired_force_n: float
+    setpoint_rad: float
+
+
+@njit(cache=True, inline="always")
+def grip_step(
+    imp, reflex, use_reflex, lengths, masses, coms, inertias, basis, offset, direction,
+    sp_times, sp_values, fd_times, fd_values, state, t, theta, dtheta, force, velocity,
+):  # fmt: skip
+    """One control period of the grip controller (compiled); updates ``state`` in place.
+
+    Returns ``(tau_a, f_d, setpoint)`` in N m, N and rad.
+    """
+    setpoint = schedule_value(sp_times, sp_values, t)
+    if use_reflex:
+        f_d, a_hat, v_prev, u_f, f_f, primed = reflex_step(
+            reflex, state[_A_HAT], state[_V_PREV], state[_U_FILT], state[_F_FILT],
+            state[_PRIMED] > 0.5, velocity, force,
+        )  # fmt: skip
+        state[_A_HAT] = a_hat
+        state[_V_PREV] = v_prev
+        state[_U_FILT] = u_f
+        state[_F_FILT] = f_f
+        state[_PRIMED] = 1.0 if primed else 0.0
+    else:
+        f_d = schedule_value(fd_times, fd_values, t)
+    tau_a, in_contact = impedance_step(
+        imp, lengths, masses, coms, inertias, basis, offset, direction,
+        theta, dtheta, force, setpoint, f_d, state[_IN_CONTACT] > 0.5,
+    )  # fmt: skip
+    state[_IN_CONTACT] = 1.0 if in_contact else 0.0
+    return tau_a, f_d, setpoint
+
+
+@dataclass(frozen=True)
+class GripController:
+    """Bionic reflex + two-phase force-tracking impedance control (paper Fig. 2).
+
+    Parameters
+    ----------
+    impedance : ForceTrackingImpedance
+    setpoint_rad : Schedule
+        Free-space set-point of ``theta1`` (rad).
+    desired_force_n : Schedule
+        Desired grip force (N), used when ``reflex`` is None.
+    reflex : BionicReflex or None
+        When given, it sets the desired force.
+    control_period_s : float
+        Period of ``step`` (s); must equal the reflex's.
+    """
+
+    impedance: ForceTrackingImpedance
+    setpoint_rad: Schedule
+    desired_force_n: Schedule
+    reflex: BionicReflex | None
+    control_period_s: float
+
+    def __post_init__(self) -> None:
+        positive("control_period_s", self.control_period_s)
+        if self.reflex is not None and self.reflex.control_period_s != self.control_period_s:
+            raise ValueError(
+                f"reflex.control_period_s ({self.reflex.control_period_s!r}) differs from "
+                f"control_period_s ({self.control_period_s!r})"
+            )
+        reflex_packed = (
+            self.reflex.packed()
+            if self.reflex is not None
+            else ReflexParams().packed(self.control_period_s)
+        )
+        sp_t, sp_v = self.setpoint_rad.arrays()
+        fd_t, fd_v = self.desired_force_n.arrays()
+        args = (
+            self.impedance.packed(),
+            reflex_packed,
+            self.reflex is not None,
+            *self.impedance.model_arrays(),
+            sp_t,
+            sp_v,
+            fd_t,
+            fd_v,
+        )
+        object.__setattr__(self, "_kernel_args", args)
+
+    def kernel_args(self) -> tuple:
+        """The fixed leading arguments of :func:`grip_step`, for compiled loops."""
+        return self._kernel_args
+
+    def init(self, in_contact: bool = False) -> GripState:
+        """Initial state: the given impedance phase and the reflex's initial estimate."""
+        m0 = self.reflex.params.initial_estimate_kg if self.reflex is not None else 1.0
+        return GripState(in_contact=bool(in_contact), a_hat_per_kg=-1.0 / m0)
+
+    @staticmethod
+    def packed_state(state: GripState) -> np.ndarray:
+        """The state as the float vector compiled code updates in place."""
+        return np.array([float(v) for v in state])
+
+    @staticmethod
+    def unpack_state(packed: np.ndarray) -> GripState:
+        """Inverse of :meth:`packed_state`."""
+        return GripState(
+            in_contact=bool(packed[_IN_CONTACT] > 0.5),
+            a_hat_per_kg=float(packed[_A_HAT]),
+            previous_velocity_m_s=float(packed[_V_PREV]),
+            filtered_slip_accel_m_s2=float(packed[_U_FILT]),
+            filtered_force_n=float(packed[_F_FILT]),
+            primed=bool(packed[_PRIMED] > 0.5),
+        )
+
+    def step(self, state: GripState, measurement: Measurement) -> tuple[GripCommand, GripState]:
+        """One control period: read ``measurement``, return the command and the next state."""
+        packed = self.packed_state(state)
+        tau_a, f_d, setpoint = grip_step(
+            *self._kernel_args,
+            packed,
+            float(measurement.time_s),
+            float(measurement.theta1_rad),
+            float(measurement.theta1_rate_rad_s),
+            float(measurement.contact_force_n),
+            float(measurement.slip_velocity_m_s),
+        )
+        return GripCommand(float(tau_a), float(f_d), float(setpoint)), self.unpack_state(packed)

@@ -1,0 +1,200 @@
+"""The bionic reflex: adaptive estimate of m = m'/mu and the grip force that stops slip.
+
+Paper Eqs. (15)-(23). While the object slips, ``u = v_d - g = a f_e`` with ``a = -1/m``. The
+gradient law ``a_hat_d = alpha eps f_e``, ``eps = u - a_hat f_e`` (Eq. (19)) estimates ``a``; the
+desired grip force is ``f_d = m_hat (g + b v)``, ``m_hat = -1/a_hat`` (Eqs. (20), (22)), which
+makes ``v_d = -b v`` once ``m_hat = m`` (Eq. (21)).
+
+Choices the paper leaves open, made explicit here:
+
+* **Slip acceleration.** ``v_d`` comes from the measured velocity by a backward difference over the
+  control period, low-passed with time constant ``derivative_filter_time_s``. The same filter is
+  applied to ``f_e`` in the regressor, so that ``u`` and ``f_e`` stay aligned in time.
+* **No drift while sticking.** While the object sticks, static friction balances gravity whatever
+  ``m`` is and the regressor carries no information; the update runs only while the measured slip
+  velocity exceeds ``slip_threshold_m_s``.
+* **Discretisation.** Over one control period ``T`` with ``u`` and ``f_e`` held, the gradient law is
+  linear in ``a_hat`` and is integrated exactly:
+  ``a_hat <- u/f + (a_hat - u/f) exp(-alpha f^2 T)``. Unlike forward Euler, which is unstable once
+  ``alpha f^2 T > 2`` (about 2.5 N at 1 kHz with alpha = 320), this is stable at any rate.
+* **Bounds.** ``a_hat`` is projected onto ``[-1/m_min, -1/m_max]``, so ``m_hat`` stays positive
+  and bounded.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from bionic_reflex._validation import non_negative, positive
+from bionic_reflex.controllers.base import Measurement
+
+_ALPHA, _B, _G, _M_MIN, _M_MAX, _V_TH, _TAU_F, _DT = range(8)
+N_REFLEX_PARAMS = 8
+
+
+@dataclass(frozen=True)
+class ReflexParams:
+    """Parameters of the bionic reflex (paper Sec. IV-C: alpha = 320, b = 20).
+
+    Parameters
+    ----------
+    adaptive_gain : float
+        ``alpha`` (1/(N^2 s)), > 0: ``alpha f_e^2`` is the estimate's convergence rate (1/s).
+    slip_gain_per_s : float
+        ``b`` (1/s), the slip velocity decay rate of Eq. (21), > 0.
+    initial_estimate_kg : float
+        ``m_hat(0) = -1/a_0`` (kg).
+    estimate_min_kg, estimate_max_kg : float
+        Bounds of ``m_hat`` (kg).
+    slip_threshold_m_s : float
+        Slip velocity above which the estimate adapts (m/s).
+    derivative_filter_time_s : float
+        Time constant of the low-pass on the differentiated velocity and on ``f_e`` (s); 0 turns
+        the filter off.
+    gravity_m_s2 : float
+        Gravity the reflex compensates (m/s^2).
+    """
+
+    adaptive_gain: float = 320.0
+    slip_gain_per_s: float = 20.0
+    initial_estimate_kg: float = 0.05
+    estimate_min_kg: float = 1e-3
+    estimate_max_kg: float = 10.0
+    slip_threshold_m_s: float = 1e-4
+    derivative_filter_time_s: float = 1e-3
+    gravity_m_s2: float = 9.81
+
+    def __post_init__(self) -> None:
+        positive("adaptive_gain", self.adaptive_gain)
+        positive("slip_gain_per_s", self.slip_gain_per_s)
+        lo = positive("estimate_min_kg", self.estimate_min_kg)
+        hi = positive("estimate_max_kg", self.estimate_max_kg)
+        if hi <= lo:
+            raise ValueError(f"estimate_max_kg ({hi!r}) must exceed estimate_min_kg ({lo!r})")
+        m0 = positive("initial_estimate_kg", self.initial_estimate_kg)
+        if not lo <= m0 <= hi:
+            raise ValueError(
+                f"initial_estimate_kg must lie in [estimate_min_kg, estimate_max_kg] = "
+                f"[{lo!r}, {hi!r}], got {m0!r}"
+            )
+        non_negative("slip_threshold_m_s", self.slip_threshold_m_s)
+        non_negative("derivative_filter_time_s", self.derivative_filter_time_s)
+        positive("gravity_m_s2", self.gravity_m_s2)
+
+    def packed(self, control_period_s: float) -> np.ndarray:
+        """Parameter vector for compiled code."""
+        out = np.zeros(N_REFLEX_PARAMS)
+        out[_ALPHA] = self.adaptive_gain
+        out[_B] = self.slip_gain_per_s
+        out[_G] = self.gravity_m_s2
+        out[_M_MIN] = self.estimate_min_kg
+        out[_M_MAX] = self.estimate_max_kg
+        out[_V_TH] = self.slip_threshold_m_s
+        out[_TAU_F] = self.derivative_filter_time_s
+        out[_DT] = positive("control_period_s", control_period_s)
+        return out
+
+
+@njit(cache=True, inline="always")
+def reflex_step(params, a_hat, v_prev, u_filt, f_filt, primed, velocity, force):
+    """One period of the reflex (compiled).
+
+    Returns ``(f_d, a_hat, v_prev, u_filt, f_filt, primed)``: the desired grip force (N) and the
+    next state. ``u_filt`` (m/s^2) and ``f_filt`` (N) are the filtered regressor signals.
+    """
+    dt = params[_DT]
+    g = params[_G]
+    if primed:
+        u = (velocity - v_prev) / dt - g
+        beta = dt / (params[_TAU_F] + dt)
+        u_filt += beta * (u - u_filt)
+        f_filt += beta * (force - f_filt)
+    else:
+        u_filt = -g
+        f_filt = force
+    if velocity > params[_V_TH] and f_filt > 1e-12:
+        target = u_filt / f_filt
+        a_hat = target + (a_hat - target) * np.exp(-params[_ALPHA] * f_filt * f_filt * dt)
+    a_lo = -1.0 / params[_M_MIN]
+    a_hi = -1.0 / params[_M_MAX]
+    if a_hat < a_lo:
+        a_hat = a_lo
+    elif a_hat > a_hi:
+        a_hat = a_hi
+    m_hat = -1.0 / a_hat
+    v_pos = velocity if velocity > 0.0 else 0.0
+    f_d = m_hat * (g + params[_B] * v_pos)
+    return f_d, a_hat, velocity, u_filt, f_filt, True
+
+
+class ReflexState(NamedTuple):
+    """State of :class:`BionicReflex`.
+
+    Attributes
+    ----------
+    a_hat_per_kg : float
+        Estimate ``a_hat = -1/m_hat`` (1/kg).
+    previous_velocity_m_s : float
+        Last measured slip velocity, for the backward difference (m/s).
+    filtered_slip_accel_m_s2 : float
+        Low-passed ``u = v_d - g`` (m/s^2).
+    filtered_force_n : float
+        Low-passed contact force, the regressor (N).
+    primed : bool
+        False until the first sample.
+    """
+
+    a_hat_per_kg: float
+    previous_velocity_m_s: float = 0.0
+    filtered_slip_accel_m_s2: float = 0.0
+    filtered_force_n: float = 0.0
+    primed: bool = False
+
+    @property
+    def mass_over_mu_estimate_kg(self) -> float:
+        """``m_hat = -1/a_hat`` (kg)."""
+        return -1.0 / self.a_hat_per_kg
+
+
+@dataclass(frozen=True)
+class BionicReflex:
+    """Adaptive slip reflex: estimates ``m = m'/mu`` and sets ``f_d = m_hat (g + b v)``.
+
+    Parameters
+    ----------
+    params : ReflexParams
+    control_period_s : float
+        Period of ``step`` (s); the velocity is differentiated over it.
+    """
+
+    params: ReflexParams
+    control_period_s: float
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_packed", self.params.packed(self.control_period_s))
+
+    def packed(self) -> np.ndarray:
+        """Parameter vector for compiled code (a copy)."""
+        return self._packed.copy()
+
+    def init(self) -> ReflexState:
+        """Initial state: ``a_hat = a_0 = -1/initial_estimate_kg``."""
+        return ReflexState(a_hat_per_kg=-1.0 / self.params.initial_estimate_kg)
+
+    def step(self, state: ReflexState, measurement: Measurement) -> tuple[float, ReflexState]:
+        """One control period; returns the desired grip force ``f_d`` (N) and the next state."""
+        f_d, a_hat, v_prev, u_f, f_f, primed = reflex_step(
+            self._packed,
+            state.a_hat_per_kg,
+            state.previous_velocity_m_s,
+            state.filtered_slip_accel_m_s2,
+            state.filtered_force_n,
+            state.primed,
+            float(measurement.slip_velocity_m_s),
+            float(measurement.contact_force_n),
+        )
+        return float(f_d), ReflexState(float(a_hat), float(v_prev), float(u_f), float(f_f), bool(primed))

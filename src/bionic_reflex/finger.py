@@ -1,0 +1,173 @@
+"""The planar finger: Euler-Lagrange model of a serial chain of revolute joints about Z.
+
+Equation of motion (paper Eq. (1), without the constraint term)::
+
+    D(q) q_dd + C(q, q_d) q_d + G(q) + J(q)^T f_e = tau
+
+``f_e`` is the force the fingertip exerts on the environment (N, base frame), so its reaction
+``-f_e`` acts on the finger. Frames: the base frame has the first joint at its origin, the finger
+moves in its X-Y plane, ``q = 0`` is the straight finger along +X and positive angles curl the
+finger counter-clockwise about +Z.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from bionic_reflex import finger_kernels as fk
+from bionic_reflex._validation import as_float_array
+from bionic_reflex.params import FingerParams
+
+if TYPE_CHECKING:
+    from bionic_reflex.constraints import CouplingConstraints, ReducedFinger
+
+
+class PlanarFinger:
+    """Kinematics and dynamics of a planar finger with exact closed-form expressions.
+
+    Parameters
+    ----------
+    params : FingerParams
+        Link lengths, masses, centre-of-mass distances and inertias (SI).
+
+    Notes
+    -----
+    All methods are pure functions of their arguments; the object holds only ``params``.
+    """
+
+    def __init__(self, params: FingerParams) -> None:
+        if not isinstance(params, FingerParams):
+            raise TypeError(f"params must be a FingerParams, got {type(params).__name__}")
+        self.params = params
+        self._lengths, self._masses, self._coms, self._inertias = params.arrays()
+
+    def __repr__(self) -> str:
+        return f"PlanarFinger({self.params!r})"
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints ``n``."""
+        return self.params.n_links
+
+    def _vec(self, name: str, value: object) -> np.ndarray:
+        arr = as_float_array(name, value, 1)
+        if arr.shape[0] != self.n_joints:
+            raise ValueError(
+                f"{name} must have {self.n_joints} entries (one per joint), got {arr.shape[0]}"
+            )
+        return arr
+
+    def joint_positions(self, q: object) -> np.ndarray:
+        """Joint origins and fingertip in the base frame, shape (n + 1, 2), m."""
+        origins, _ = fk.chain_points(self._lengths, self._coms, self._vec("q", q))
+        return origins
+
+    def com_positions(self, q: object) -> np.ndarray:
+        """Link centres of mass in the base frame, shape (n, 2), m."""
+        _, centres = fk.chain_points(self._lengths, self._coms, self._vec("q", q))
+        return centres
+
+    def fingertip_position(self, q: object) -> np.ndarray:
+        """Fingertip position in the base frame, shape (2,), m."""
+        return fk.fingertip_position(self._lengths, self._vec("q", q))
+
+    def fingertip_jacobian(self, q: object) -> np.ndarray:
+        """Fingertip Jacobian ``J = d tip / d q``, shape (2, n), m/rad."""
+        return fk.fingertip_jacobian(self._lengths, self._vec("q", q))
+
+    def mass_matrix(self, q: object) -> np.ndarray:
+        """Joint-space mass matrix ``D(q)``, shape (n, n), kg m^2 (symmetric positive definite)."""
+        return fk.mass_matrix(
+            self._lengths, self._masses, self._coms, self._inertias, self._vec("q", q)
+        )
+
+    def mass_matrix_derivative(self, q: object) -> np.ndarray:
+        """Partial derivatives ``dD/dq_m``, shape (n, n, n) indexed ``[m, k, l]``, kg m^2/rad."""
+        return fk.mass_matrix_derivative(
+            self._lengths, self._masses, self._coms, self._inertias, self._vec("q", q)
+        )
+
+    def coriolis_matrix(self, q: object, dq: object) -> np.ndarray:
+        """Coriolis/centripetal matrix ``C(q, dq)`` in Christoffel form, (n, n), kg m^2/s."""
+        return fk.coriolis_matrix(
+            self._lengths,
+            self._masses,
+            self._coms,
+            self._inertias,
+            self._vec("q", q),
+            self._vec("dq", dq),
+        )
+
+    def gravity_torque(self, q: object, gravity_m_s2: object) -> np.ndarray:
+        """Gravity torque ``G(q)`` (n,), N m, for a gravity vector in the base frame.
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint angles, rad.
+        gravity_m_s2 : array_like, shape (2,) or (3,)
+            Gravitational acceleration in the base frame, m/s^2. Only its X-Y part acts on the
+            planar finger: the paper's gravity along -Z gives zero.
+        """
+        g = as_float_array("gravity_m_s2", gravity_m_s2, 1)
+        if g.shape[0] not in (2, 3):
+            raise ValueError(f"gravity_m_s2 must have 2 or 3 entries, got {g.shape[0]}")
+        return fk.gravity_torque(
+            self._lengths, self._masses, self._coms, self._vec("q", q), np.ascontiguousarray(g[:2])
+        )
+
+    def kinetic_energy(self, q: object, dq: object) -> float:
+        """Kinetic energy ``1/2 dq^T D(q) dq``, J."""
+        dq_ = self._vec("dq", dq)
+        return 0.5 * float(dq_ @ self.mass_matrix(q) @ dq_)
+
+    def potential_energy(self, q: object, gravity_m_s2: object) -> float:
+        """Gravitational potential energy ``-sum_i m_i g . p_c[i]`` (J), zero at the base."""
+        g = as_float_array("gravity_m_s2", gravity_m_s2, 1)
+        if g.shape[0] not in (2, 3):
+            raise ValueError(f"gravity_m_s2 must have 2 or 3 entries, got {g.shape[0]}")
+        g = g[:2]
+        return -float(self._masses @ (self.com_positions(q) @ g))
+
+    def forward_dynamics(
+        self,
+        q: object,
+        dq: object,
+        tau: object,
+        tip_force_n: object | None = None,
+        gravity_m_s2: object | None = None,
+    ) -> np.ndarray:
+        """Joint accelerations of the unconstrained chain, (n,), rad/s^2.
+
+        Solves ``D q_dd = tau - C dq - G - J^T f_e``.
+
+        Parameters
+        ----------
+        q, dq : array_like, shape (n,)
+            Joint angles (rad) and rates (rad/s).
+        tau : array_like, shape (n,)
+            Joint torques, N m.
+        tip_force_n : array_like, shape (2,), optional
+            Force the fingertip exerts on the environment, base frame, N.
+        gravity_m_s2 : array_like, shape (2,) or (3,), optional
+            Gravity in the base frame, m/s^2 (default: none in the finger plane).
+        """
+        q_ = self._vec("q", q)
+        dq_ = self._vec("dq", dq)
+        rhs = self._vec("tau", tau) - self.coriolis_matrix(q_, dq_) @ dq_
+        if gravity_m_s2 is not None:
+            rhs = rhs - self.gravity_torque(q_, gravity_m_s2)
+        if tip_force_n is not None:
+            f = as_float_array("tip_force_n", tip_force_n, 1)
+            if f.shape[0] != 2:
+                raise ValueError(f"tip_force_n must have 2 entries (planar), got {f.shape[0]}")
+            rhs = rhs - self.fingertip_jacobian(q_).T @ f
+        return np.linalg.solve(self.mass_matrix(q_), rhs)
+
+    def reduce(self, constraints: CouplingConstraints) -> ReducedFinger:
+        """Return the model reduced to the independent coordinate(s) of ``constraints``."""
+        from bionic_reflex.constraints import ReducedFinger
+
+        return ReducedFinger(self, constraints)

@@ -1,0 +1,250 @@
+"""Compiled closed-form kernels of the planar chain: kinematics, mass matrix and its derivative.
+
+These pure functions over float64 arrays are the single implementation of the finger's equations.
+:class:`bionic_reflex.PlanarFinger` wraps them for users, the reduced model contracts them with the
+constraint basis, and the simulation loop and the controllers call them from compiled code.
+
+Notation (all in the base frame, the finger plane X-Y): ``phi[i]`` is the absolute angle of link
+``i``, ``o[k]`` the origin of joint ``k``, ``p_c[i]`` the centre of mass of link ``i`` and
+``R`` the rotation by +90 deg, ``R (x, y) = (-y, x)``. Then
+
+* the linear-velocity Jacobian of ``p_c[i]`` has columns ``R (p_c[i] - o[k])`` for ``k <= i``;
+* ``D[k, l] = sum_{i >= max(k, l)} m_i (p_c[i] - o[k]) . (p_c[i] - o[l]) + I_i``;
+* rotating joint ``m`` moves every point distal to it by ``R (p - o[m])``, which gives
+  ``dD/dq`` in closed form (see :func:`mass_matrix_derivative`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def chain_points(lengths, coms, q):
+    """Joint origins (n + 1, 2) (the last row is the fingertip) and centres of mass (n, 2), m."""
+    n = lengths.shape[0]
+    origins = np.zeros((n + 1, 2))
+    centres = np.zeros((n, 2))
+    phi = 0.0
+    for i in range(n):
+        phi += q[i]
+        c = np.cos(phi)
+        s = np.sin(phi)
+        centres[i, 0] = origins[i, 0] + coms[i] * c
+        centres[i, 1] = origins[i, 1] + coms[i] * s
+        origins[i + 1, 0] = origins[i, 0] + lengths[i] * c
+        origins[i + 1, 1] = origins[i, 1] + lengths[i] * s
+    return origins, centres
+
+
+@njit(cache=True)
+def fingertip_position(lengths, q):
+    """Fingertip position in the base frame (2,), m."""
+    x = 0.0
+    y = 0.0
+    phi = 0.0
+    for i in range(lengths.shape[0]):
+        phi += q[i]
+        x += lengths[i] * np.cos(phi)
+        y += lengths[i] * np.sin(phi)
+    return np.array([x, y])
+
+
+@njit(cache=True)
+def fingertip_jacobian(lengths, q):
+    """Fingertip Jacobian d(tip)/dq (2, n), m/rad: column k is R (tip - o[k])."""
+    n = lengths.shape[0]
+    origins, _ = chain_points(lengths, lengths * 0.5, q)
+    jac = np.zeros((2, n))
+    for k in range(n):
+        dx = origins[n, 0] - origins[k, 0]
+        dy = origins[n, 1] - origins[k, 1]
+        jac[0, k] = -dy
+        jac[1, k] = dx
+    return jac
+
+
+@njit(cache=True)
+def com_jacobians(lengths, coms, q):
+    """Linear-velocity Jacobians of the link centres of mass (n, 2, n), m/rad."""
+    n = lengths.shape[0]
+    origins, centres = chain_points(lengths, coms, q)
+    jac = np.zeros((n, 2, n))
+    for i in range(n):
+        for k in range(i + 1):
+            jac[i, 0, k] = -(centres[i, 1] - origins[k, 1])
+            jac[i, 1, k] = centres[i, 0] - origins[k, 0]
+    return jac
+
+
+@njit(cache=True)
+def mass_matrix(lengths, masses, coms, inertias, q):
+    """Joint-space mass matrix D(q) (n, n), kg m^2."""
+    n = lengths.shape[0]
+    origins, centres = chain_points(lengths, coms, q)
+    d = np.zeros((n, n))
+    for k in range(n):
+        for l in range(k, n):
+            acc = 0.0
+            for i in range(l, n):
+                ax = centres[i, 0] - origins[k, 0]
+                ay = centres[i, 1] - origins[k, 1]
+                bx = centres[i, 0] - origins[l, 0]
+                by = centres[i, 1] - origins[l, 1]
+                acc += masses[i] * (ax * bx + ay * by) + inertias[i]
+            d[k, l] = acc
+            d[l, k] = acc
+    return d
+
+
+@njit(cache=True)
+def mass_matrix_derivative(lengths, masses, coms, inertias, q):
+    """Partial derivatives of the mass matrix, ``out[m] = dD/dq_m`` (n, n, n), kg m^2/rad.
+
+    With ``a = p_c[i] - o[k]``, ``d a / d q_m = R (p_c[i] - o[max(m, k)])`` for ``m <= i`` (zero
+    otherwise), and ``R u . w = u x w`` (the scalar cross product), so
+    ``dD[k, l]/dq_m = sum_{i >= max(k, l, m)} m_i [(p_c[i] - o[max(m,k)]) x (p_c[i] - o[l])
+    + (p_c[i] - o[max(m,l)]) x (p_c[i] - o[k])]``.
+    """
+    n = lengths.shape[0]
+    origins, centres = chain_points(lengths, coms, q)
+    out = np.zeros((n, n, n))
+    for m in range(n):
+        for k in range(n):
+            mk = max(m, k)
+            for l in range(k, n):
+                ml = max(m, l)
+                acc = 0.0
+                for i in range(max(l, m), n):
+                    cx = centres[i, 0]
+                    cy = centres[i, 1]
+                    ux = cx - origins[mk, 0]
+                    uy = cy - origins[mk, 1]
+                    wx = cx - origins[l, 0]
+                    wy = cy - origins[l, 1]
+                    ax = cx - origins[k, 0]
+                    ay = cy - origins[k, 1]
+                    bx = cx - origins[ml, 0]
+                    by = cy - origins[ml, 1]
+                    acc += masses[i] * ((ux * wy - uy * wx) + (bx * ay - by * ax))
+                out[m, k, l] = acc
+                out[m, l, k] = acc
+    return out
+
+
+@njit(cache=True)
+def coriolis_matrix(lengths, masses, coms, inertias, q, dq):
+    """Coriolis/centripetal matrix C(q, dq) in Christoffel form (n, n), kg m^2/s.
+
+    ``C[k, j] = sum_i 1/2 (dD[k,j]/dq_i + dD[k,i]/dq_j - dD[i,j]/dq_k) dq_i``, which makes
+    ``dD/dt - 2 C`` skew-symmetric.
+    """
+    n = lengths.shape[0]
+    dd = mass_matrix_derivative(lengths, masses, coms, inertias, q)
+    c = np.zeros((n, n))
+    for k in range(n):
+        for j in range(n):
+            acc = 0.0
+            for i in range(n):
+                acc += 0.5 * (dd[i, k, j] + dd[j, k, i] - dd[k, i, j]) * dq[i]
+            c[k, j] = acc
+    return c
+
+
+@njit(cache=True)
+def gravity_torque(lengths, masses, coms, q, gravity_xy):
+    """Joint torques that balance gravity, G(q) = -sum_i m_i Jv_i^T g (n,), N m."""
+    jac = com_jacobians(lengths, coms, q)
+    n = lengths.shape[0]
+    g = np.zeros(n)
+    for i in range(n):
+        for k in range(n):
+            g[k] -= masses[i] * (jac[i, 0, k] * gravity_xy[0] + jac[i, 1, k] * gravity_xy[1])
+    return g
+
+
+@njit(cache=True)
+def reduced_inertia_1dof(lengths, masses, coms, inertias, basis, theta, offset):
+    """Reduced inertia D' = L^T D L and its slope dD'/dtheta for one independent coordinate.
+
+    Returns ``(D', dD'/dtheta)`` in kg m^2 and kg m^2/rad; ``q = L theta + offset``. With a constant
+    basis the reduced velocity term is ``C' dtheta = 1/2 dD'/dtheta dtheta^2``.
+    """
+    n = lengths.shape[0]
+    q = basis * theta + offset
+    d = mass_matrix(lengths, masses, coms, inertias, q)
+    dd = mass_matrix_derivative(lengths, masses, coms, inertias, q)
+    dp = 0.0
+    slope = 0.0
+    for k in range(n):
+        for l in range(n):
+            dp += basis[k] * d[k, l] * basis[l]
+            s = 0.0
+            for m in range(n):
+                s += basis[m] * dd[m, k, l]
+            slope += basis[k] * s * basis[l]
+    return dp, slope
+
+
+@njit(cache=True)
+def contact_gain_1dof(lengths, basis, theta, offset, direction):
+    """Contact gain H = L^T J^T p (m/rad) and the fingertip position at ``q = L theta + offset``."""
+    q = basis * theta + offset
+    jac = fingertip_jacobian(lengths, q)
+    tip = fingertip_position(lengths, q)
+    h = 0.0
+    for k in range(lengths.shape[0]):
+        h += basis[k] * (jac[0, k] * direction[0] + jac[1, k] * direction[1])
+    return h, tip
+
+
+@njit(cache=True, inline="always")
+def reduced_terms_1dof(lengths, masses, coms, inertias, basis, offset, theta):
+    """Allocation-free reduced terms of a chain with one independent coordinate.
+
+    The simulation loop calls this at every integrator stage, so it computes in one O(n) pass,
+    without forming ``D``: with ``w_i = sum_{j<=i} L_j`` the absolute angular rate of link ``i``
+    per unit ``theta_d``, the centre-of-mass velocity per unit ``theta_d`` is
+    ``v_i = sum_{j<i} l_j w_j (-sin phi_j, cos phi_j) + c_i w_i (-sin phi_i, cos phi_i)`` and its
+    derivative ``a_i = dv_i/dtheta`` is the same sum with ``w^2 (-cos phi, -sin phi)``. Then
+    ``D' = sum_i m_i |v_i|^2 + I_i w_i^2`` (the kinetic energy on the constraint manifold is
+    ``1/2 D' theta_d^2``) and ``dD'/dtheta = 2 sum_i m_i v_i . a_i``. The tests check both against
+    ``L^T D L`` of the full model.
+
+    Returns
+    -------
+    tuple of float
+        ``(D', dD'/dtheta, tip_x, tip_y, (J L)_x, (J L)_y)`` in kg m^2, kg m^2/rad, m, m, m/rad,
+        m/rad.
+    """
+    n = lengths.shape[0]
+    phi = 0.0
+    w = 0.0
+    # Running sums over the links proximal to link i (position, velocity and its slope).
+    px = 0.0
+    py = 0.0
+    vx = 0.0
+    vy = 0.0
+    ax = 0.0
+    ay = 0.0
+    dp = 0.0
+    slope = 0.0
+    for i in range(n):
+        phi += basis[i] * theta + offset[i]
+        w += basis[i]
+        c = np.cos(phi)
+        s = np.sin(phi)
+        cvx = vx - coms[i] * w * s
+        cvy = vy + coms[i] * w * c
+        cax = ax - coms[i] * w * w * c
+        cay = ay - coms[i] * w * w * s
+        dp += masses[i] * (cvx * cvx + cvy * cvy) + inertias[i] * w * w
+        slope += 2.0 * masses[i] * (cvx * cax + cvy * cay)
+        px += lengths[i] * c
+        py += lengths[i] * s
+        vx -= lengths[i] * w * s
+        vy += lengths[i] * w * c
+        ax -= lengths[i] * w * w * c
+        ay -= lengths[i] * w * w * s
+    return dp, slope, px, py, vx, vy

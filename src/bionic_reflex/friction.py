@@ -1,0 +1,68 @@
+"""The grasped object: slides along Z under gravity against Coulomb friction with stiction.
+
+Paper Eqs. (15)-(16): while the object slips, ``m' v_d = m' g - mu f_e``, or with the lumped
+parameter ``m = m'/mu``, ``m v_d = m g - f_e``. ``m`` lumps the object's mass, the friction
+coefficient and the number of frictional contacts (finger and palm press with the same normal
+force). The object sticks while friction can hold it (``f_e >= m g``). The slip velocity
+``v >= 0`` points down, along -Z; the object never slides up, since friction only resists motion.
+
+The object moves out of the finger plane, so it does not change the fingertip's penetration: the
+finger drives the object through ``f_e`` and the object does not act back on the planar model
+(the tangential friction load on the fingertip is out of plane and is not modelled).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from numba import njit
+
+from bionic_reflex._validation import positive
+from bionic_reflex.schedule import Schedule
+
+
+@dataclass(frozen=True)
+class SlippingObject:
+    """Parameters of the object that can slip out of the grasp.
+
+    Parameters
+    ----------
+    mass_over_mu_kg : Schedule
+        ``m = m'/mu`` (kg) over time; the paper: 50 g, 70 g from 5 s, 80 g from 10 s.
+    gravity_m_s2 : float
+        Magnitude of gravity along -Z (m/s^2).
+    can_slip : bool
+        If False the object is fixed (the force-tracking scenario pushes on a fixed object).
+    """
+
+    mass_over_mu_kg: Schedule
+    gravity_m_s2: float = 9.81
+    can_slip: bool = True
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gravity_m_s2", positive("gravity_m_s2", self.gravity_m_s2))
+        for t, v in zip(self.mass_over_mu_kg.times_s, self.mass_over_mu_kg.values, strict=True):
+            if v <= 0.0:
+                raise ValueError(f"object.mass_over_mu_kg must be > 0, got {v!r} at {t} s")
+
+    def holding_force_n(self, t_s: float) -> float:
+        """Least normal force (N) that holds the object at time ``t_s``: ``m g``."""
+        return float(self.mass_over_mu_kg(t_s)) * self.gravity_m_s2
+
+
+@njit(cache=True, inline="always")
+def object_step(velocity, distance, force_start, force_end, mass_over_mu, gravity, dt):
+    """Advance the object's slip over one step ``dt`` (s) with the normal force linear in time.
+
+    Stick-slip is handled as an event: a sticking object starts to slip only when ``m g`` exceeds
+    the friction capacity ``f_e``; a slipping object whose velocity would turn negative stops
+    within the step and sticks. Returns ``(v, z)`` in m/s and m.
+    """
+    accel = gravity - 0.5 * (force_start + force_end) / mass_over_mu
+    if velocity <= 0.0 and accel <= 0.0:
+        return 0.0, distance
+    v_new = velocity + accel * dt
+    if v_new <= 0.0:
+        # Stops within the step at t* = v / -a; it covers v t* / 2.
+        return 0.0, distance + 0.5 * velocity * velocity / (-accel)
+    return v_new, distance + 0.5 * (velocity + v_new) * dt

@@ -1,0 +1,104 @@
+"""The grasp plant: the coupled finger, its actuator, the contact spring and the slipping object.
+
+Reduced dynamics (paper Eq. (8)) with the contact of :mod:`bionic_reflex.contact`::
+
+    D'(theta) theta_dd + 1/2 dD'/dtheta theta_d^2 + H(theta) f_e = L^T r tau_a
+
+and the object of :mod:`bionic_reflex.friction`. The plant is pure data; the simulation loop
+integrates it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.optimize
+
+from bionic_reflex._validation import as_float_tuple
+from bionic_reflex.constraints import CouplingConstraints, ReducedFinger
+from bionic_reflex.contact import ContactFace, SpringContact
+from bionic_reflex.finger import PlanarFinger
+from bionic_reflex.friction import SlippingObject
+from bionic_reflex.params import FingerParams
+
+
+@dataclass(frozen=True)
+class GraspPlant:
+    """Everything physical about the grasp.
+
+    Parameters
+    ----------
+    finger : FingerParams
+    constraints : CouplingConstraints
+        Must leave one independent coordinate ``theta1``.
+    actuation_vector : tuple of float
+        ``r`` in ``tau = r tau_a`` (Eq. (8)); dimensionless.
+    torque_limit_n_m : float
+        The actuator saturates ``|tau_a|`` here (N m); ``inf`` for none.
+    face : ContactFace or None
+        The object face; None for a finger moving in free space.
+    contact : SpringContact
+    grasped : SlippingObject
+    """
+
+    finger: FingerParams
+    constraints: CouplingConstraints
+    actuation_vector: tuple[float, ...]
+    torque_limit_n_m: float
+    face: ContactFace | None
+    contact: SpringContact
+    grasped: SlippingObject
+
+    def __post_init__(self) -> None:
+        r = as_float_tuple("actuation_vector", self.actuation_vector)
+        if len(r) != self.finger.n_links:
+            raise ValueError(
+                f"actuation_vector must have {self.finger.n_links} entries (one per joint), "
+                f"got {r!r}"
+            )
+        object.__setattr__(self, "actuation_vector", r)
+        if not self.torque_limit_n_m > 0.0:
+            raise ValueError(f"torque_limit_n_m must be > 0, got {self.torque_limit_n_m!r}")
+        if self.constraints.n_joints != self.finger.n_links:
+            raise ValueError(
+                f"coupling matrix has {self.constraints.n_joints} columns but the finger has "
+                f"{self.finger.n_links} joints"
+            )
+        if self.constraints.n_independent != 1:
+            raise ValueError(
+                "coupling must leave exactly one independent joint for the grasp plant, got "
+                f"{self.constraints.n_independent}"
+            )
+
+    @property
+    def reduced(self) -> ReducedFinger:
+        """The finger reduced by the coupling."""
+        return PlanarFinger(self.finger).reduce(self.constraints)
+
+    def contact_force_n(self, theta_rad: float, rate_rad_s: float = 0.0) -> float:
+        """Normal force (N) the fingertip exerts on the face at ``theta1``."""
+        if self.face is None:
+            return 0.0
+        red = self.reduced
+        tip = red.fingertip_position([theta_rad])
+        rate = float(np.dot(red.fingertip_jacobian([theta_rad])[:, 0], self.face.normal)) * rate_rad_s
+        return self.contact.normal_force_n(self.face.penetration_m(tip), rate)
+
+    def angle_for_force(self, force_n: float, object_angle_rad: float) -> float:
+        """The ``theta1`` (rad) at which the static contact force is ``force_n`` (N).
+
+        Searched beyond ``object_angle_rad`` (where the force is zero), for a settled grasp.
+        """
+        if self.face is None:
+            raise ValueError("angle_for_force needs a contact face")
+        if force_n <= 0.0:
+            return float(object_angle_rad)
+        lever = float(self.reduced.contact_gain([object_angle_rad], self.face.normal)[0])
+        guess = force_n / (self.contact.stiffness_n_per_m * max(abs(lever), 1e-9))
+        hi = object_angle_rad + 4.0 * guess + 1e-9
+        return float(
+            scipy.optimize.brentq(
+                lambda th: self.contact_force_n(th) - force_n, object_angle_rad, hi, xtol=1e-14
+            )
+        )

@@ -1,0 +1,111 @@
+"""Figures of the paper, one function per scenario kind: result in, figure out.
+
+Plotting is kept apart from simulation; matplotlib is imported here only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import matplotlib
+
+matplotlib.use("Agg")  # files only; no display is assumed
+import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from bionic_reflex.config import ScenarioConfig  # noqa: E402
+from bionic_reflex.result import SimulationResult  # noqa: E402
+
+_STYLE = {"linewidth": 1.4}
+
+
+def _label(result: SimulationResult, default: str) -> str:
+    return str(result.info.get("backend", default))
+
+
+def step_response_figure(results: Sequence[SimulationResult]) -> Figure:
+    """Fig. 3: theta1 and its set-point against time."""
+    fig, ax = plt.subplots(figsize=(6.4, 4.0), layout="constrained")
+    for res in results:
+        ax.plot(res.time_s * 1e3, res.theta1_rad, label=f"theta1 ({_label(res, 'sim')})", **_STYLE)
+    ax.plot(
+        results[0].time_s * 1e3, results[0].theta1_desired_rad, "k--", label="set-point", **_STYLE
+    )
+    ax.set_xlabel("time (ms)")
+    ax.set_ylabel("theta1 (rad)")
+    ax.set_title("Fig. 3: step response of joint 1")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    return fig
+
+
+def force_tracking_figure(results: Sequence[SimulationResult]) -> Figure:
+    """Figs. 4-5: desired and contact force, and the tracking error, against time."""
+    fig, (ax4, ax5) = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True, layout="constrained")
+    ref = results[0]
+    ax4.plot(ref.time_s, ref.desired_force_n, "k--", label="desired f_d", **_STYLE)
+    for res in results:
+        ax4.plot(res.time_s, res.contact_force_n, label=f"contact f_e ({_label(res, 'sim')})", **_STYLE)
+        ax5.plot(res.time_s, res.desired_force_n - res.contact_force_n, label=_label(res, "sim"), **_STYLE)
+    ax4.set_ylabel("force (N)")
+    ax4.set_title("Fig. 4: desired force tracking")
+    ax4.legend()
+    ax5.set_ylabel("f_d - f_e (N)")
+    ax5.set_xlabel("time (s)")
+    ax5.set_title("Fig. 5: force tracking error")
+    if len(results) > 1:
+        ax5.legend()
+    for ax in (ax4, ax5):
+        ax.grid(True, alpha=0.3)
+    return fig
+
+
+def slip_reflex_figure(results: Sequence[SimulationResult]) -> Figure:
+    """Figs. 6-7: slip velocity, m/mu and its estimate, and the grip force, against time."""
+    fig, (ax6, ax7, axf) = plt.subplots(3, 1, figsize=(6.4, 8.0), sharex=True, layout="constrained")
+    ref = results[0]
+    for res in results:
+        lab = _label(res, "sim")
+        ax6.plot(res.time_s, res.slip_velocity_m_s * 1e3, label=lab, **_STYLE)
+        ax7.plot(res.time_s, res.m_over_mu_estimate_kg * 1e3, label=f"estimate ({lab})", **_STYLE)
+        axf.plot(res.time_s, res.contact_force_n, label=f"contact f_e ({lab})", **_STYLE)
+    ax7.plot(ref.time_s, ref.m_over_mu_kg * 1e3, "k--", label="true m/mu", **_STYLE)
+    axf.plot(ref.time_s, ref.desired_force_n, ":", color="0.4", label="desired f_d", **_STYLE)
+    ax6.set_ylabel("slip velocity (mm/s)")
+    ax6.set_title("Fig. 6: slip velocity of the object")
+    ax7.set_ylabel("m/mu (g)")
+    ax7.set_title("Fig. 7: mass/(coefficient of friction) estimation")
+    axf.set_ylabel("grip force (N)")
+    axf.set_xlabel("time (s)")
+    axf.set_title("Grip force")
+    for ax in (ax6, ax7, axf):
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    return fig
+
+
+def scenario_figure(config: ScenarioConfig, results: Sequence[SimulationResult]) -> Figure:
+    """The paper figure(s) that fit the scenario's kind."""
+    if config.reflex.enabled and config.object.can_slip:
+        return slip_reflex_figure(results)
+    if config.contact.enabled:
+        return force_tracking_figure(results)
+    return step_response_figure(results)
+
+
+def save_figure(fig: Figure, path: str) -> None:
+    """Save ``fig`` as PNG atomically and close it."""
+    import os
+    import tempfile
+
+    directory = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".fig.", suffix=".png")
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=120, format="png")
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+    finally:
+        plt.close(fig)

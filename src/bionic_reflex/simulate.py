@@ -1,0 +1,283 @@
+"""Closed-loop simulation of the grasp plant under a grip controller.
+
+The controller runs at its own period ``T``; the plant is integrated with the classical
+fourth-order Runge-Kutta method at ``T / integration_substeps`` with the actuator torque held
+(zero-order hold) over the period. The object's stick-slip is advanced after each integration
+step with the normal force taken linear over the step (:func:`bionic_reflex.friction.object_step`).
+
+The whole loop is compiled (numba) and calls the same compiled controller step as
+:meth:`bionic_reflex.controllers.GripController.step`, so one implementation of the equations
+serves every use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from bionic_reflex._validation import finite, positive
+from bionic_reflex.contact import spring_normal_force
+from bionic_reflex.controllers.grip import GripController, GripState, grip_step
+from bionic_reflex.finger_kernels import reduced_terms_1dof
+from bionic_reflex.friction import object_step
+from bionic_reflex.plant import GraspPlant
+from bionic_reflex.result import SimulationResult
+from bionic_reflex.schedule import schedule_value
+
+
+class SimulationError(RuntimeError):
+    """The run diverged; the message names the time and the quantity."""
+
+
+# Quantities checked each control period, in the order of the failure codes.
+_CHECKED = (
+    "theta1_rad",
+    "theta1_rate_rad_s",
+    "contact_force_n",
+    "slip_velocity_m_s",
+    "actuator_torque_n_m",
+    "desired_force_n",
+)
+# A revolute finger joint that turns a full revolution has run away.
+RUNAWAY_ANGLE_RAD = 2.0 * np.pi
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """Numerical settings of a run.
+
+    Parameters
+    ----------
+    duration_s : float
+        Simulated time (s).
+    integration_substeps : int
+        Integration steps per control period (>= 1); the integration step is
+        ``control_period_s / integration_substeps``.
+    record_period_s : float
+        Sampling period of the result (s); rounded to a whole number of control periods.
+    initial_angle_rad, initial_rate_rad_s : float
+        Initial ``theta1`` (rad) and its rate (rad/s).
+    initial_in_contact : bool
+        Initial phase of the impedance law (a settled grasp starts in contact).
+    """
+
+    duration_s: float
+    integration_substeps: int = 1
+    record_period_s: float = 1e-3
+    initial_angle_rad: float = 0.0
+    initial_rate_rad_s: float = 0.0
+    initial_in_contact: bool = False
+
+    def __post_init__(self) -> None:
+        positive("duration_s", self.duration_s)
+        if not isinstance(self.integration_substeps, int) or self.integration_substeps < 1:
+            raise ValueError(
+                f"integration_substeps must be an integer >= 1, got {self.integration_substeps!r}"
+            )
+        positive("record_period_s", self.record_period_s)
+        finite("initial_angle_rad", self.initial_angle_rad)
+        finite("initial_rate_rad_s", self.initial_rate_rad_s)
+
+
+@njit(cache=True, inline="always")
+def _plant_accel(
+    lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta, tau_reduced
+):
+    """Reduced acceleration (rad/s^2) and contact force (N) at one state."""
+    dp, slope, tx, ty, jx, jy = reduced_terms_1dof(
+        lengths, masses, coms, inertias, basis, offset, theta
+    )
+    force = 0.0
+    h = 0.0
+    if face[0] > 0.5:
+        h = jx * face[3] + jy * face[4]
+        penetration = (tx - face[1]) * face[3] + (ty - face[2]) * face[4]
+        force = spring_normal_force(penetration, h * dtheta, contact[0], contact[1])
+    return (tau_reduced - 0.5 * slope * dtheta * dtheta - h * force) / dp, force
+
+
+@njit(cache=True)
+def simulate_kernel(
+    ctrl_args, state, lengths, masses, coms, inertias, basis, offset, face, contact,
+    actuation_gain, torque_limit, can_slip, gravity, mass_times, mass_values,
+    control_period, substeps, n_periods, record_every, theta0, dtheta0, out,
+):  # fmt: skip
+    """Run the loop; fill ``out`` (rows = quantities, columns = records).
+
+    Returns ``(status, period, quantity)``: status 0 on success, 1 if quantity ``quantity``
+    (index into the checked list) became non-finite or ran away at control period ``period``.
+    """
+    h = control_period / substeps
+    theta = theta0
+    dtheta = dtheta0
+    velocity = 0.0
+    distance = 0.0
+    _, force = _plant_accel(
+        lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta, 0.0
+    )
+    # Unpacked by name: numba cannot inline a call made with *args.
+    imp, reflex, use_reflex, c_l, c_m, c_c, c_i, c_b, c_o, c_p, sp_t, sp_v, fd_t, fd_v = ctrl_args
+    col = 0
+    for k in range(n_periods):
+        t = k * control_period
+        tau_a, f_d, setpoint = grip_step(
+            imp, reflex, use_reflex, c_l, c_m, c_c, c_i, c_b, c_o, c_p, sp_t, sp_v, fd_t, fd_v,
+            state, t, theta, dtheta, force, velocity,
+        )  # fmt: skip
+        if tau_a > torque_limit:
+            tau_a = torque_limit
+        elif tau_a < -torque_limit:
+            tau_a = -torque_limit
+        m_true = schedule_value(mass_times, mass_values, t)
+        if k % record_every == 0:
+            out[0, col] = t
+            out[1, col] = theta
+            out[2, col] = setpoint
+            out[3, col] = dtheta
+            out[4, col] = force
+            out[5, col] = f_d
+            out[6, col] = velocity
+            out[7, col] = distance
+            out[8, col] = m_true
+            out[9, col] = -1.0 / state[1]
+            out[10, col] = tau_a
+            out[11, col] = state[0]
+            col += 1
+        checks = (theta, dtheta, force, velocity, tau_a, f_d)
+        for q in range(6):
+            if not np.isfinite(checks[q]):
+                return 1, k, q
+        if abs(theta) > 2.0 * np.pi:
+            return 1, k, 0
+        tau_reduced = actuation_gain * tau_a
+        for _ in range(substeps):
+            a1, f1 = _plant_accel(
+                lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta,
+                tau_reduced,
+            )  # fmt: skip
+            a2, _ = _plant_accel(
+                lengths, masses, coms, inertias, basis, offset, face, contact,
+                theta + 0.5 * h * dtheta, dtheta + 0.5 * h * a1, tau_reduced,
+            )  # fmt: skip
+            a3, _ = _plant_accel(
+                lengths, masses, coms, inertias, basis, offset, face, contact,
+                theta + 0.5 * h * (dtheta + 0.5 * h * a1), dtheta + 0.5 * h * a2, tau_reduced,
+            )  # fmt: skip
+            a4, _ = _plant_accel(
+                lengths, masses, coms, inertias, basis, offset, face, contact,
+                theta + h * (dtheta + 0.5 * h * a2), dtheta + h * a3, tau_reduced,
+            )  # fmt: skip
+            theta_new = theta + h * dtheta + h * h / 6.0 * (a1 + a2 + a3)
+            dtheta_new = dtheta + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            _, f_new = _plant_accel(
+                lengths, masses, coms, inertias, basis, offset, face, contact, theta_new,
+                dtheta_new, tau_reduced,
+            )  # fmt: skip
+            if can_slip:
+                velocity, distance = object_step(
+                    velocity, distance, f1, f_new, m_true, gravity, h
+                )
+            theta = theta_new
+            dtheta = dtheta_new
+            force = f_new
+    return 0, n_periods, -1
+
+
+def simulate(
+    plant: GraspPlant, controller: GripController, options: SimulationOptions
+) -> SimulationResult:
+    """Simulate ``plant`` under ``controller`` and return the recorded run.
+
+    Parameters
+    ----------
+    plant : GraspPlant
+    controller : GripController
+        Stepped once per ``controller.control_period_s``.
+    options : SimulationOptions
+
+    Returns
+    -------
+    SimulationResult
+
+    Raises
+    ------
+    SimulationError
+        If a state or command becomes non-finite or ``theta1`` runs away beyond a full turn; the
+        message names the time and the quantity.
+    """
+    period = controller.control_period_s
+    n_periods = int(round(options.duration_s / period)) + 1
+    record_every = max(1, int(round(options.record_period_s / period)))
+    n_records = (n_periods - 1) // record_every + 1
+    out = np.full((len(_RESULT_ROWS), n_records), np.nan)
+    lengths, masses, coms, inertias = plant.finger.arrays()
+    constraints = plant.constraints
+    face = np.zeros(5)
+    if plant.face is not None:
+        face[:] = (1.0, *plant.face.point_m, *plant.face.normal)
+    contact = np.array([plant.contact.stiffness_n_per_m, plant.contact.damping_n_s_per_m])
+    mass_t, mass_v = plant.grasped.mass_over_mu_kg.arrays()
+    actuation_gain = float(plant.reduced.actuation_gain(plant.actuation_vector)[0])
+    state = controller.packed_state(
+        GripState(*controller.init(options.initial_in_contact))
+    )
+    status, period_index, quantity = simulate_kernel(
+        controller.kernel_args(),
+        state,
+        lengths,
+        masses,
+        coms,
+        inertias,
+        np.ascontiguousarray(constraints.basis[:, 0]),
+        np.ascontiguousarray(constraints.particular),
+        face,
+        contact,
+        actuation_gain,
+        float(plant.torque_limit_n_m),
+        bool(plant.grasped.can_slip),
+        float(plant.grasped.gravity_m_s2),
+        mass_t,
+        mass_v,
+        float(period),
+        int(options.integration_substeps),
+        int(n_periods),
+        int(record_every),
+        float(options.initial_angle_rad),
+        float(options.initial_rate_rad_s),
+        out,
+    )
+    if status != 0:
+        name = _CHECKED[quantity]
+        raise SimulationError(
+            f"simulation diverged at t = {period_index * period:.6g} s: {name} became "
+            "non-finite or ran away (|theta1| > 2 pi rad); reduce the control period or "
+            "check the gains"
+        )
+    if controller.reflex is None:
+        out[_RESULT_ROWS.index("m_over_mu_estimate_kg")] = np.nan
+    columns = dict(zip(_RESULT_ROWS, out, strict=True))
+    info = {
+        "backend": "builtin",
+        "control_period_s": period,
+        "integration_step_s": period / options.integration_substeps,
+        "record_period_s": period * record_every,
+    }
+    return SimulationResult(**columns, info=info)
+
+
+_RESULT_ROWS = (
+    "time_s",
+    "theta1_rad",
+    "theta1_desired_rad",
+    "theta1_rate_rad_s",
+    "contact_force_n",
+    "desired_force_n",
+    "slip_velocity_m_s",
+    "slip_distance_m",
+    "m_over_mu_kg",
+    "m_over_mu_estimate_kg",
+    "actuator_torque_n_m",
+    "in_contact",
+)
