@@ -119,7 +119,10 @@ def _cmd_model(config: ScenarioConfig) -> None:
     reduced = built.plant.reduced
     th_e = config.contact.object_angle_rad
     imp = built.controller.impedance
-    print(f"finger: {built.plant.finger.n_links} links, lengths (m) {built.plant.finger.link_lengths_m}")
+    print(
+        f"finger: {built.plant.finger.n_links} links, "
+        f"lengths (m) {built.plant.finger.link_lengths_m}"
+    )
     print(f"coupling basis L (q = L theta1): {np.round(reduced.basis[:, 0], 6).tolist()}")
     print(f"actuation L^T r: {float(reduced.actuation_gain(built.plant.actuation_vector)[0]):.6g}")
     print(f"contact gain H(theta1e = {th_e} rad) = {imp.lever_arm_m_per_rad:.6g} m/rad")

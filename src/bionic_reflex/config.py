@@ -229,7 +229,9 @@ def from_dict(data: dict[str, Any], base: ScenarioConfig | None = None) -> Scena
     return _apply(base if base is not None else ScenarioConfig(), data, "")
 
 
-def load_toml(path: str | Path, registry: dict[str, ScenarioConfig] | None = None) -> ScenarioConfig:
+def load_toml(
+    path: str | Path, registry: dict[str, ScenarioConfig] | None = None
+) -> ScenarioConfig:
     """Read a scenario from a TOML file.
 
     Keys the file omits take the values of the registered scenario named by its top-level

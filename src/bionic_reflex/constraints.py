@@ -60,9 +60,15 @@ class CouplingConstraints:
         m, n = a.shape
         if m < 1 or n < 1:
             raise ValueError(f"matrix must have at least one row and column, got shape {a.shape}")
-        c = np.zeros(m) if self.offset_rad is None else as_float_array("offset_rad", self.offset_rad, 1)
+        c = (
+            np.zeros(m)
+            if self.offset_rad is None
+            else as_float_array("offset_rad", self.offset_rad, 1)
+        )
         if c.shape[0] != m:
-            raise ValueError(f"offset_rad must have {m} entries (one per row of A), got {c.shape[0]}")
+            raise ValueError(
+                f"offset_rad must have {m} entries (one per row of A), got {c.shape[0]}"
+            )
         sv = np.linalg.svd(a, compute_uv=False)
         rank = int(np.sum(sv > self.rtol * max(1.0, sv[0])))
         if rank < m:
@@ -85,9 +91,13 @@ class CouplingConstraints:
             )
         n_free = n - rank
         idx = tuple(range(n_free)) if self.independent is None else tuple(self.independent)
-        if len(idx) != n_free or len(set(idx)) != n_free or any(
-            isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= i < n
-            for i in idx
+        if (
+            len(idx) != n_free
+            or len(set(idx)) != n_free
+            or any(
+                isinstance(i, bool) or not isinstance(i, (int, np.integer)) or not 0 <= i < n
+                for i in idx
+            )
         ):
             raise ValueError(
                 f"independent must name {n_free} distinct joint indices in [0, {n}), got "
@@ -131,9 +141,7 @@ class CouplingConstraints:
         """Full joint angles ``q = L theta + q0`` (rad) for independent coordinates ``theta``."""
         th = np.atleast_1d(np.asarray(theta, dtype=float))
         if th.shape != (self.n_independent,) or not np.all(np.isfinite(th)):
-            raise ValueError(
-                f"theta must hold {self.n_independent} finite value(s), got {theta!r}"
-            )
+            raise ValueError(f"theta must hold {self.n_independent} finite value(s), got {theta!r}")
         return self.basis @ th + self.particular
 
     def residual(self, q: object) -> np.ndarray:
@@ -206,7 +214,7 @@ class ReducedFinger:
         return self.finger.fingertip_jacobian(self.joint_angles(theta)) @ self.basis
 
     def actuation_gain(self, actuation_vector: object) -> np.ndarray:
-        """Actuation mapping ``L^T r`` (r,): ``tau' = L^T r tau_a`` for ``tau = r tau_a`` (Eq. (8))."""
+        """Actuation mapping ``L^T r`` (r,): ``tau' = L^T r tau_a`` for ``tau = r tau_a``."""
         r = as_float_array("actuation_vector", actuation_vector, 1)
         if r.shape[0] != self.finger.n_joints:
             raise ValueError(

@@ -164,41 +164,6 @@ def gravity_torque(lengths, masses, coms, q, gravity_xy):
     return g
 
 
-@njit(cache=True)
-def reduced_inertia_1dof(lengths, masses, coms, inertias, basis, theta, offset):
-    """Reduced inertia D' = L^T D L and its slope dD'/dtheta for one independent coordinate.
-
-    Returns ``(D', dD'/dtheta)`` in kg m^2 and kg m^2/rad; ``q = L theta + offset``. With a constant
-    basis the reduced velocity term is ``C' dtheta = 1/2 dD'/dtheta dtheta^2``.
-    """
-    n = lengths.shape[0]
-    q = basis * theta + offset
-    d = mass_matrix(lengths, masses, coms, inertias, q)
-    dd = mass_matrix_derivative(lengths, masses, coms, inertias, q)
-    dp = 0.0
-    slope = 0.0
-    for k in range(n):
-        for l in range(n):
-            dp += basis[k] * d[k, l] * basis[l]
-            s = 0.0
-            for m in range(n):
-                s += basis[m] * dd[m, k, l]
-            slope += basis[k] * s * basis[l]
-    return dp, slope
-
-
-@njit(cache=True)
-def contact_gain_1dof(lengths, basis, theta, offset, direction):
-    """Contact gain H = L^T J^T p (m/rad) and the fingertip position at ``q = L theta + offset``."""
-    q = basis * theta + offset
-    jac = fingertip_jacobian(lengths, q)
-    tip = fingertip_position(lengths, q)
-    h = 0.0
-    for k in range(lengths.shape[0]):
-        h += basis[k] * (jac[0, k] * direction[0] + jac[1, k] * direction[1])
-    return h, tip
-
-
 @njit(cache=True, inline="always")
 def reduced_terms_1dof(lengths, masses, coms, inertias, basis, offset, theta):
     """Allocation-free reduced terms of a chain with one independent coordinate.

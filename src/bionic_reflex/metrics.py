@@ -18,7 +18,7 @@ SLIP_ARRESTED_M_S = 1e-3  # "slip arrested": v back below 1 mm/s (issue 3)
 
 
 def _settling_time(t: np.ndarray, y: np.ndarray, target: float, band: float) -> float:
-    """Time from ``t[0]`` after which ``|y - target| <= band`` holds to the end (s); NaN if never."""
+    """Time from ``t[0]`` after which ``|y - target| <= band`` holds to the end (s), else NaN."""
     outside = np.nonzero(np.abs(y - target) > band)[0]
     if outside.size == 0:
         return 0.0

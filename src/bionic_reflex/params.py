@@ -52,8 +52,7 @@ class FingerParams:
             raise ValueError("link_lengths_m must hold at least one link, got ()")
         if len(masses) != n:
             raise ValueError(
-                f"link_masses_kg has {len(masses)} entries but link_lengths_m has {n}: "
-                f"{masses!r}"
+                f"link_masses_kg has {len(masses)} entries but link_lengths_m has {n}: {masses!r}"
             )
         for i, v in enumerate(lengths):
             if v <= 0.0:
@@ -70,8 +69,7 @@ class FingerParams:
             coms = as_float_tuple("com_distances_m", self.com_distances_m)
             if len(coms) != n:
                 raise ValueError(
-                    f"com_distances_m has {len(coms)} entries but link_lengths_m has {n}: "
-                    f"{coms!r}"
+                    f"com_distances_m has {len(coms)} entries but link_lengths_m has {n}: {coms!r}"
                 )
         if self.link_inertias_kg_m2 is None:
             inertias = tuple(m * v * v / 12.0 for m, v in zip(masses, lengths, strict=True))

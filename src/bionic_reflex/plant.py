@@ -82,7 +82,9 @@ class GraspPlant:
             return 0.0
         red = self.reduced
         tip = red.fingertip_position([theta_rad])
-        rate = float(np.dot(red.fingertip_jacobian([theta_rad])[:, 0], self.face.normal)) * rate_rad_s
+        rate = (
+            float(np.dot(red.fingertip_jacobian([theta_rad])[:, 0], self.face.normal)) * rate_rad_s
+        )
         return self.contact.normal_force_n(self.face.penetration_m(tip), rate)
 
     def angle_for_force(self, force_n: float, object_angle_rad: float) -> float:

@@ -10,11 +10,11 @@ from collections.abc import Sequence
 import matplotlib
 
 matplotlib.use("Agg")  # files only; no display is assumed
-import matplotlib.pyplot as plt  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
 
-from bionic_reflex.config import ScenarioConfig  # noqa: E402
-from bionic_reflex.result import SimulationResult  # noqa: E402
+from bionic_reflex.config import ScenarioConfig
+from bionic_reflex.result import SimulationResult
 
 _STYLE = {"linewidth": 1.4}
 
@@ -45,8 +45,15 @@ def force_tracking_figure(results: Sequence[SimulationResult]) -> Figure:
     ref = results[0]
     ax4.plot(ref.time_s, ref.desired_force_n, "k--", label="desired f_d", **_STYLE)
     for res in results:
-        ax4.plot(res.time_s, res.contact_force_n, label=f"contact f_e ({_label(res, 'sim')})", **_STYLE)
-        ax5.plot(res.time_s, res.desired_force_n - res.contact_force_n, label=_label(res, "sim"), **_STYLE)
+        ax4.plot(
+            res.time_s, res.contact_force_n, label=f"contact f_e ({_label(res, 'sim')})", **_STYLE
+        )
+        ax5.plot(
+            res.time_s,
+            res.desired_force_n - res.contact_force_n,
+            label=_label(res, "sim"),
+            **_STYLE,
+        )
     ax4.set_ylabel("force (N)")
     ax4.set_title("Fig. 4: desired force tracking")
     ax4.legend()

@@ -97,7 +97,9 @@ class atomic_writer:  # noqa: N801 - used as a context manager, like open()
         self.mode = mode
 
     def __enter__(self):
-        fd, tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp")
+        fd, tmp = tempfile.mkstemp(
+            dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp"
+        )
         self._tmp = tmp
         self._handle = os.fdopen(fd, self.mode)
         return self._handle

@@ -71,11 +71,15 @@ def check_output_dir(out_dir: str | os.PathLike[str]) -> Path:
         os.close(fd)
         os.unlink(probe)
     except OSError as exc:
-        raise ConfigError(f"--out {str(path)!r} is not a writable directory: {exc.strerror}") from None
+        raise ConfigError(
+            f"--out {str(path)!r} is not a writable directory: {exc.strerror}"
+        ) from None
     return path
 
 
-def write_outputs(run: ScenarioRun, out_dir: str | os.PathLike[str], stem: str | None = None) -> list[Path]:
+def write_outputs(
+    run: ScenarioRun, out_dir: str | os.PathLike[str], stem: str | None = None
+) -> list[Path]:
     """Write ``NAME.csv``, ``NAME.png`` and ``NAME.json`` for a run; return their paths."""
     from bionic_reflex import __version__
     from bionic_reflex.plotting import save_figure, scenario_figure

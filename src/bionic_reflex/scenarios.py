@@ -88,9 +88,7 @@ def get_scenario(name_or_config: str | ScenarioConfig) -> ScenarioConfig:
     if isinstance(name_or_config, ScenarioConfig):
         return name_or_config
     if name_or_config not in REGISTRY:
-        raise ConfigError(
-            f"unknown scenario {name_or_config!r} (known: {', '.join(REGISTRY)})"
-        )
+        raise ConfigError(f"unknown scenario {name_or_config!r} (known: {', '.join(REGISTRY)})")
     return REGISTRY[name_or_config]
 
 
@@ -209,7 +207,9 @@ def build(config: ScenarioConfig) -> BuiltScenario:
         raise _section_error("command", exc) from None
     for t, v in zip(force.times_s, force.values, strict=True):
         if v < 0.0:
-            raise ConfigError(f"command.force_n must be >= 0 (a finger cannot pull), got {v!r} at {t} s")
+            raise ConfigError(
+                f"command.force_n must be >= 0 (a finger cannot pull), got {v!r} at {t} s"
+            )
     try:
         impedance = ForceTrackingImpedance(
             reduced=reduced,

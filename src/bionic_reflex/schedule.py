@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,12 +35,10 @@ class Schedule:
         if len(times) == 0:
             raise ValueError(f"{self.name}: a schedule needs at least one entry, got none")
         if len(times) != len(values):
-            raise ValueError(
-                f"{self.name}: {len(times)} switching times but {len(values)} values"
-            )
+            raise ValueError(f"{self.name}: {len(times)} switching times but {len(values)} values")
         if times[0] != 0.0:
             raise ValueError(f"{self.name}: the first switching time must be 0 s, got {times[0]}")
-        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+        if any(b <= a for a, b in itertools.pairwise(times)):
             raise ValueError(f"{self.name}: switching times must increase strictly, got {times}")
         object.__setattr__(self, "times_s", times)
         object.__setattr__(self, "values", values)

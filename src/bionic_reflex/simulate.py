@@ -176,9 +176,7 @@ def simulate_kernel(
                 dtheta_new, tau_reduced,
             )  # fmt: skip
             if can_slip:
-                velocity, distance = object_step(
-                    velocity, distance, f1, f_new, m_true, gravity, h
-                )
+                velocity, distance = object_step(velocity, distance, f1, f_new, m_true, gravity, h)
             theta = theta_new
             dtheta = dtheta_new
             force = f_new
@@ -208,8 +206,8 @@ def simulate(
         message names the time and the quantity.
     """
     period = controller.control_period_s
-    n_periods = int(round(options.duration_s / period)) + 1
-    record_every = max(1, int(round(options.record_period_s / period)))
+    n_periods = round(options.duration_s / period) + 1
+    record_every = max(1, round(options.record_period_s / period))
     n_records = (n_periods - 1) // record_every + 1
     out = np.full((len(_RESULT_ROWS), n_records), np.nan)
     lengths, masses, coms, inertias = plant.finger.arrays()
@@ -220,9 +218,7 @@ def simulate(
     contact = np.array([plant.contact.stiffness_n_per_m, plant.contact.damping_n_s_per_m])
     mass_t, mass_v = plant.grasped.mass_over_mu_kg.arrays()
     actuation_gain = float(plant.reduced.actuation_gain(plant.actuation_vector)[0])
-    state = controller.packed_state(
-        GripState(*controller.init(options.initial_in_contact))
-    )
+    state = controller.packed_state(GripState(*controller.init(options.initial_in_contact)))
     status, period_index, quantity = simulate_kernel(
         controller.kernel_args(),
         state,

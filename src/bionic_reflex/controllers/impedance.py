@@ -34,8 +34,8 @@ path length per radian at the object, m/rad):
   reproduces "near real time" force tracking with a well-damped response.
 * ``"joint-n-mm"``: joint-space gains with torques in N mm (kg mm^2, N mm s/rad, N mm/rad), i.e.
   ``1e-3`` times the numbers in SI. Same free-space response; in contact zeta is about 0.2.
-* ``"joint-si"``: the literal reading, joint space in SI (kg m^2, N m s/rad, N m/rad). Force tracking
-  then has a pole near ``h^2 k_e / B``, about 1/s, and takes seconds.
+* ``"joint-si"``: the literal reading, joint space in SI (kg m^2, N m s/rad, N m/rad). Force
+  tracking then has a pole near ``h^2 k_e / B``, about 1/s, and takes seconds.
 """
 
 from __future__ import annotations
@@ -127,7 +127,9 @@ class ImpedanceGains:
 
     def damping_ratio(self) -> float:
         """Free-space damping ratio ``B / (2 sqrt(K M))``; the same in every reading."""
-        return float(self.desired_damping / (2.0 * np.sqrt(self.desired_stiffness * self.desired_inertia)))
+        return float(
+            self.desired_damping / (2.0 * np.sqrt(self.desired_stiffness * self.desired_inertia))
+        )
 
 
 @njit(cache=True, inline="always")

@@ -197,4 +197,6 @@ class BionicReflex:
             float(measurement.slip_velocity_m_s),
             float(measurement.contact_force_n),
         )
-        return float(f_d), ReflexState(float(a_hat), float(v_prev), float(u_f), float(f_f), bool(primed))
+        return float(f_d), ReflexState(
+            float(a_hat), float(v_prev), float(u_f), float(f_f), bool(primed)
+        )
