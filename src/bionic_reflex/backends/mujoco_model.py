@@ -1,0 +1,566 @@
+"""MJCF generation and contact calibration of the grasp plant for MuJoCo.
+
+The model is generated from a :class:`~bionic_reflex.plant.GraspPlant`, never kept by hand:
+
+* **Finger.** ``n`` bodies chained along +X, one hinge about +Z each (``q = 0`` straight along +X,
+  positive counter-clockwise), the base joint at the world origin, so the world frame is the
+  plant's base frame. Each body has an explicit ``<inertial>`` at its centre of mass with
+  ``Izz`` the link's inertia about its centre of mass, so MuJoCo's joint-space mass matrix equals
+  :meth:`bionic_reflex.PlanarFinger.mass_matrix`. Hinges have no armature, damping, friction loss or
+  limits. The link capsules are visual only (``contype = conaffinity = 0``).
+* **Coupling.** For every dependent joint ``j``, an equality ``<joint>`` constraint
+  ``q_j = particular[j] + basis[j] q_i`` from :class:`~bionic_reflex.constraints.CouplingConstraints`
+  (``i`` the independent joint), stiff: ``solref = (2 dt, 1)``, ``solimp = 0.9999``.
+* **Actuator.** ``tau = r tau_a`` with a single control ``tau_a`` (N m): a ``<motor>`` on the joint
+  when ``r`` has one non-zero entry, otherwise a motor on a fixed tendon whose coefficients are
+  ``r`` (the tendon's moment arm on joint ``j`` is ``r_j``, so one control drives all joints).
+* **Contact.** A sphere pad of radius ``rho`` centred on the fingertip (site ``fingertip``) is the
+  only geometry that collides, through one explicit ``<pair>`` with the object box. The box face
+  is the plant's face shifted by ``rho`` along its normal, so MuJoCo's penetration of the sphere
+  equals the plant's ``(tip - point) . normal`` exactly. One sphere against a face makes one
+  contact point (a box pad would make four).
+* **Object.** A box whose near face is that plane, on a slide joint along +Z (the slip direction
+  is -Z); a fixed body when ``grasped.can_slip`` is False. The palm is a fixed box touching the
+  far face. The slide joint is the palm's support: it carries the normal force without friction,
+  so **the palm is frictionless** and friction acts only at the fingertip with coefficient ``mu``.
+  The object's mass is ``m' = mu m`` with ``m = m'/mu`` the scenario's value: it then slips exactly
+  when ``f_e < m g``, the threshold of the built-in model (paper Eq. (16)).
+* **Stiffness calibration.** A negative ``solref = (-K, -B)`` is not in N/m. With a constant
+  impedance ``d`` (``solimp = (d, d, ...)``) MuJoCo's contact force at rest is
+  ``K / ((1 - d) A) delta`` with ``A = efc_diagA``, the approximate constraint inertia of the pad
+  contact (fixed by the bodies' ``body_invweight0``). So ``K = k (1 - d) A`` and
+  ``B = c (1 - d) A`` give the plant's stiffness ``k`` (N/m) and damping ``c`` (N s/m). ``A`` is
+  read from a probe of the compiled model, and again whenever the object's mass changes.
+* **Friction.** Elliptic cones with a high ``impratio`` and a separate friction damping
+  (``solreffriction``) bound the creep of a sticking object (see :class:`MujocoSettings`).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import mujoco
+import numpy as np
+import scipy.optimize
+
+from bionic_reflex.plant import GraspPlant
+from bionic_reflex.result import atomic_writer
+
+# Names of the generated elements, shared with the simulation loop and the tests.
+FINGERTIP_SITE = "fingertip"
+PAD_GEOM = "pad"
+OBJECT_BODY = "object"
+OBJECT_GEOM = "object"
+OBJECT_JOINT = "slip"
+CONTACT_PAIR = "pad_object"
+ACTUATOR = "tau_a"
+MAX_TIMESTEP_S = 5e-4  # at 1e-3 s the fingertip passed through the object (PAPER-NOTES.md)
+# MuJoCo rejects a moving body whose mass or inertia is below mjMINVAL (1e-15).
+_MIN_MASS_KG = 1e-12
+_MIN_INERTIA_KG_M2 = 1e-14
+
+
+@dataclass(frozen=True)
+class MujocoSettings:
+    """Numerical and geometric choices of the MuJoCo model that the plant does not fix.
+
+    Parameters
+    ----------
+    contact_impedance : float
+        Constant solver impedance ``d`` of the pad contact (``solimp = (d, d, ...)``), in
+        (0.0001, 0.9999). A soft MuJoCo constraint obeys ``f = k delta + c delta_d + delta_dd / R``
+        with ``1/R = d / ((1 - d) A)``: a small ``d`` keeps the spurious ``delta_dd`` term (an
+        apparent mass of about ``d / A`` kg, 1e-5 kg at 0.001 against the fingertip's 3.7 g)
+        negligible.
+    friction_coefficient : float
+        ``mu`` of the pad-object contact (dimensionless); the object's mass is ``mu m``.
+    friction_damping_n_s_per_m : float
+        Damping ``b_f`` of the friction rows (``solreffriction = (-1, -b_f (1 - d) A)``), N s/m. A
+        soft sticking contact creeps at about ``f_t / (impratio b_f)``.
+    impratio : float
+        Ratio of friction to normal impedance (MuJoCo ``impratio``).
+    cone : {"elliptic", "pyramidal"}
+        Friction cone.
+    noslip_iterations : int
+        Iterations of MuJoCo's noslip post-processor (0: off). It makes sticking friction hard.
+    coupling_time_constant_steps : float
+        Time constant of the equality coupling in time steps (``solref[0] = this * dt``, >= 2).
+    coupling_impedance : float
+        Impedance ``d`` of the equality coupling (``solimp = (d, d, ...)``), close to 1: stiff.
+    pad_radius_m : float
+        Radius of the fingertip sphere pad (m).
+    object_thickness_m, object_half_width_m, object_half_height_m : float
+        Object box: thickness along the face normal, half-extent along the face in the finger
+        plane, half-extent along Z (m). The half-height bounds the slip distance the model can
+        represent.
+    palm_thickness_m : float
+        Thickness of the palm box along the normal (m).
+    """
+
+    contact_impedance: float = 0.001
+    friction_coefficient: float = 1.0
+    friction_damping_n_s_per_m: float = 10.0
+    impratio: float = 100.0
+    cone: Literal["elliptic", "pyramidal"] = "elliptic"
+    noslip_iterations: int = 0
+    coupling_time_constant_steps: float = 2.0
+    coupling_impedance: float = 0.9999
+    pad_radius_m: float = 2e-3
+    object_thickness_m: float = 0.02
+    object_half_width_m: float = 0.015
+    object_half_height_m: float = 0.1
+    palm_thickness_m: float = 0.01
+
+    def __post_init__(self) -> None:
+        if not 1e-4 <= self.contact_impedance <= 0.9999:
+            raise ValueError(
+                f"contact_impedance must lie in [0.0001, 0.9999], got {self.contact_impedance!r}"
+            )
+        if not 1e-4 <= self.coupling_impedance <= 0.9999:
+            raise ValueError(
+                f"coupling_impedance must lie in [0.0001, 0.9999], got {self.coupling_impedance!r}"
+            )
+        for name in (
+            "friction_coefficient", "friction_damping_n_s_per_m", "impratio", "pad_radius_m",
+            "object_thickness_m", "object_half_width_m", "object_half_height_m",
+            "palm_thickness_m",
+        ):  # fmt: skip
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        if self.cone not in ("elliptic", "pyramidal"):
+            raise ValueError(f"cone must be 'elliptic' or 'pyramidal', got {self.cone!r}")
+        if not isinstance(self.noslip_iterations, int) or self.noslip_iterations < 0:
+            raise ValueError(
+                f"noslip_iterations must be an integer >= 0, got {self.noslip_iterations!r}"
+            )
+        if not self.coupling_time_constant_steps >= 2.0:
+            raise ValueError(
+                "coupling_time_constant_steps must be >= 2 (MuJoCo's stability limit), got "
+                f"{self.coupling_time_constant_steps!r}"
+            )
+        if self.object_half_width_m <= self.pad_radius_m:
+            raise ValueError(
+                f"object_half_width_m ({self.object_half_width_m!r}) must exceed pad_radius_m "
+                f"({self.pad_radius_m!r})"
+            )
+
+
+def check_timestep(timestep_s: float) -> float:
+    """Return ``timestep_s`` (s) if it is in ``(0, 5e-4]``, else raise :class:`ValueError`."""
+    dt = float(timestep_s)
+    if not (math.isfinite(dt) and 0.0 < dt <= MAX_TIMESTEP_S):
+        raise ValueError(
+            f"timestep_s must lie in (0, {MAX_TIMESTEP_S}] s (the fingertip passes through the "
+            f"object at 1e-3 s), got {timestep_s!r}"
+        )
+    return dt
+
+
+def _f(value: float) -> str:
+    """One float with full precision (``repr``), for MJCF attributes."""
+    return repr(float(value))
+
+
+def _fmt(values: object) -> str:
+    """Space-separated floats with full precision, for MJCF attributes."""
+    return " ".join(repr(float(v)) for v in np.atleast_1d(np.asarray(values, dtype=float)))
+
+
+def _penetration(plant: GraspPlant, theta: float) -> float:
+    """Plant penetration ``(tip - point) . normal`` (m) at ``theta1`` (rad)."""
+    assert plant.face is not None
+    return plant.face.penetration_m(plant.reduced.fingertip_position([theta]))
+
+
+def touch_angle(plant: GraspPlant, object_angle_rad: float | None = None) -> float:
+    """``theta1`` (rad) at which the fingertip touches the plant's face.
+
+    Parameters
+    ----------
+    plant : GraspPlant
+        Must have a face.
+    object_angle_rad : float, optional
+        The expected touch angle (rad); checked (the fingertip must lie on the face within
+        1 um there). Default: the root of the penetration closest to ``face.point_m``.
+
+    Returns
+    -------
+    float
+        The touch angle (rad).
+    """
+    if plant.face is None:
+        raise ValueError("touch_angle needs a plant with a contact face")
+    point = np.asarray(plant.face.point_m)
+    red = plant.reduced
+    if object_angle_rad is not None:
+        theta = float(object_angle_rad)
+        gap = _penetration(plant, theta)
+        if not math.isfinite(theta) or abs(gap) > 1e-6:
+            raise ValueError(
+                f"object_angle_rad = {object_angle_rad!r}: the fingertip is {gap:.3g} m from the "
+                "plant's face there, not on it"
+            )
+        return theta
+    grid = np.linspace(-np.pi, np.pi, 1441)
+    pen = np.array([_penetration(plant, th) for th in grid])
+    roots = [
+        scipy.optimize.brentq(lambda th: _penetration(plant, th), a, b, xtol=1e-15)
+        for a, b, pa, pb in zip(grid[:-1], grid[1:], pen[:-1], pen[1:], strict=True)
+        if pa == 0.0 or pa * pb < 0.0
+    ]
+    if not roots:
+        raise ValueError("the fingertip never reaches the plant's face for theta1 in [-pi, pi]")
+    return float(min(roots, key=lambda th: np.linalg.norm(red.fingertip_position([th]) - point)))
+
+
+def angle_for_penetration(plant: GraspPlant, touch_rad: float, penetration_m: float) -> float:
+    """``theta1`` (rad) beyond ``touch_rad`` at which the plant's penetration is ``penetration_m``.
+
+    Parameters
+    ----------
+    plant : GraspPlant
+    touch_rad : float
+        Touch angle (rad), from :func:`touch_angle`.
+    penetration_m : float
+        Target penetration (m), >= 0.
+    """
+    if penetration_m <= 0.0:
+        return float(touch_rad)
+    assert plant.face is not None
+    lever = float(plant.reduced.contact_gain([touch_rad], plant.face.normal)[0])
+    if abs(lever) < 1e-9:
+        raise ValueError(f"the fingertip moves tangentially to the face at theta1 = {touch_rad}")
+    step = math.copysign(2.0 * penetration_m / abs(lever) + 1e-9, lever)
+    far = touch_rad + step
+    for _ in range(60):
+        if _penetration(plant, far) >= penetration_m:
+            break
+        far += step
+    else:
+        raise ValueError(f"penetration {penetration_m} m is not reached beyond {touch_rad} rad")
+    return float(
+        scipy.optimize.brentq(
+            lambda th: _penetration(plant, th) - penetration_m, touch_rad, far, xtol=1e-15
+        )
+    )
+
+
+@dataclass(frozen=True)
+class ContactCalibration:
+    """The pad contact's solver parameters for a target stiffness and damping.
+
+    Attributes
+    ----------
+    diag_a : float
+        ``A = efc_diagA`` of the contact's normal row (1/kg).
+    solref : tuple of float
+        ``(-k (1 - d) A, -c (1 - d) A)`` for the normal direction.
+    solreffriction : tuple of float
+        ``(-1, -b_f (1 - d) A)`` for the friction directions.
+    """
+
+    diag_a: float
+    solref: tuple[float, float]
+    solreffriction: tuple[float, float]
+
+
+def calibrate(plant: GraspPlant, settings: MujocoSettings, diag_a: float) -> ContactCalibration:
+    """Solver references that give the plant's stiffness (N/m) and damping (N s/m).
+
+    Parameters
+    ----------
+    plant : GraspPlant
+    settings : MujocoSettings
+    diag_a : float
+        ``efc_diagA`` of the pad contact's normal row (1/kg).
+    """
+    scale = (1.0 - settings.contact_impedance) * diag_a
+    k = plant.contact.stiffness_n_per_m
+    c = plant.contact.damping_n_s_per_m
+    solref = (-k * scale, -c * scale)
+    solreffriction = (-1.0, -settings.friction_damping_n_s_per_m * scale)
+    return ContactCalibration(float(diag_a), solref, solreffriction)
+
+
+def _xml(
+    plant: GraspPlant,
+    settings: MujocoSettings,
+    timestep_s: float,
+    touch_rad: float | None,
+    calibration: ContactCalibration | None,
+) -> str:
+    """The MJCF text; ``calibration`` None writes placeholder contact references."""
+    fp = plant.finger
+    cc = plant.constraints
+    n = fp.n_links
+    lengths, masses, coms, inertias = fp.arrays()
+    g = plant.grasped.gravity_m_s2
+    independent = int(cc.independent[0])
+    lines: list[str] = []
+    add = lines.append
+    add('<mujoco model="bionic_reflex_grasp">')
+    add(
+        "  <!-- Generated by bionic_reflex.backends.mujoco_model from a GraspPlant; do not edit. -->"
+    )
+    add('  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>')
+    add(
+        f'  <option timestep="{_f(timestep_s)}" gravity="0 0 {_f(-g)}" integrator="Euler" '
+        f'cone="{settings.cone}" impratio="{_f(settings.impratio)}" '
+        f'noslip_iterations="{settings.noslip_iterations}" iterations="100" '
+        'tolerance="1e-12"/>'
+    )
+    add("  <worldbody>")
+    indent = "    "
+    radius = 0.004
+    for i in range(n):
+        mass = max(float(masses[i]), _MIN_MASS_KG)
+        izz = max(float(inertias[i]), _MIN_INERTIA_KG_M2)
+        # About the link axis (X) the inertia is irrelevant to the planar motion; keep it small
+        # and positive, and Iyy = Izz satisfies MuJoCo's triangle inequality.
+        ixx = max(1e-3 * izz, _MIN_INERTIA_KG_M2)
+        pos = "0 0 0" if i == 0 else f"{_f(lengths[i - 1])} 0 0"
+        add(f'{indent}<body name="link{i + 1}" pos="{pos}">')
+        add(
+            f'{indent}  <inertial pos="{_f(coms[i])} 0 0" mass="{_f(mass)}" '
+            f'diaginertia="{_f(ixx)} {_f(izz)} {_f(izz)}"/>'
+        )
+        add(
+            f'{indent}  <joint name="j{i + 1}" type="hinge" axis="0 0 1" pos="0 0 0" '
+            'damping="0" armature="0" frictionloss="0" limited="false"/>'
+        )
+        add(
+            f'{indent}  <geom name="link{i + 1}" type="capsule" fromto="0 0 0 {_f(lengths[i])} 0 0" '
+            f'size="{radius}" contype="0" conaffinity="0" rgba="0.8 0.6 0.5 0.6"/>'
+        )
+        indent += "  "
+    tip = f"{_f(lengths[-1])} 0 0"
+    add(f'{indent}<site name="{FINGERTIP_SITE}" pos="{tip}" size="0.001"/>')
+    add(
+        f'{indent}<geom name="{PAD_GEOM}" type="sphere" pos="{tip}" size="{_f(settings.pad_radius_m)}" '
+        'contype="0" conaffinity="0" rgba="0.9 0.3 0.3 1"/>'
+    )
+    for i in reversed(range(n)):
+        indent = indent[:-2]
+        add(f"{indent}</body>")
+    if plant.face is not None:
+        normal = np.array([*plant.face.normal, 0.0])
+        point = np.array([*plant.face.point_m, 0.0])
+        yaw = math.atan2(normal[1], normal[0])
+        w = settings.object_thickness_m
+        obj_pos = point + settings.pad_radius_m * normal
+        palm_pos = obj_pos + w * normal
+        mass = settings.friction_coefficient * float(plant.grasped.mass_over_mu_kg(0.0))
+        hw, hh = settings.object_half_width_m, settings.object_half_height_m
+        size = f"{_f(w / 2)} {_f(hw)} {_f(hh)}"
+        ixx = mass * (hw**2 + hh**2) / 3.0
+        iyy = mass * ((w / 2) ** 2 + hh**2) / 3.0
+        izz = mass * ((w / 2) ** 2 + hw**2) / 3.0
+        add(f'    <body name="{OBJECT_BODY}" pos="{_fmt(obj_pos)}" euler="0 0 {_f(yaw)}">')
+        add(
+            f'      <inertial pos="{_f(w / 2)} 0 0" mass="{_f(mass)}" '
+            f'diaginertia="{_f(ixx)} {_f(iyy)} {_f(izz)}"/>'
+        )
+        if plant.grasped.can_slip:
+            add(
+                f'      <joint name="{OBJECT_JOINT}" type="slide" axis="0 0 1" damping="0" '
+                'armature="0" frictionloss="0" limited="false"/>'
+            )
+        add(
+            f'      <geom name="{OBJECT_GEOM}" type="box" pos="{_f(w / 2)} 0 0" size="{size}" '
+            'contype="0" conaffinity="0" rgba="0.3 0.5 0.9 0.8"/>'
+        )
+        add("    </body>")
+        p = settings.palm_thickness_m
+        add(f'    <body name="palm" pos="{_fmt(palm_pos)}" euler="0 0 {_f(yaw)}">')
+        add(
+            f'      <geom name="palm" type="box" pos="{_f(p / 2)} 0 0" '
+            f'size="{_f(p / 2)} {_f(2 * hw)} {_f(hh)}" contype="0" conaffinity="0" '
+            'rgba="0.6 0.6 0.6 0.5"/>'
+        )
+        add("    </body>")
+    add("  </worldbody>")
+    dependent = [j for j in range(n) if j != independent]
+    if dependent:
+        tc = settings.coupling_time_constant_steps * timestep_s
+        dc = settings.coupling_impedance
+        add("  <equality>")
+        for j in dependent:
+            add(
+                f'    <joint name="couple_j{j + 1}" joint1="j{j + 1}" joint2="j{independent + 1}" '
+                f'polycoef="{_f(cc.particular[j])} {_f(cc.basis[j, 0])} 0 0 0" solref="{_f(tc)} 1" '
+                f'solimp="{_f(dc)} {_f(dc)} 0.001 0.5 2"/>'
+            )
+        add("  </equality>")
+    r = np.asarray(plant.actuation_vector, dtype=float)
+    nonzero = [j for j in range(n) if r[j] != 0.0]
+    limit = plant.torque_limit_n_m
+    ctrl = f' ctrlrange="{_f(-limit)} {_f(limit)}"' if math.isfinite(limit) else ""
+    if len(nonzero) > 1:
+        add("  <tendon>")
+        add('    <fixed name="actuation">')
+        for j in nonzero:
+            add(f'      <joint joint="j{j + 1}" coef="{_f(r[j])}"/>')
+        add("    </fixed>")
+        add("  </tendon>")
+    add("  <actuator>")
+    if len(nonzero) == 1:
+        j = nonzero[0]
+        add(f'    <motor name="{ACTUATOR}" joint="j{j + 1}" gear="{_f(r[j])}"{ctrl}/>')
+    elif nonzero:
+        add(f'    <motor name="{ACTUATOR}" tendon="actuation" gear="1"{ctrl}/>')
+    else:
+        raise ValueError("actuation_vector is zero: nothing drives the finger")
+    add("  </actuator>")
+    if plant.face is not None:
+        mu = settings.friction_coefficient
+        d = settings.contact_impedance
+        cal = calibration or ContactCalibration(1.0, (-1.0, -0.0), (-1.0, -1.0))
+        add("  <contact>")
+        add(
+            f'    <pair name="{CONTACT_PAIR}" geom1="{PAD_GEOM}" geom2="{OBJECT_GEOM}" condim="3" '
+            f'friction="{_f(mu)} {_f(mu)} 0.005 0.0001 0.0001" margin="0" gap="0" '
+            f'solref="{_fmt(cal.solref)}" solreffriction="{_fmt(cal.solreffriction)}" '
+            f'solimp="{_f(d)} {_f(d)} 0.001 0.5 2"/>'
+        )
+        add("  </contact>")
+    if touch_rad is not None:
+        q = cc.basis[:, 0] * touch_rad + cc.particular
+        extra = " 0" if (plant.face is not None and plant.grasped.can_slip) else ""
+        add("  <keyframe>")
+        add(f'    <key name="touch" qpos="{_fmt(q)}{extra}"/>')
+        add("  </keyframe>")
+    add("</mujoco>")
+    return "\n".join(lines) + "\n"
+
+
+def probe_contact_diag(model: mujoco.MjModel, plant: GraspPlant, touch_rad: float) -> float:
+    """``efc_diagA`` (1/kg) of the pad contact's normal row, from a probe in contact.
+
+    The approximate diagonal MuJoCo uses depends only on ``body_invweight0``, not on the state or
+    on ``solref``; the probe places the fingertip 0.1 mm into the object and reads it.
+    """
+    data = mujoco.MjData(model)
+    theta = angle_for_penetration(plant, touch_rad, 1e-4)
+    nq_finger = plant.finger.n_links
+    data.qpos[:nq_finger] = plant.constraints.basis[:, 0] * theta + plant.constraints.particular
+    mujoco.mj_forward(model, data)
+    pad = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, PAD_GEOM)
+    for i in range(data.ncon):
+        c = data.contact[i]
+        if pad in (c.geom1, c.geom2):
+            return float(data.efc_diagA[c.efc_address])
+    raise RuntimeError("the calibration probe found no pad-object contact")
+
+
+@dataclass(frozen=True)
+class BuiltModel:
+    """A compiled, calibrated MuJoCo model of a plant.
+
+    Attributes
+    ----------
+    xml : str
+        The calibrated MJCF.
+    model : mujoco.MjModel
+    touch_rad : float or None
+        Touch angle (rad); None without a face.
+    calibration : ContactCalibration or None
+    settings : MujocoSettings
+    """
+
+    xml: str
+    model: mujoco.MjModel
+    touch_rad: float | None
+    calibration: ContactCalibration | None
+    settings: MujocoSettings
+
+
+def build_model(
+    plant: GraspPlant,
+    object_angle_rad: float | None = None,
+    timestep_s: float = 1e-4,
+    settings: MujocoSettings | None = None,
+) -> BuiltModel:
+    """Generate, compile and calibrate the MuJoCo model of ``plant``.
+
+    Parameters
+    ----------
+    plant : GraspPlant
+    object_angle_rad : float, optional
+        ``theta1`` (rad) at which the fingertip touches the face (checked); default: found.
+    timestep_s : float
+        MuJoCo time step (s), <= 5e-4.
+    settings : MujocoSettings, optional
+
+    Returns
+    -------
+    BuiltModel
+    """
+    settings = settings or MujocoSettings()
+    dt = check_timestep(timestep_s)
+    if plant.face is None:
+        xml = _xml(plant, settings, dt, None, None)
+        return BuiltModel(xml, mujoco.MjModel.from_xml_string(xml), None, None, settings)
+    touch = touch_angle(plant, object_angle_rad)
+    tip = plant.reduced.fingertip_position([touch])
+    tangent = np.array([-plant.face.normal[1], plant.face.normal[0]])
+    offset = float(np.dot(tip - np.asarray(plant.face.point_m), tangent))
+    if abs(offset) > settings.object_half_width_m - settings.pad_radius_m:
+        raise ValueError(
+            f"the fingertip touches the face {offset:.4g} m from plant.face.point_m, beyond the "
+            f"object's half-width {settings.object_half_width_m} m"
+        )
+    draft = mujoco.MjModel.from_xml_string(_xml(plant, settings, dt, touch, None))
+    cal = calibrate(plant, settings, probe_contact_diag(draft, plant, touch))
+    xml = _xml(plant, settings, dt, touch, cal)
+    return BuiltModel(xml, mujoco.MjModel.from_xml_string(xml), touch, cal, settings)
+
+
+def mjcf_xml(
+    plant: GraspPlant,
+    object_angle_rad: float | None = None,
+    timestep_s: float = 1e-4,
+    settings: MujocoSettings | None = None,
+) -> str:
+    """The calibrated MJCF of ``plant`` (see the module docstring).
+
+    Parameters
+    ----------
+    plant : GraspPlant
+    object_angle_rad : float, optional
+        ``theta1`` (rad) at which the fingertip touches the face (checked); default: found.
+    timestep_s : float
+        MuJoCo time step (s), <= 5e-4.
+    settings : MujocoSettings, optional
+
+    Returns
+    -------
+    str
+        MJCF text; angles in radians, SI units.
+    """
+    return build_model(plant, object_angle_rad, timestep_s, settings).xml
+
+
+def export_mjcf(
+    plant: GraspPlant,
+    object_angle_rad: float | None,
+    path: str | os.PathLike[str],
+    timestep_s: float = 1e-4,
+    settings: MujocoSettings | None = None,
+) -> Path:
+    """Write :func:`mjcf_xml` to ``path`` atomically (a partial file never appears).
+
+    Returns
+    -------
+    pathlib.Path
+        The path written.
+    """
+    xml = mjcf_xml(plant, object_angle_rad, timestep_s, settings)
+    out = Path(path)
+    with atomic_writer(out) as handle:
+        handle.write(xml)
+    return out
