@@ -169,8 +169,8 @@ def main() -> None:
 
     cfg = built.config
     dt = ctrl.control_period_s
-    n = int(round(opts.duration_s / dt)) + 1
-    rec = int(round(opts.record_period_s / dt))
+    n = round(opts.duration_s / dt) + 1
+    rec = round(opts.record_period_s / dt)
     m_j, b_j, _ = ctrl.impedance.joint_space_gains
     face = plant.face
     out = np.zeros((5, (n - 1) // rec + 1))
