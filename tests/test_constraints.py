@@ -648,3 +648,36 @@ def test_paper_d_prime_reference_value() -> None:
     assert red.inertia(0.5)[0, 0] == pytest.approx(9.005e-5, rel=1e-4)
     values = [red.inertia(t)[0, 0] for t in (0.0, 0.5, 1.0)]
     assert values[0] > values[1] > values[2]
+
+
+def test_boolean_independent_index_rejected() -> None:
+    """``True`` is an int in Python but not a joint index.
+
+    Fails if ``independent=(True,)`` is silently read as joint 1.
+    """
+    with pytest.raises(ValueError, match=r"^independent must name 1 distinct joint indices"):
+        CouplingConstraints(matrix=PAPER_A, independent=(True,))
+
+
+def test_joint_angles_and_residual_check_their_input() -> None:
+    """joint_angles rejects non-finite theta; residual rejects a q of the wrong length.
+
+    Fails if NaN angles propagate silently or a short q is broadcast.
+    """
+    c = CouplingConstraints.paper()
+    with pytest.raises(ValueError, match=r"^theta must hold 1 finite value"):
+        c.joint_angles([float("nan")])
+    with pytest.raises(ValueError, match=r"^q must have 3 entries, got 2"):
+        c.residual([0.1, 0.2])
+
+
+def test_reduced_forward_dynamics_checks_tau() -> None:
+    """The reduced model's forward dynamics rejects a tau of the wrong length (named "tau").
+
+    Fails if a scalar tau is broadcast to every joint.
+    """
+    reduced = PlanarFinger(FingerParams.paper()).reduce(CouplingConstraints.paper())
+    with pytest.raises(ValueError, match=r"^tau must have 1 dimension"):
+        reduced.forward_dynamics([0.3], [0.0], 1.0)
+    with pytest.raises(ValueError, match=r"^tau must have 3 entries"):
+        reduced.forward_dynamics([0.3], [0.0], [1.0, 2.0])

@@ -263,3 +263,25 @@ def test_scalar_instead_of_sequence_rejected(field: str) -> None:
     kw[field] = 0.04
     with pytest.raises(ValueError, match=rf"{field} must be a sequence of numbers, got 0\.04"):
         FingerParams(**kw)  # type: ignore[arg-type]
+
+
+def test_string_instead_of_sequence_rejected() -> None:
+    """A string is not a sequence of numbers, even though Python can iterate over it.
+
+    Fails if ``"123"`` is read as the lengths (1, 2, 3) m.
+    """
+    with pytest.raises(
+        ValueError, match=r"^link_lengths_m must be a sequence of numbers, got '123'"
+    ):
+        FingerParams(link_lengths_m="123", link_masses_kg=(1.0, 1.0, 1.0))  # type: ignore[arg-type]
+
+
+def test_distal_link_without_mass_or_inertia_rejected() -> None:
+    """A distal link with zero mass and zero inertia makes the last row of D zero (singular).
+
+    Fails if such a chain is accepted and forward dynamics later dies in a bare LinAlgError.
+    """
+    with pytest.raises(
+        ValueError, match=r"link_masses_kg\[1\] and link_inertias_kg_m2\[1\] are both 0"
+    ):
+        FingerParams(link_lengths_m=(0.04, 0.03), link_masses_kg=(0.01, 0.0))
