@@ -43,11 +43,11 @@ def _parser() -> argparse.ArgumentParser:
     sub.add_parser("list", help="list the registered scenarios")
 
     show = sub.add_parser("show-config", help="print a scenario's full config as TOML")
-    show.add_argument("name", metavar="NAME")
+    show.add_argument("name", metavar="NAME", nargs="?")
     _add_config_options(show)
 
     model = sub.add_parser("model", help="print the reduced model of a scenario's finger")
-    model.add_argument("name", metavar="NAME", nargs="?", default="slip-reflex")
+    model.add_argument("name", metavar="NAME", nargs="?")
     _add_config_options(model)
 
     run = sub.add_parser("run", help="run scenarios and write NAME.csv, NAME.png, NAME.json")
@@ -59,12 +59,12 @@ def _parser() -> argparse.ArgumentParser:
     _add_config_options(run)
 
     compare = sub.add_parser("compare", help="run both backends; write a table and an overlay")
-    compare.add_argument("name", metavar="NAME")
+    compare.add_argument("name", metavar="NAME", nargs="?")
     compare.add_argument("--out", default="results", metavar="DIR")
     _add_config_options(compare)
 
     export = sub.add_parser("export-mjcf", help="write a scenario's MuJoCo model (MJCF)")
-    export.add_argument("name", metavar="SCENARIO")
+    export.add_argument("name", metavar="SCENARIO", nargs="?")
     export.add_argument("file", metavar="FILE")
     _add_config_options(export)
     return p
@@ -98,6 +98,17 @@ def _configs(names: Sequence[str], args: argparse.Namespace) -> list[ScenarioCon
     for c in configs:
         build(c)  # every error surfaces before any simulation runs or any file is written
     return configs
+
+
+def _single_config(args: argparse.Namespace, default: str | None = None) -> ScenarioConfig:
+    """The one scenario a command works on: NAME or --config FILE (not both)."""
+    if args.name and args.config:
+        raise ConfigError("give a scenario NAME or --config FILE, not both")
+    if not args.name and not args.config:
+        if default is None:
+            raise ConfigError("give a scenario NAME or --config FILE (see 'bionic-reflex list')")
+        args.name = default
+    return _configs([args.name] if args.name else [], args)[0]
 
 
 def _print_table(title: str, rows: list[tuple[str, str]]) -> None:
@@ -159,10 +170,9 @@ def _cmd_run(args: argparse.Namespace) -> None:
 
 def _cmd_compare(args: argparse.Namespace) -> None:
     from bionic_reflex.backends.compare import compare_backends
-
-    (config,) = _configs([args.name], args)[-1:]
     from bionic_reflex.runner import check_output_dir
 
+    config = _single_config(args)
     out = check_output_dir(args.out)
     print(f"comparing {config.name}: builtin and mujoco ...", flush=True)
     rows, paths = compare_backends(config, out)
@@ -176,7 +186,7 @@ def _cmd_compare(args: argparse.Namespace) -> None:
 def _cmd_export(args: argparse.Namespace) -> None:
     from bionic_reflex.backends.mujoco import export_mjcf
 
-    (config,) = _configs([args.name], args)[-1:]
+    config = _single_config(args)
     built = build(config)
     export_mjcf(built.plant, config.contact.object_angle_rad, args.file)
     print(f"wrote {args.file}")
@@ -184,7 +194,10 @@ def _cmd_export(args: argparse.Namespace) -> None:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bionic-reflex`` command; returns the exit status."""
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # --help, --version and usage errors (already printed)
+        return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     try:
         if args.command is None:
             _parser().print_help()
@@ -192,9 +205,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.command == "list":
             _cmd_list()
         elif args.command == "show-config":
-            sys.stdout.write(to_toml(_configs([args.name], args)[-1]))
+            sys.stdout.write(to_toml(_single_config(args)))
         elif args.command == "model":
-            _cmd_model(_configs([args.name], args)[-1])
+            _cmd_model(_single_config(args, default="slip-reflex"))
         elif args.command == "run":
             _cmd_run(args)
         elif args.command == "compare":

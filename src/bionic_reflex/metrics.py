@@ -63,18 +63,20 @@ def force_metrics(
     """
     t = result.time_s
     f = result.contact_force_n
+    end = float(t[-1]) + 1e-12
     steps = []
-    edges = [*force.step_times_s, float(t[-1]) + 1e-12]
+    starts = ([0.0] if float(force(0.0)) > 0.0 else []) + [s for s in force.step_times_s if s < end]
+    edges = [*starts, end]
     for i, t0 in enumerate(edges[:-1]):
-        t1 = edges[i + 1]
+        t1 = min(edges[i + 1], end)
         window = (t >= t0) & (t < t1)
         target = float(force(t0))
-        before = float(force(t0 - 1e-9))
+        before = float(force(t0 - 1e-9)) if t0 > 0.0 else 0.0
         if target <= 0.0 or not np.any(window):
             continue
         tw = t[window]
         fw = f[window]
-        tail = tw >= max(t0, t1 - tail_s)
+        tail = tw >= max(t0, tw[-1] - tail_s)
         step = target - before
         peak = float(np.max(fw)) if step > 0 else float(np.min(fw))
         steps.append(
@@ -109,12 +111,16 @@ def reflex_metrics(
     v = result.slip_velocity_m_s
     z = result.slip_distance_m
     m_hat = result.m_over_mu_estimate_kg
-    edges = [0.0, *mass_over_mu.step_times_s, float(t[-1]) + 1e-12]
+    end = float(t[-1]) + 1e-12
+    # Load steps after the end of the run are not measured.
+    edges = [0.0, *(s for s in mass_over_mu.step_times_s if s < end), end]
     events = []
     initial: dict[str, float] = {}
     for i in range(len(edges) - 1):
         t0, t1 = edges[i], edges[i + 1]
         window = (t >= t0) & (t < t1)
+        if not np.any(window) or (i > 0 and not np.any(t < t0)):
+            continue
         tw, fw, vw, zw = t[window], f[window], v[window], z[window]
         m_true = float(mass_over_mu(t0))
         last = np.nonzero(window)[0][-1]
@@ -150,7 +156,7 @@ def reflex_metrics(
 def scenario_metrics(config: ScenarioConfig, result: SimulationResult) -> dict[str, Any]:
     """The metrics that apply to a scenario: step, force tracking and/or reflex."""
     out: dict[str, Any] = {}
-    if not config.contact.enabled:
+    if not config.contact.enabled and result.theta1_desired_rad[-1] != result.theta1_rad[0]:
         out["step"] = step_metrics(result)
     force = Schedule(config.command.force_times_s, config.command.force_n, "force_n")
     if not config.reflex.enabled and any(v > 0 for v in force.values) and config.contact.enabled:

@@ -14,7 +14,7 @@ import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 from bionic_reflex.config import ScenarioConfig
-from bionic_reflex.result import SimulationResult
+from bionic_reflex.result import SimulationResult, atomic_writer
 
 _STYLE = {"linewidth": 1.4}
 
@@ -102,17 +102,8 @@ def scenario_figure(config: ScenarioConfig, results: Sequence[SimulationResult])
 
 def save_figure(fig: Figure, path: str) -> None:
     """Save ``fig`` as PNG atomically and close it."""
-    import os
-    import tempfile
-
-    directory = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(dir=directory, prefix=".fig.", suffix=".png")
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=120, format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+        with atomic_writer(path, "wb") as handle:
+            fig.savefig(handle, dpi=120, format="png")
     finally:
         plt.close(fig)

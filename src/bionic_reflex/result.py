@@ -100,6 +100,10 @@ class atomic_writer:  # noqa: N801 - used as a context manager, like open()
         fd, tmp = tempfile.mkstemp(
             dir=self.path.parent, prefix=f".{self.path.name}.", suffix=".tmp"
         )
+        # mkstemp makes the file private (0600); give it the mode open() would (umask applied).
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         self._tmp = tmp
         self._handle = os.fdopen(fd, self.mode)
         return self._handle

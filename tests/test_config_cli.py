@@ -1,0 +1,406 @@
+"""Scenario configs (TOML) and the ``bionic-reflex`` command line.
+
+The contracts checked are the documented ones: ``to_toml`` is read back by ``from_dict`` to an
+equal config; ``load_toml`` fills omitted keys from the ``base`` scenario; ``cli.main`` returns
+the exit status, and every user mistake (cli.py docstring) prints one line and exits with status
+2 before anything is written, with no traceback.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tomllib
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import bionic_reflex
+from bionic_reflex import cli
+from bionic_reflex.config import ConfigError, ScenarioConfig, from_dict, load_toml, to_toml
+from bionic_reflex.result import COLUMNS
+from bionic_reflex.scenarios import PAPER_SCENARIOS, REGISTRY
+
+
+def _main(argv: list[str]) -> int:
+    """Run ``cli.main``; an argparse exit (``--version``, usage errors) gives its status too."""
+    try:
+        return cli.main(argv)
+    except SystemExit as exc:  # argparse exits instead of returning
+        return int(exc.code or 0)
+
+
+# --------------------------------------------------------------------------------------------
+# TOML round trip
+# --------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("name", sorted(REGISTRY))
+def test_to_toml_round_trips_every_registered_scenario(name):
+    """from_dict(tomllib.loads(to_toml(c))) == c for every registered scenario.
+
+    Fails if a key is not written, written in a lossy form (float repr, inf, nested tuples),
+    or read back with another type.
+    """
+    config = REGISTRY[name]
+    assert from_dict(tomllib.loads(to_toml(config))) == config
+
+
+def test_to_toml_round_trips_awkward_but_legal_values():
+    """Round trip of strings with quotes, backslashes, newlines, tabs and non-ASCII, and of
+    non-default numbers (inf torque limit, tiny and huge floats, a 4-entry schedule).
+
+    Fails if the writer's escaping or float formatting loses information.
+    """
+    base = REGISTRY["slip-reflex"]
+    config = replace(
+        base,
+        name='odd "name" \\ with\ttab',
+        description="line 1\nline 2 — µ = 0.5, ½ mm",
+        actuation=replace(base.actuation, torque_limit_n_m=float("inf")),
+        contact=replace(base.contact, stiffness_n_per_m=1.0000000000000002e4),
+        reflex=replace(base.reflex, slip_threshold_m_s=5e-324),
+        object=replace(
+            base.object,
+            mass_over_mu_times_s=(0.0, 1.5, 2.25, 3.125),
+            mass_over_mu_kg=(0.05, 0.1, 0.3, 1e3),
+        ),
+    )
+    assert from_dict(tomllib.loads(to_toml(config))) == config
+
+
+def test_to_toml_escapes_control_characters():
+    """TOML forbids raw control characters (other than tab) in basic strings; to_toml must
+    escape them so that ``show-config`` output is always valid TOML.
+
+    ``_toml_value`` escapes only backslash, double quote and newline, so a name or description
+    with a carriage return (e.g. from a Windows-edited file) or an escape character writes a
+    file ``tomllib`` rejects. Fails while that is so.
+    """
+    for char in ("\r", "\x01", "\x1b", "\x7f"):
+        config = replace(REGISTRY["force-tracking"], description=f"a{char}b")
+        assert from_dict(tomllib.loads(to_toml(config))) == config, repr(char)
+
+
+@pytest.mark.parametrize("name", PAPER_SCENARIOS)
+def test_show_config_output_loads_back_to_the_same_config(name, tmp_path, capsys):
+    """`bionic-reflex show-config NAME` writes a complete TOML file that load_toml reads back.
+
+    Fails if the printed config is incomplete, not TOML, or differs from the registered one.
+    """
+    assert _main(["show-config", name]) == 0
+    path = tmp_path / f"{name}.toml"
+    path.write_text(capsys.readouterr().out, encoding="utf-8")
+    assert load_toml(path, REGISTRY) == REGISTRY[name]
+    assert load_toml(path) == REGISTRY[name]  # complete: needs no registry to fill gaps
+
+
+def test_partial_file_takes_omitted_keys_from_its_base(tmp_path):
+    """A file with ``base = "force-tracking"`` and one changed key gives that scenario with only
+    that key changed.
+
+    Fails if omitted keys come from the paper defaults instead of the base scenario, or if
+    the base key leaks into the config.
+    """
+    path = tmp_path / "soft.toml"
+    path.write_text('base = "force-tracking"\n\n[contact]\nstiffness_n_per_m = 3000\n')
+    expected = REGISTRY["force-tracking"]
+    expected = replace(expected, contact=replace(expected.contact, stiffness_n_per_m=3000.0))
+    loaded = load_toml(path, REGISTRY)
+    assert loaded == expected
+    assert isinstance(loaded.contact.stiffness_n_per_m, float)
+
+
+def test_from_dict_rejects_unknown_keys_and_wrong_types():
+    """from_dict is strict: unknown keys and wrong types raise ConfigError naming the key.
+
+    Fails if a typo is silently ignored or a string/bool is accepted for a number.
+    """
+    cases = [
+        ({"contact": {"stifness_n_per_m": 1.0}}, "contact.stifness_n_per_m"),
+        ({"contakt": {}}, "contakt"),
+        ({"contact": {"stiffness_n_per_m": "3000"}}, "contact.stiffness_n_per_m"),
+        ({"contact": {"stiffness_n_per_m": True}}, "contact.stiffness_n_per_m"),
+        ({"contact": {"enabled": 1}}, "contact.enabled"),
+        ({"simulation": {"integration_substeps": 2.0}}, "simulation.integration_substeps"),
+        ({"command": {"force_n": 2.0}}, "command.force_n"),
+        ({"contact": 3.0}, "contact"),
+    ]
+    for data, key in cases:
+        with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
+            from_dict(data)
+    assert from_dict({}) == ScenarioConfig()
+
+
+# --------------------------------------------------------------------------------------------
+# CLI: normal use
+# --------------------------------------------------------------------------------------------
+
+
+def test_cli_list_shows_the_paper_scenarios(capsys):
+    """`bionic-reflex list` names every registered scenario and marks the paper's three.
+
+    Fails if a paper scenario is missing or the list command errors.
+    """
+    assert _main(["list"]) == 0
+    out = capsys.readouterr().out
+    lines = out.splitlines()
+    for name in REGISTRY:
+        assert any(name in line for line in lines)
+    for name in PAPER_SCENARIOS:
+        assert any(line.startswith("*") and name in line for line in lines)
+
+
+def test_cli_version(capsys):
+    """`bionic-reflex --version` prints the installed package version and exits 0.
+
+    Fails if the version is missing or differs from the package metadata.
+    """
+    assert _main(["--version"]) == 0
+    out = capsys.readouterr().out
+    assert bionic_reflex.__version__ in out
+    assert bionic_reflex.__version__ != "0.0.0+unknown"  # installed: metadata found
+
+
+def test_cli_show_config_slip_reflex(capsys):
+    """`bionic-reflex show-config slip-reflex` prints that scenario as TOML.
+
+    Fails if the output is not TOML or not the registered config.
+    """
+    assert _main(["show-config", "slip-reflex"]) == 0
+    text = capsys.readouterr().out
+    assert from_dict(tomllib.loads(text)) == REGISTRY["slip-reflex"]
+
+
+@pytest.fixture(scope="module")
+def step_outputs(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("run-step")
+    assert cli.main(["run", "step-response", "--out", str(out)]) == 0
+    return out
+
+
+def test_cli_run_writes_csv_png_json(step_outputs):
+    """`run step-response --out DIR` writes DIR/step-response.{csv,png,json}.
+
+    The CSV has the documented columns and one row per record period over 0.4 s; the PNG is
+    a PNG; the JSON has the metrics, the config as TOML (reading back to the scenario) and
+    the package version. Fails if any output is missing or incomplete.
+    """
+    csv = step_outputs / "step-response.csv"
+    png = step_outputs / "step-response.png"
+    js = step_outputs / "step-response.json"
+    for p in (csv, png, js):
+        assert p.is_file() and p.stat().st_size > 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    config = REGISTRY["step-response"]
+    lines = csv.read_text().splitlines()
+    assert lines[0].split(",") == list(COLUMNS)
+    n_expected = round(config.simulation.duration_s * config.simulation.record_rate_hz) + 1
+    assert len(lines) - 1 == n_expected
+    payload = json.loads(js.read_text())
+    assert payload["scenario"] == "step-response"
+    assert payload["package_version"] == bionic_reflex.__version__
+    assert from_dict(tomllib.loads(payload["config_toml"])) == config
+    step = payload["metrics"]["step"]
+    assert step["overshoot_pct"] <= 2.0  # Fig. 3 (paper claim), consistent with the CSV
+    data = np.loadtxt(csv, delimiter=",", skiprows=1)
+    theta = data[:, list(COLUMNS).index("theta1_rad")]
+    assert np.max(theta) <= 0.5 * 1.02
+
+
+def test_cli_run_honours_set_override(tmp_path):
+    """`run --set contact.stiffness_n_per_m=3000 force-tracking --out DIR` runs that config.
+
+    The JSON's config_toml must show 3000 N/m with every other key as registered, and the
+    force still tracks (Figs. 4-5 claim for unknown stiffness). Fails if the override is
+    dropped or applied to the wrong key.
+    """
+    out = tmp_path / "out"
+    argv = ["run", "--set", "contact.stiffness_n_per_m=3000", "force-tracking", "--out", str(out)]
+    assert _main(argv) == 0
+    payload = json.loads((out / "force-tracking.json").read_text())
+    written = from_dict(tomllib.loads(payload["config_toml"]))
+    base = REGISTRY["force-tracking"]
+    assert written == replace(base, contact=replace(base.contact, stiffness_n_per_m=3000.0))
+    for step in payload["metrics"]["force"]["force_steps"]:
+        assert abs(step["steady_state_error_pct"]) < 1.0
+
+
+# --------------------------------------------------------------------------------------------
+# CLI: user mistakes
+# --------------------------------------------------------------------------------------------
+
+
+UNKNOWN_KEY_TOML = 'base = "force-tracking"\n[contact]\nstifnes_n_per_m = 1.0\n'
+STRING_NUMBER_TOML = 'base = "force-tracking"\n[contact]\nstiffness_n_per_m = "3e3"\n'
+
+# id -> (argv with {d} = tmp dir and {o} = out dir, files to create in {d}, message needles)
+BAD_INPUTS: dict[str, tuple[list[str], dict[str, str], list[str]]] = {
+    "unknown-scenario": (["run", "no-such-scenario"], {}, ["no-such-scenario"]),
+    "unknown-key-in-config-file": (
+        ["run", "--config", "{d}/c.toml"],
+        {"c.toml": UNKNOWN_KEY_TOML},
+        ["contact.stifnes_n_per_m"],
+    ),
+    "unknown-key-in-set": (
+        ["run", "force-tracking", "--set", "contact.stifnes_n_per_m=1"],
+        {},
+        ["contact.stifnes_n_per_m"],
+    ),
+    "unknown-section-in-set": (
+        ["run", "force-tracking", "--set", "contakt.stiffness_n_per_m=1"],
+        {},
+        ["contakt"],
+    ),
+    "string-for-number-in-set": (
+        ["run", "force-tracking", "--set", "contact.stiffness_n_per_m=abc"],
+        {},
+        ["contact.stiffness_n_per_m", "abc"],
+    ),
+    "string-for-number-in-file": (
+        ["run", "--config", "{d}/c.toml"],
+        {"c.toml": STRING_NUMBER_TOML},
+        ["contact.stiffness_n_per_m", "3e3"],
+    ),
+    "negative-stiffness": (
+        ["run", "force-tracking", "--set", "contact.stiffness_n_per_m=-1"],
+        {},
+        ["contact.stiffness_n_per_m", "-1"],
+    ),
+    "zero-link-length": (
+        ["run", "step-response", "--set", "finger.link_lengths_m=[0.04, 0.0, 0.02]"],
+        {},
+        ["finger.link_lengths_m", "0.0"],
+    ),
+    "zero-control-rate": (
+        ["run", "step-response", "--set", "simulation.control_rate_hz=0"],
+        {},
+        ["simulation.control_rate_hz", "0"],
+    ),
+    "unwritable-out-dir": (
+        ["run", "step-response", "--out", "{d}/file.txt/sub"],
+        {"file.txt": "a regular file\n"},
+        ["file.txt"],
+    ),
+    "malformed-toml": (
+        ["run", "--config", "{d}/bad.toml"],
+        {"bad.toml": "[contact\nk = "},
+        ["bad.toml", "TOML"],
+    ),
+    "missing-config-file": (["run", "--config", "{d}/missing.toml"], {}, ["missing.toml"]),
+    "bad-set-syntax": (
+        ["run", "force-tracking", "--set", "contact.stiffness_n_per_m"],
+        {},
+        ["contact.stiffness_n_per_m"],
+    ),
+    "unknown-gain-units": (
+        ["run", "force-tracking", "--set", "impedance.gain_units=si"],
+        {},
+        ["impedance.gain_units", "si"],
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_INPUTS), ids=list(BAD_INPUTS))
+def test_cli_bad_input_exits_2_with_one_line_and_writes_nothing(case, tmp_path, capsys):
+    """Each user mistake: exit status 2, one stderr line naming the key/value, no traceback,
+    nothing written to the output directory.
+
+    Fails if validation happens after files are written, if an exception escapes as a
+    traceback, or if the message does not say what to fix.
+    """
+    template, files, needles = BAD_INPUTS[case]
+    for name, text in files.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    out = tmp_path / "out"
+    argv = [a.format(d=tmp_path, o=out) for a in template]
+    if "--out" not in argv:
+        argv += ["--out", str(out)]
+    status = _main(argv)
+    captured = capsys.readouterr()
+    assert status == 2, captured.err
+    err_lines = captured.err.strip().splitlines()
+    assert len(err_lines) == 1, captured.err
+    assert "Traceback" not in captured.err
+    for needle in needles:
+        assert needle in err_lines[0], err_lines[0]
+    assert not out.exists() or not any(out.iterdir())
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(files)  # nothing else made
+    assert "wrote" not in captured.out
+
+
+def test_cli_non_utf8_config_file_is_a_user_error(tmp_path, capsys):
+    """A --config file that is not UTF-8 text is a user mistake: status 2, one line, no traceback.
+
+    ``load_toml`` catches only OSError around ``read_text``; the UnicodeDecodeError of a binary
+    or Latin-1 file escapes as a traceback (exit 1). Fails while that is so.
+    """
+    bad = tmp_path / "latin1.toml"
+    bad.write_bytes('description = "caf\xe9"\n'.encode("latin-1"))
+    out = tmp_path / "out"
+    try:
+        status = _main(["run", "--config", str(bad), "--out", str(out)])
+    except UnicodeDecodeError as exc:  # pragma: no cover - the bug
+        pytest.fail(f"uncaught {exc!r}")
+    err = capsys.readouterr().err
+    assert status == 2
+    assert len(err.strip().splitlines()) == 1 and "latin1.toml" in err
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_cli_run_of_valid_config_without_a_step_does_not_crash(tmp_path, capsys):
+    """A valid free-space config whose set-point equals the initial angle (no step) must run.
+
+    ``build`` accepts it, but ``metrics.step_metrics`` raises ValueError("no step to measure"),
+    which ``run_scenario`` does not handle and ``cli.main`` does not catch: a traceback, after
+    the output directory was created. Expected: status 0 (metrics without a step section) or a
+    one-line status-2 message, never an uncaught exception. Fails while that is so.
+    """
+    out = tmp_path / "out"
+    argv = ["run", "step-response", "--set", "command.setpoint_rad=[0.0]", "--out", str(out)]
+    try:
+        status = _main(argv)
+    except ValueError as exc:
+        pytest.fail(f"uncaught {exc!r}")
+    err = capsys.readouterr().err
+    assert status in (0, 2)
+    assert "Traceback" not in err
+
+
+# --------------------------------------------------------------------------------------------
+# The installed console script
+# --------------------------------------------------------------------------------------------
+
+
+def _console_script() -> list[str]:
+    script = Path(sys.executable).with_name("bionic-reflex")
+    return [str(script)] if script.exists() else [sys.executable, "-m", "bionic_reflex.cli"]
+
+
+def test_console_script_entry_point():
+    """The ``bionic-reflex`` entry point works as a process: `list` exits 0 and names the paper
+    scenarios; an unknown scenario exits 2 with one stderr line and no traceback.
+
+    Fails if the entry point is not installed or wired to a wrong function (e.g. one whose
+    return value is not used as the exit status).
+    """
+    ok = subprocess.run(
+        [*_console_script(), "list"], capture_output=True, text=True, timeout=120, check=False
+    )
+    assert ok.returncode == 0, ok.stderr
+    for name in PAPER_SCENARIOS:
+        assert name in ok.stdout
+    bad = subprocess.run(
+        [*_console_script(), "show-config", "no-such-scenario"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert bad.returncode == 2
+    assert "Traceback" not in bad.stderr
+    assert len(bad.stderr.strip().splitlines()) == 1
+    assert "no-such-scenario" in bad.stderr
