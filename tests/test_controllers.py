@@ -95,10 +95,10 @@ def test_grip_init_and_step_are_pure(slip_built, force_built):
     """
     grip: GripController = slip_built.controller
     m0 = REGISTRY["slip-reflex"].reflex.initial_estimate_kg
-    assert grip.init() == GripState(in_contact=False, a_hat_per_kg=-1.0 / m0)
-    assert grip.init(True) == GripState(in_contact=True, a_hat_per_kg=-1.0 / m0)
+    assert grip.init() == GripState(ImpedanceState(False), ReflexState(-1.0 / m0))
+    assert grip.init(True) == GripState(ImpedanceState(True), ReflexState(-1.0 / m0))
     assert grip.init(True).mass_over_mu_estimate_kg == pytest.approx(m0)
-    state = GripState(True, -1.0 / 0.06, 0.01, -2.0, 0.45, True)
+    state = GripState(ImpedanceState(True), ReflexState(-1.0 / 0.06, 0.01, -2.0, 0.45, True))
     assert GripController.unpack_state(GripController.packed_state(state)) == state
     meas = Measurement(5.2, 0.5004, -0.01, 0.5, 0.012)
     copy = GripState(*state)

@@ -17,6 +17,10 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from bionic_reflex.contact import SpringContact
+from bionic_reflex.controllers.impedance import ImpedanceGains
+from bionic_reflex.controllers.reflex import ReflexParams
+from bionic_reflex.friction import SlippingObject
 from bionic_reflex.params import PAPER_LINK_LENGTHS_M, PAPER_LINK_MASSES_KG
 
 
@@ -59,8 +63,8 @@ class ContactSection:
 
     enabled: bool = True
     object_angle_rad: float = 0.5
-    stiffness_n_per_m: float = 10_000.0
-    damping_n_s_per_m: float = 0.0
+    stiffness_n_per_m: float = SpringContact.stiffness_n_per_m
+    damping_n_s_per_m: float = SpringContact.damping_n_s_per_m
 
 
 @dataclass(frozen=True)
@@ -68,7 +72,7 @@ class ObjectSection:
     """The object that slips under gravity (Eqs. (15)-(16)); m/mu schedule of Sec. IV-C."""
 
     can_slip: bool = False
-    gravity_m_s2: float = 9.81
+    gravity_m_s2: float = SlippingObject.gravity_m_s2
     mass_over_mu_times_s: tuple[float, ...] = (0.0, 5.0, 10.0)
     mass_over_mu_kg: tuple[float, ...] = (0.05, 0.07, 0.08)
 
@@ -77,12 +81,13 @@ class ObjectSection:
 class ImpedanceSection:
     """Target impedance M, B, K (Sec. IV-A) and the phase switch; units by ``gain_units``."""
 
-    desired_inertia: float = 1.0
-    desired_damping: float = 190.0
-    desired_stiffness: float = 9025.0
-    gain_units: str = "contact-normal"
-    contact_on_force_n: float = 0.02
-    contact_off_force_n: float = 0.01
+    # Defaults are those of the parameter classes, so each value is stated once.
+    desired_inertia: float = ImpedanceGains.desired_inertia
+    desired_damping: float = ImpedanceGains.desired_damping
+    desired_stiffness: float = ImpedanceGains.desired_stiffness
+    gain_units: str = ImpedanceGains.gain_units
+    contact_on_force_n: float = ImpedanceGains.contact_on_force_n
+    contact_off_force_n: float = ImpedanceGains.contact_off_force_n
 
 
 @dataclass(frozen=True)
@@ -90,13 +95,13 @@ class ReflexSection:
     """The bionic reflex (Sec. IV-C: alpha = 320, b = 20)."""
 
     enabled: bool = False
-    adaptive_gain_per_n2_s: float = 320.0
-    slip_gain_per_s: float = 20.0
-    initial_estimate_kg: float = 0.05
-    estimate_min_kg: float = 1e-3
-    estimate_max_kg: float = 10.0
-    slip_threshold_m_s: float = 1e-4
-    derivative_filter_time_s: float = 1e-3
+    adaptive_gain_per_n2_s: float = ReflexParams.adaptive_gain
+    slip_gain_per_s: float = ReflexParams.slip_gain_per_s
+    initial_estimate_kg: float = ReflexParams.initial_estimate_kg
+    estimate_min_kg: float = ReflexParams.estimate_min_kg
+    estimate_max_kg: float = ReflexParams.estimate_max_kg
+    slip_threshold_m_s: float = ReflexParams.slip_threshold_m_s
+    derivative_filter_time_s: float = ReflexParams.derivative_filter_time_s
 
 
 @dataclass(frozen=True)

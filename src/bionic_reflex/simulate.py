@@ -19,7 +19,7 @@ from numba import njit
 
 from bionic_reflex._validation import finite, positive
 from bionic_reflex.contact import spring_normal_force
-from bionic_reflex.controllers.grip import GripController, GripState, grip_step
+from bionic_reflex.controllers.grip import GripController, grip_step
 from bionic_reflex.finger_kernels import reduced_terms_1dof
 from bionic_reflex.friction import object_step
 from bionic_reflex.plant import GraspPlant
@@ -218,7 +218,7 @@ def simulate(
     contact = np.array([plant.contact.stiffness_n_per_m, plant.contact.damping_n_s_per_m])
     mass_t, mass_v = plant.grasped.mass_over_mu_kg.arrays()
     actuation_gain = float(plant.reduced.actuation_gain(plant.actuation_vector)[0])
-    state = controller.packed_state(GripState(*controller.init(options.initial_in_contact)))
+    state = controller.packed_state(controller.init(options.initial_in_contact))
     status, period_index, quantity = simulate_kernel(
         controller.kernel_args(),
         state,

@@ -15,8 +15,12 @@ from numba import njit
 
 from bionic_reflex._validation import positive
 from bionic_reflex.controllers.base import Measurement
-from bionic_reflex.controllers.impedance import ForceTrackingImpedance, impedance_step
-from bionic_reflex.controllers.reflex import BionicReflex, ReflexParams, reflex_step
+from bionic_reflex.controllers.impedance import (
+    ForceTrackingImpedance,
+    ImpedanceState,
+    impedance_step,
+)
+from bionic_reflex.controllers.reflex import BionicReflex, ReflexParams, ReflexState, reflex_step
 from bionic_reflex.schedule import Schedule, schedule_value
 
 # Layout of the packed state that compiled code updates in place.
@@ -25,35 +29,33 @@ N_GRIP_STATE = 6
 
 
 class GripState(NamedTuple):
-    """Explicit state of :class:`GripController`: the impedance phase and the reflex memory.
+    """Explicit state of :class:`GripController`: the states of its two parts.
 
     Attributes
     ----------
-    in_contact : bool
-        Phase of the impedance law (True: contact, K = 0).
-    a_hat_per_kg : float
-        Reflex estimate ``a_hat = -1/m_hat`` (1/kg).
-    previous_velocity_m_s : float
-        Last measured slip velocity (m/s).
-    filtered_slip_accel_m_s2 : float
-        Low-passed ``u = v_d - g`` (m/s^2).
-    filtered_force_n : float
-        Low-passed contact force (N).
-    primed : bool
-        False until the first sample.
+    impedance : ImpedanceState
+        Phase of the impedance law.
+    reflex : ReflexState
+        Estimate and filter memory of the reflex (kept, unused, when the reflex is off).
     """
 
-    in_contact: bool
-    a_hat_per_kg: float
-    previous_velocity_m_s: float = 0.0
-    filtered_slip_accel_m_s2: float = 0.0
-    filtered_force_n: float = 0.0
-    primed: bool = False
+    impedance: ImpedanceState
+    reflex: ReflexState
+
+    @property
+    def in_contact(self) -> bool:
+        """Phase of the impedance law (True: contact, K = 0)."""
+        return self.impedance.in_contact
+
+    @property
+    def a_hat_per_kg(self) -> float:
+        """Reflex estimate ``a_hat = -1/m_hat`` (1/kg)."""
+        return self.reflex.a_hat_per_kg
 
     @property
     def mass_over_mu_estimate_kg(self) -> float:
         """``m_hat = -1/a_hat`` (kg)."""
-        return -1.0 / self.a_hat_per_kg
+        return self.reflex.mass_over_mu_estimate_kg
 
 
 class GripCommand(NamedTuple):
@@ -159,24 +161,26 @@ class GripController:
 
     def init(self, in_contact: bool = False) -> GripState:
         """Initial state: the given impedance phase and the reflex's initial estimate."""
-        m0 = self.reflex.params.initial_estimate_kg if self.reflex is not None else 1.0
-        return GripState(in_contact=bool(in_contact), a_hat_per_kg=-1.0 / m0)
+        reflex = self.reflex.init() if self.reflex is not None else ReflexState(-1.0)
+        return GripState(self.impedance.init(in_contact), reflex)
 
     @staticmethod
     def packed_state(state: GripState) -> np.ndarray:
         """The state as the float vector compiled code updates in place."""
-        return np.array([float(v) for v in state])
+        return np.array([float(state.impedance.in_contact), *(float(v) for v in state.reflex)])
 
     @staticmethod
     def unpack_state(packed: np.ndarray) -> GripState:
         """Inverse of :meth:`packed_state`."""
         return GripState(
-            in_contact=bool(packed[_IN_CONTACT] > 0.5),
-            a_hat_per_kg=float(packed[_A_HAT]),
-            previous_velocity_m_s=float(packed[_V_PREV]),
-            filtered_slip_accel_m_s2=float(packed[_U_FILT]),
-            filtered_force_n=float(packed[_F_FILT]),
-            primed=bool(packed[_PRIMED] > 0.5),
+            ImpedanceState(bool(packed[_IN_CONTACT] > 0.5)),
+            ReflexState(
+                a_hat_per_kg=float(packed[_A_HAT]),
+                previous_velocity_m_s=float(packed[_V_PREV]),
+                filtered_slip_accel_m_s2=float(packed[_U_FILT]),
+                filtered_force_n=float(packed[_F_FILT]),
+                primed=bool(packed[_PRIMED] > 0.5),
+            ),
         )
 
     def step(self, state: GripState, measurement: Measurement) -> tuple[GripCommand, GripState]:
