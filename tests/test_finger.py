@@ -583,15 +583,49 @@ def test_non_finite_q_rejected(paper_finger: PlanarFinger, method: str, bad: flo
         _Q_METHODS[method](paper_finger, [0.1, bad, 0.3])
 
 
-def test_non_numeric_and_2d_q_rejected(paper_finger: PlanarFinger) -> None:
-    """A non-numeric q or a 2-D q raises ValueError naming "q".
+def test_non_numeric_and_badly_shaped_q_rejected(paper_finger: PlanarFinger) -> None:
+    """A non-numeric q, a batch with the wrong number of columns or a 3-D q raise ValueError
+    naming "q"; batches of q and dq of different sizes are rejected.
 
     Fails if numpy's own conversion error leaks out without the argument name.
     """
     with pytest.raises(ValueError, match=r"^q must be numeric"):
         paper_finger.mass_matrix(["a", 0.0, 0.0])
-    with pytest.raises(ValueError, match=r"^q must have 1 dimension\(s\), got shape \(1, 3\)"):
-        paper_finger.mass_matrix([[0.0, 0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"^q must have 3 columns \(one per joint\)"):
+        paper_finger.mass_matrix([[0.0, 0.0]])
+    with pytest.raises(ValueError, match=r"^q must have 1 dimension\(s\), got shape \(1, 1, 3\)"):
+        paper_finger.mass_matrix([[[0.0, 0.0, 0.0]]])
+    with pytest.raises(ValueError, match=r"^q, dq must hold the same number of states"):
+        paper_finger.coriolis_matrix(np.zeros((2, 3)), np.zeros((3, 3)))
+
+
+@given(st.integers(1, 8), st.integers(0, 2**32 - 1))
+@settings(max_examples=20, deadline=None)
+def test_batched_evaluation_equals_one_state_at_a_time(m: int, seed: int) -> None:
+    """Every batched method, given (m, n) states, returns the stack of its one-state results.
+
+    Fails if a batch is mis-indexed (rows mixed up, q paired with the wrong dq).
+    """
+    finger = PlanarFinger(FingerParams.paper())
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-1.5, 1.5, (m, 3))
+    dq = rng.uniform(-3.0, 3.0, (m, 3))
+    g = (0.3, -9.81)
+    batched = {
+        "tip": finger.fingertip_position(q),
+        "jac": finger.fingertip_jacobian(q),
+        "D": finger.mass_matrix(q),
+        "dD": finger.mass_matrix_derivative(q),
+        "C": finger.coriolis_matrix(q, dq),
+        "G": finger.gravity_torque(q, g),
+    }
+    for i in range(m):
+        np.testing.assert_array_equal(batched["tip"][i], finger.fingertip_position(q[i]))
+        np.testing.assert_array_equal(batched["jac"][i], finger.fingertip_jacobian(q[i]))
+        np.testing.assert_array_equal(batched["D"][i], finger.mass_matrix(q[i]))
+        np.testing.assert_array_equal(batched["dD"][i], finger.mass_matrix_derivative(q[i]))
+        np.testing.assert_array_equal(batched["C"][i], finger.coriolis_matrix(q[i], dq[i]))
+        np.testing.assert_array_equal(batched["G"][i], finger.gravity_torque(q[i], g))
 
 
 def test_wrong_dq_tau_tip_force_gravity_rejected(paper_finger: PlanarFinger) -> None:

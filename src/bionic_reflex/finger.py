@@ -42,6 +42,7 @@ class PlanarFinger:
             raise TypeError(f"params must be a FingerParams, got {type(params).__name__}")
         self.params = params
         self._lengths, self._masses, self._coms, self._inertias = params.arrays()
+        self._inertial = (self._lengths, self._masses, self._coms, self._inertias)
 
     def __repr__(self) -> str:
         return f"PlanarFinger({self.params!r})"
@@ -59,6 +60,38 @@ class PlanarFinger:
             )
         return arr
 
+    def _states(self, *named: tuple[str, object]) -> tuple[list[np.ndarray], bool]:
+        """Validate one state ``(n,)`` or a batch ``(m, n)`` per name; all of one batch size."""
+        arrays = []
+        for name, value in named:
+            try:
+                arr = np.array(value, dtype=float)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be numeric, got {value!r}") from None
+            if arr.ndim == 2:
+                if arr.shape[1] != self.n_joints:
+                    raise ValueError(
+                        f"{name} must have {self.n_joints} columns (one per joint), got "
+                        f"shape {arr.shape}"
+                    )
+                if not np.all(np.isfinite(arr)):
+                    raise ValueError(f"{name} must hold finite numbers")
+            else:
+                arr = self._vec(name, value)[None, :]
+            arrays.append(np.ascontiguousarray(arr))
+        sizes = {a.shape[0] for a in arrays}
+        if len(sizes) > 1:
+            names = ", ".join(n for n, _ in named)
+            raise ValueError(f"{names} must hold the same number of states, got {sorted(sizes)}")
+        single = all(np.ndim(v) == 1 for _, v in named)
+        return arrays, single
+
+    def _each(self, kernel, fixed: tuple, *named: tuple[str, object]) -> np.ndarray:
+        """``kernel(*fixed, *state)`` for one state or stacked over a batch of states."""
+        arrays, single = self._states(*named)
+        rows = [kernel(*fixed, *(a[i] for a in arrays)) for i in range(arrays[0].shape[0])]
+        return rows[0] if single else np.stack(rows)
+
     def joint_positions(self, q: object) -> np.ndarray:
         """Joint origins and fingertip in the base frame, shape (n + 1, 2), m."""
         origins, _ = fk.chain_points(self._lengths, self._coms, self._vec("q", q))
@@ -69,43 +102,38 @@ class PlanarFinger:
         _, centres = fk.chain_points(self._lengths, self._coms, self._vec("q", q))
         return centres
 
+    # The methods below take one state, shape (n,), or a batch, shape (m, n), and then return
+    # the results stacked along a leading axis of length m.
+
     def fingertip_position(self, q: object) -> np.ndarray:
-        """Fingertip position in the base frame, shape (2,), m."""
-        return fk.fingertip_position(self._lengths, self._vec("q", q))
+        """Fingertip position in the base frame, shape (2,) (or (m, 2)), m."""
+        return self._each(fk.fingertip_position, (self._lengths,), ("q", q))
 
     def fingertip_jacobian(self, q: object) -> np.ndarray:
-        """Fingertip Jacobian ``J = d tip / d q``, shape (2, n), m/rad."""
-        return fk.fingertip_jacobian(self._lengths, self._vec("q", q))
+        """Fingertip Jacobian ``J = d tip / d q``, shape (2, n) (or (m, 2, n)), m/rad."""
+        return self._each(fk.fingertip_jacobian, (self._lengths,), ("q", q))
 
     def mass_matrix(self, q: object) -> np.ndarray:
-        """Joint-space mass matrix ``D(q)``, shape (n, n), kg m^2 (symmetric positive definite)."""
-        return fk.mass_matrix(
-            self._lengths, self._masses, self._coms, self._inertias, self._vec("q", q)
-        )
+        """Joint-space mass matrix ``D(q)``, shape (n, n) (or (m, n, n)), kg m^2.
+
+        Symmetric; positive definite unless the geometry leaves a joint without inertia.
+        """
+        return self._each(fk.mass_matrix, self._inertial, ("q", q))
 
     def mass_matrix_derivative(self, q: object) -> np.ndarray:
         """Partial derivatives ``dD/dq_m``, shape (n, n, n) indexed ``[m, k, l]``, kg m^2/rad."""
-        return fk.mass_matrix_derivative(
-            self._lengths, self._masses, self._coms, self._inertias, self._vec("q", q)
-        )
+        return self._each(fk.mass_matrix_derivative, self._inertial, ("q", q))
 
     def coriolis_matrix(self, q: object, dq: object) -> np.ndarray:
         """Coriolis/centripetal matrix ``C(q, dq)`` in Christoffel form, (n, n), kg m^2/s."""
-        return fk.coriolis_matrix(
-            self._lengths,
-            self._masses,
-            self._coms,
-            self._inertias,
-            self._vec("q", q),
-            self._vec("dq", dq),
-        )
+        return self._each(fk.coriolis_matrix, self._inertial, ("q", q), ("dq", dq))
 
     def gravity_torque(self, q: object, gravity_m_s2: object) -> np.ndarray:
-        """Gravity torque ``G(q)`` (n,), N m, for a gravity vector in the base frame.
+        """Gravity torque ``G(q)`` (n,) (or (m, n)), N m, for a gravity vector in the base frame.
 
         Parameters
         ----------
-        q : array_like, shape (n,)
+        q : array_like, shape (n,) or (m, n)
             Joint angles, rad.
         gravity_m_s2 : array_like, shape (2,) or (3,)
             Gravitational acceleration in the base frame, m/s^2. Only its X-Y part acts on the
@@ -114,9 +142,9 @@ class PlanarFinger:
         g = as_float_array("gravity_m_s2", gravity_m_s2, 1)
         if g.shape[0] not in (2, 3):
             raise ValueError(f"gravity_m_s2 must have 2 or 3 entries, got {g.shape[0]}")
-        return fk.gravity_torque(
-            self._lengths, self._masses, self._coms, self._vec("q", q), np.ascontiguousarray(g[:2])
-        )
+        fixed = (self._lengths, self._masses, self._coms)
+        g_xy = np.ascontiguousarray(g[:2])
+        return self._each(lambda *a: fk.gravity_torque(*a, g_xy), fixed, ("q", q))
 
     def kinetic_energy(self, q: object, dq: object) -> float:
         """Kinetic energy ``1/2 dq^T D(q) dq``, J."""

@@ -11,6 +11,7 @@ integrates it.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.optimize
@@ -71,9 +72,9 @@ class GraspPlant:
                 f"{self.constraints.n_independent}"
             )
 
-    @property
+    @cached_property
     def reduced(self) -> ReducedFinger:
-        """The finger reduced by the coupling."""
+        """The finger reduced by the coupling (built once)."""
         return PlanarFinger(self.finger).reduce(self.constraints)
 
     def contact_force_n(self, theta_rad: float, rate_rad_s: float = 0.0) -> float:
