@@ -5,7 +5,10 @@ Times, warm and in the same process:
 1. ``simulate`` of the registered ``slip-reflex`` scenario (the code every user runs);
 2. a hand-written compiled scalar loop of the same equations for the paper's 3-link finger only
    (closed-form reduced terms, RK4 with zero-order hold, the same impedance law, reflex and
-   stick-slip), as the reference of what compiled scalar code can do;
+   stick-slip), as the reference of what compiled scalar code can do. It evaluates the reduced
+   terms four times per step (the controller and RK4's first stage share the terms computed at
+   the end of the previous step); ``simulate`` evaluates them five times, since the controller
+   is a separate object that computes its own model terms;
 3. optionally (``--python``) the same hand-written loop as plain Python.
 
 It also checks that the reference reproduces ``simulate``'s slip distance and estimate, so that
@@ -111,7 +114,7 @@ def _make_loop(terms, _accel):
             v_prev = vel
             f_d = (-1.0 / a_hat) * (g + b * max(vel, 0.0))
             # Impedance law in the contact phase (Eqs. 10-14): K = 0, tau_d = H f_d.
-            dp, slope, tx, ty, jx, jy = terms(theta)
+            # The terms at theta are those computed at the end of the previous step.
             h = jx * nx + jy * ny
             u = (-bj * dtheta + h * f_d - h * force) / mj
             tau = dp * u + 0.5 * slope * dtheta * dtheta + h * force
@@ -124,8 +127,7 @@ def _make_loop(terms, _accel):
                 col += 1
             # RK4 with tau held; the contact force of each stage from the same closed form.
             f_start = force
-            dp1, sl1, tx1, ty1, jx1, jy1 = terms(theta)
-            a1 = _accel(tau, dtheta, dp1, sl1, tx1, ty1, jx1, jy1, fx, fy, nx, ny, k_e)
+            a1 = _accel(tau, dtheta, dp, slope, tx, ty, jx, jy, fx, fy, nx, ny, k_e)
             th2, dth2 = theta + 0.5 * dt * dtheta, dtheta + 0.5 * dt * a1
             dp2, sl2, tx2, ty2, jx2, jy2 = terms(th2)
             a2 = _accel(tau, dth2, dp2, sl2, tx2, ty2, jx2, jy2, fx, fy, nx, ny, k_e)

@@ -23,7 +23,7 @@ from bionic_reflex.controllers.grip import GripController, grip_step
 from bionic_reflex.finger_kernels import reduced_terms_1dof
 from bionic_reflex.friction import object_step
 from bionic_reflex.plant import GraspPlant
-from bionic_reflex.result import SimulationResult
+from bionic_reflex.result import COLUMNS, SimulationResult
 from bionic_reflex.schedule import schedule_value
 
 
@@ -82,10 +82,12 @@ class SimulationOptions:
 
 
 @njit(cache=True, inline="always")
-def _plant_accel(
-    lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta, tau_reduced
-):
-    """Reduced acceleration (rad/s^2) and contact force (N) at one state."""
+def _plant_terms(lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta):
+    """Reduced plant at one state: ``(D', C' dtheta + H f_e, f_e)``.
+
+    The acceleration is ``(tau' - rest) / D'``; ``tau'`` is left out so that the terms at the end
+    of an integration step serve as the first stage of the next one.
+    """
     dp, slope, tx, ty, jx, jy = reduced_terms_1dof(
         lengths, masses, coms, inertias, basis, offset, theta
     )
@@ -95,7 +97,7 @@ def _plant_accel(
         h = jx * face[3] + jy * face[4]
         penetration = (tx - face[1]) * face[3] + (ty - face[2]) * face[4]
         force = spring_normal_force(penetration, h * dtheta, contact[0], contact[1])
-    return (tau_reduced - 0.5 * slope * dtheta * dtheta - h * force) / dp, force
+    return dp, 0.5 * slope * dtheta * dtheta + h * force, force
 
 
 @njit(cache=True)
@@ -104,7 +106,7 @@ def simulate_kernel(
     actuation_gain, torque_limit, can_slip, gravity, mass_times, mass_values,
     control_period, substeps, n_periods, record_every, theta0, dtheta0, out,
 ):  # fmt: skip
-    """Run the loop; fill ``out`` (rows = quantities, columns = records).
+    """Run the loop; fill ``out`` (rows in the order of :data:`RESULT_ROWS`, one column a record).
 
     Returns ``(status, period, quantity)``: status 0 on success, 1 if quantity ``quantity``
     (index into the checked list) became non-finite or ran away at control period ``period``.
@@ -114,8 +116,8 @@ def simulate_kernel(
     dtheta = dtheta0
     velocity = 0.0
     distance = 0.0
-    _, force = _plant_accel(
-        lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta, 0.0
+    dp, rest, force = _plant_terms(
+        lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta
     )
     # Unpacked by name: numba cannot inline a call made with *args.
     imp, reflex, use_reflex, c_l, c_m, c_c, c_i, c_b, c_o, c_p, sp_t, sp_v, fd_t, fd_v = ctrl_args
@@ -149,37 +151,40 @@ def simulate_kernel(
         for q in range(6):
             if not np.isfinite(checks[q]):
                 return 1, k, q
-        if abs(theta) > 2.0 * np.pi:
+        if abs(theta) > RUNAWAY_ANGLE_RAD:
             return 1, k, 0
         tau_reduced = actuation_gain * tau_a
         for _ in range(substeps):
-            a1, f1 = _plant_accel(
-                lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta,
-                tau_reduced,
-            )  # fmt: skip
-            a2, _ = _plant_accel(
-                lengths, masses, coms, inertias, basis, offset, face, contact,
-                theta + 0.5 * h * dtheta, dtheta + 0.5 * h * a1, tau_reduced,
-            )  # fmt: skip
-            a3, _ = _plant_accel(
-                lengths, masses, coms, inertias, basis, offset, face, contact,
-                theta + 0.5 * h * (dtheta + 0.5 * h * a1), dtheta + 0.5 * h * a2, tau_reduced,
-            )  # fmt: skip
-            a4, _ = _plant_accel(
-                lengths, masses, coms, inertias, basis, offset, face, contact,
-                theta + h * (dtheta + 0.5 * h * a2), dtheta + h * a3, tau_reduced,
-            )  # fmt: skip
-            theta_new = theta + h * dtheta + h * h / 6.0 * (a1 + a2 + a3)
-            dtheta_new = dtheta + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            _, f_new = _plant_accel(
-                lengths, masses, coms, inertias, basis, offset, face, contact, theta_new,
-                dtheta_new, tau_reduced,
-            )  # fmt: skip
+            # Classical RK4 on (theta, dtheta); stage 1 reuses the terms of the previous step.
+            f_start = force
+            a1 = (tau_reduced - rest) / dp
+            th = theta + 0.5 * h * dtheta
+            dth2 = dtheta + 0.5 * h * a1
+            dp2, rest2, _ = _plant_terms(
+                lengths, masses, coms, inertias, basis, offset, face, contact, th, dth2
+            )
+            a2 = (tau_reduced - rest2) / dp2
+            th = theta + 0.5 * h * dth2
+            dth3 = dtheta + 0.5 * h * a2
+            dp3, rest3, _ = _plant_terms(
+                lengths, masses, coms, inertias, basis, offset, face, contact, th, dth3
+            )
+            a3 = (tau_reduced - rest3) / dp3
+            th = theta + h * dth3
+            dth4 = dtheta + h * a3
+            dp4, rest4, _ = _plant_terms(
+                lengths, masses, coms, inertias, basis, offset, face, contact, th, dth4
+            )
+            a4 = (tau_reduced - rest4) / dp4
+            theta = theta + h * dtheta + h * h / 6.0 * (a1 + a2 + a3)
+            dtheta = dtheta + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+            dp, rest, force = _plant_terms(
+                lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta
+            )
             if can_slip:
-                velocity, distance = object_step(velocity, distance, f1, f_new, m_true, gravity, h)
-            theta = theta_new
-            dtheta = dtheta_new
-            force = f_new
+                velocity, distance = object_step(
+                    velocity, distance, f_start, force, m_true, gravity, h
+                )
     return 0, n_periods, -1
 
 
@@ -209,7 +214,7 @@ def simulate(
     n_periods = round(options.duration_s / period) + 1
     record_every = max(1, round(options.record_period_s / period))
     n_records = (n_periods - 1) // record_every + 1
-    out = np.full((len(_RESULT_ROWS), n_records), np.nan)
+    out = np.full((len(RESULT_ROWS), n_records), np.nan)
     lengths, masses, coms, inertias = plant.finger.arrays()
     constraints = plant.constraints
     face = np.zeros(5)
@@ -252,8 +257,8 @@ def simulate(
             "check the gains"
         )
     if controller.reflex is None:
-        out[_RESULT_ROWS.index("m_over_mu_estimate_kg")] = np.nan
-    columns = dict(zip(_RESULT_ROWS, out, strict=True))
+        out[RESULT_ROWS.index("m_over_mu_estimate_kg")] = np.nan
+    columns = dict(zip(RESULT_ROWS, out, strict=True))
     info = {
         "backend": "builtin",
         "control_period_s": period,
@@ -263,17 +268,5 @@ def simulate(
     return SimulationResult(**columns, info=info)
 
 
-_RESULT_ROWS = (
-    "time_s",
-    "theta1_rad",
-    "theta1_desired_rad",
-    "theta1_rate_rad_s",
-    "contact_force_n",
-    "desired_force_n",
-    "slip_velocity_m_s",
-    "slip_distance_m",
-    "m_over_mu_kg",
-    "m_over_mu_estimate_kg",
-    "actuator_torque_n_m",
-    "in_contact",
-)
+# The kernel writes the result rows in the order of the CSV columns.
+RESULT_ROWS = tuple(COLUMNS)
