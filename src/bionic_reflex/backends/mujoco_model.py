@@ -9,8 +9,9 @@ The model is generated from a :class:`~bionic_reflex.plant.GraspPlant`, never ke
   :meth:`bionic_reflex.PlanarFinger.mass_matrix`. Hinges have no armature, damping, friction loss or
   limits. The link capsules are visual only (``contype = conaffinity = 0``).
 * **Coupling.** For every dependent joint ``j``, an equality ``<joint>`` constraint
-  ``q_j = particular[j] + basis[j] q_i`` from :class:`~bionic_reflex.constraints.CouplingConstraints`
-  (``i`` the independent joint), stiff: ``solref = (2 dt, 1)``, ``solimp = 0.9999``.
+  ``q_j = particular[j] + basis[j] q_i`` from
+  :class:`~bionic_reflex.constraints.CouplingConstraints` (``i`` the independent joint), stiff:
+  ``solref = (2 dt, 1)``, ``solimp = 0.9999``.
 * **Actuator.** ``tau = r tau_a`` with a single control ``tau_a`` (N m): a ``<motor>`` on the joint
   when ``r`` has one non-zero entry, otherwise a motor on a fixed tendon whose coefficients are
   ``r`` (the tendon's moment arm on joint ``j`` is ``r_j``, so one control drives all joints).
@@ -31,8 +32,12 @@ The model is generated from a :class:`~bionic_reflex.plant.GraspPlant`, never ke
   contact (fixed by the bodies' ``body_invweight0``). So ``K = k (1 - d) A`` and
   ``B = c (1 - d) A`` give the plant's stiffness ``k`` (N/m) and damping ``c`` (N s/m). ``A`` is
   read from a probe of the compiled model, and again whenever the object's mass changes.
-* **Friction.** Elliptic cones with a high ``impratio`` and a separate friction damping
-  (``solreffriction``) bound the creep of a sticking object (see :class:`MujocoSettings`).
+* **Friction.** Elliptic cone (a pyramidal cone with the anisotropic friction below let the
+  finger run away). Friction acts along Z only (``mu``; 1e-5, MuJoCo's minimum, in the finger
+  plane, which the built-in model does not have either); the noslip post-processor makes sticking
+  hard, and a small friction damping keeps the sliding normal force the spring's (see
+  :class:`MujocoSettings` for the measured reasons). The tangent of MuJoCo's contact frame that is
+  along Z is found by the calibration probe.
 """
 
 from __future__ import annotations
@@ -72,27 +77,51 @@ class MujocoSettings:
     ----------
     contact_impedance : float
         Constant solver impedance ``d`` of the pad contact (``solimp = (d, d, ...)``), in
-        (0.0001, 0.9999). A soft MuJoCo constraint obeys ``f = k delta + c delta_d + delta_dd / R``
-        with ``1/R = d / ((1 - d) A)``: a small ``d`` keeps the spurious ``delta_dd`` term (an
-        apparent mass of about ``d / A`` kg, 1e-5 kg at 0.001 against the fingertip's 3.7 g)
-        negligible.
+        [0.0001, 0.9999]. A soft MuJoCo contact obeys ``f = k delta + c delta_d + m_c delta_dd``
+        with an apparent mass ``m_c = d / ((1 - d) A)``: 1.1e-6 kg at the default 0.0001 against
+        the fingertip's 3.7 g along the normal. At d = 0.5 (m_c = 11 g) the 2 N step settled in
+        162 ms instead of 118 ms and the slip run lost the object; at 0.01 the object slipped at
+        5 mm/s before the first load step.
     friction_coefficient : float
-        ``mu`` of the pad-object contact (dimensionless); the object's mass is ``mu m``.
+        ``mu`` of the pad-object contact along Z, the slip direction (dimensionless); the object's
+        mass is ``mu m``.
+    in_plane_friction : float
+        Friction coefficient along the face in the finger plane. Default MuJoCo's minimum, 1e-5:
+        the built-in model has none, and in MuJoCo an in-plane friction competes with the soft
+        joint coupling (the solver lets friction carry part of the coupling's load). With
+        ``mu = 1`` in the plane the 2 N step took 0.24 s to settle (soft friction) or never settled
+        in 5 s (with noslip), against 0.12 s.
     friction_damping_n_s_per_m : float
-        Damping ``b_f`` of the friction rows (``solreffriction = (-1, -b_f (1 - d) A)``), N s/m. A
-        soft sticking contact creeps at about ``f_t / (impratio b_f)``.
+        Damping ``b_f`` of the friction rows in the main solver
+        (``solreffriction = (-1, -b_f (1 - d) A)``), N s/m. While the object slides, the
+        elliptic cone's solution raises the normal force by about ``mu b_f v`` above the
+        spring's: at 10 N s/m that is 0.19 N at 2 cm/s and slowed the arrest of slip from 0.16 s
+        to 0.64 s. Sticking is made hard by the noslip solver instead, so ``b_f`` is kept small.
     impratio : float
-        Ratio of friction to normal impedance (MuJoCo ``impratio``).
-    cone : {"elliptic", "pyramidal"}
-        Friction cone.
+        Ratio of friction to normal impedance (MuJoCo ``impratio``). With noslip it has no
+        measurable effect; MuJoCo's default 1.
+    integrator : {"Euler", "implicitfast", "RK4"}
+        MuJoCo integrator. Default RK4: like the built-in model, the contact force then varies
+        within a step while the torque is held. Semi-implicit Euler at dt = T holds the contact
+        force over the step as well, which the controller's ``tau_c = H f_e`` term then cancels
+        exactly: the 2 N step settled in 53 ms instead of 118 ms and the 70 g load step slipped
+        6.8 mm instead of 10.3 mm. Euler converges to RK4 as dt shrinks (104 ms at T/4, 113 ms at
+        T/10).
     noslip_iterations : int
-        Iterations of MuJoCo's noslip post-processor (0: off). It makes sticking friction hard.
+        Iterations of MuJoCo's noslip post-processor (0: off), which recomputes the friction forces
+        without regularisation: a sticking object does not creep and a sliding one feels
+        ``mu f_e``. Without it the Z friction row is soft whenever MuJoCo's contact frame puts Z
+        first (faces with ``|n_y| >= 0.5``: its regularisation is then ``R_n / impratio`` instead of
+        ``R_n (1e-5 / mu)^2 / impratio``), and at theta1e = 1.2 rad the object fell 0.1 m in
+        0.14 s.
     coupling_time_constant_steps : float
         Time constant of the equality coupling in time steps (``solref[0] = this * dt``, >= 2).
     coupling_impedance : float
         Impedance ``d`` of the equality coupling (``solimp = (d, d, ...)``), close to 1: stiff.
     pad_radius_m : float
-        Radius of the fingertip sphere pad (m).
+        Radius of the fingertip sphere pad (m). It does not change the contact law (the face is
+        shifted by it) but bounds the penetration the model can represent (5 N at 3 kN/m is
+        1.7 mm).
     object_thickness_m, object_half_width_m, object_half_height_m : float
         Object box: thickness along the face normal, half-extent along the face in the finger
         plane, half-extent along Z (m). The half-height bounds the slip distance the model can
@@ -101,17 +130,18 @@ class MujocoSettings:
         Thickness of the palm box along the normal (m).
     """
 
-    contact_impedance: float = 0.001
+    contact_impedance: float = 0.0001
     friction_coefficient: float = 1.0
-    friction_damping_n_s_per_m: float = 10.0
-    impratio: float = 100.0
-    cone: Literal["elliptic", "pyramidal"] = "elliptic"
-    noslip_iterations: int = 0
+    in_plane_friction: float = 1e-5
+    friction_damping_n_s_per_m: float = 0.01
+    impratio: float = 1.0
+    integrator: Literal["Euler", "implicitfast", "RK4"] = "RK4"
+    noslip_iterations: int = 10
     coupling_time_constant_steps: float = 2.0
     coupling_impedance: float = 0.9999
-    pad_radius_m: float = 2e-3
+    pad_radius_m: float = 5e-3
     object_thickness_m: float = 0.02
-    object_half_width_m: float = 0.015
+    object_half_width_m: float = 0.02
     object_half_height_m: float = 0.1
     palm_thickness_m: float = 0.01
 
@@ -125,15 +155,17 @@ class MujocoSettings:
                 f"coupling_impedance must lie in [0.0001, 0.9999], got {self.coupling_impedance!r}"
             )
         for name in (
-            "friction_coefficient", "friction_damping_n_s_per_m", "impratio", "pad_radius_m",
-            "object_thickness_m", "object_half_width_m", "object_half_height_m",
-            "palm_thickness_m",
+            "friction_coefficient", "in_plane_friction", "friction_damping_n_s_per_m",
+            "impratio", "pad_radius_m", "object_thickness_m", "object_half_width_m",
+            "object_half_height_m", "palm_thickness_m",
         ):  # fmt: skip
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")
-        if self.cone not in ("elliptic", "pyramidal"):
-            raise ValueError(f"cone must be 'elliptic' or 'pyramidal', got {self.cone!r}")
+        if self.integrator not in ("Euler", "implicitfast", "RK4"):
+            raise ValueError(
+                f"integrator must be 'Euler', 'implicitfast' or 'RK4', got {self.integrator!r}"
+            )
         if not isinstance(self.noslip_iterations, int) or self.noslip_iterations < 0:
             raise ValueError(
                 f"noslip_iterations must be an integer >= 0, got {self.noslip_iterations!r}"
@@ -262,14 +294,20 @@ class ContactCalibration:
         ``(-k (1 - d) A, -c (1 - d) A)`` for the normal direction.
     solreffriction : tuple of float
         ``(-1, -b_f (1 - d) A)`` for the friction directions.
+    friction : tuple of float
+        Friction coefficients along the contact frame's two tangents: ``mu`` along Z (the slip
+        direction), ``in_plane_friction`` along the face in the finger plane.
     """
 
     diag_a: float
     solref: tuple[float, float]
     solreffriction: tuple[float, float]
+    friction: tuple[float, float]
 
 
-def calibrate(plant: GraspPlant, settings: MujocoSettings, diag_a: float) -> ContactCalibration:
+def calibrate(
+    plant: GraspPlant, settings: MujocoSettings, diag_a: float, slip_tangent: int
+) -> ContactCalibration:
     """Solver references that give the plant's stiffness (N/m) and damping (N s/m).
 
     Parameters
@@ -278,13 +316,17 @@ def calibrate(plant: GraspPlant, settings: MujocoSettings, diag_a: float) -> Con
     settings : MujocoSettings
     diag_a : float
         ``efc_diagA`` of the pad contact's normal row (1/kg).
+    slip_tangent : int
+        Which contact-frame tangent (0 or 1) is along Z (:func:`slip_tangent_index`).
     """
     scale = (1.0 - settings.contact_impedance) * diag_a
     k = plant.contact.stiffness_n_per_m
     c = plant.contact.damping_n_s_per_m
     solref = (-k * scale, -c * scale)
     solreffriction = (-1.0, -settings.friction_damping_n_s_per_m * scale)
-    return ContactCalibration(float(diag_a), solref, solreffriction)
+    friction = [settings.in_plane_friction, settings.in_plane_friction]
+    friction[slip_tangent] = settings.friction_coefficient
+    return ContactCalibration(float(diag_a), solref, solreffriction, (friction[0], friction[1]))
 
 
 def _xml(
@@ -304,13 +346,12 @@ def _xml(
     lines: list[str] = []
     add = lines.append
     add('<mujoco model="bionic_reflex_grasp">')
-    add(
-        "  <!-- Generated by bionic_reflex.backends.mujoco_model from a GraspPlant; do not edit. -->"
-    )
+    add("  <!-- Generated by bionic_reflex.backends.mujoco_model from a GraspPlant. -->")
     add('  <compiler angle="radian" inertiafromgeom="false" autolimits="true"/>')
     add(
-        f'  <option timestep="{_f(timestep_s)}" gravity="0 0 {_f(-g)}" integrator="Euler" '
-        f'cone="{settings.cone}" impratio="{_f(settings.impratio)}" '
+        f'  <option timestep="{_f(timestep_s)}" gravity="0 0 {_f(-g)}" '
+        f'integrator="{settings.integrator}" cone="elliptic" '
+        f'impratio="{_f(settings.impratio)}" '
         f'noslip_iterations="{settings.noslip_iterations}" iterations="100" '
         'tolerance="1e-12"/>'
     )
@@ -334,17 +375,18 @@ def _xml(
             'damping="0" armature="0" frictionloss="0" limited="false"/>'
         )
         add(
-            f'{indent}  <geom name="link{i + 1}" type="capsule" fromto="0 0 0 {_f(lengths[i])} 0 0" '
-            f'size="{radius}" contype="0" conaffinity="0" rgba="0.8 0.6 0.5 0.6"/>'
+            f'{indent}  <geom name="link{i + 1}" type="capsule" '
+            f'fromto="0 0 0 {_f(lengths[i])} 0 0" size="{radius}" contype="0" conaffinity="0" '
+            'rgba="0.8 0.6 0.5 0.6"/>'
         )
         indent += "  "
     tip = f"{_f(lengths[-1])} 0 0"
     add(f'{indent}<site name="{FINGERTIP_SITE}" pos="{tip}" size="0.001"/>')
     add(
-        f'{indent}<geom name="{PAD_GEOM}" type="sphere" pos="{tip}" size="{_f(settings.pad_radius_m)}" '
-        'contype="0" conaffinity="0" rgba="0.9 0.3 0.3 1"/>'
+        f'{indent}<geom name="{PAD_GEOM}" type="sphere" pos="{tip}" '
+        f'size="{_f(settings.pad_radius_m)}" contype="0" conaffinity="0" rgba="0.9 0.3 0.3 1"/>'
     )
-    for i in reversed(range(n)):
+    for _ in range(n):
         indent = indent[:-2]
         add(f"{indent}</body>")
     if plant.face is not None:
@@ -419,11 +461,11 @@ def _xml(
     if plant.face is not None:
         mu = settings.friction_coefficient
         d = settings.contact_impedance
-        cal = calibration or ContactCalibration(1.0, (-1.0, -0.0), (-1.0, -1.0))
+        cal = calibration or ContactCalibration(1.0, (-1.0, -0.0), (-1.0, -1.0), (mu, mu))
         add("  <contact>")
         add(
             f'    <pair name="{CONTACT_PAIR}" geom1="{PAD_GEOM}" geom2="{OBJECT_GEOM}" condim="3" '
-            f'friction="{_f(mu)} {_f(mu)} 0.005 0.0001 0.0001" margin="0" gap="0" '
+            f'friction="{_fmt(cal.friction)} 0.005 0.0001 0.0001" margin="0" gap="0" '
             f'solref="{_fmt(cal.solref)}" solreffriction="{_fmt(cal.solreffriction)}" '
             f'solimp="{_f(d)} {_f(d)} 0.001 0.5 2"/>'
         )
@@ -438,11 +480,14 @@ def _xml(
     return "\n".join(lines) + "\n"
 
 
-def probe_contact_diag(model: mujoco.MjModel, plant: GraspPlant, touch_rad: float) -> float:
-    """``efc_diagA`` (1/kg) of the pad contact's normal row, from a probe in contact.
+def probe_contact(
+    model: mujoco.MjModel, plant: GraspPlant, touch_rad: float
+) -> tuple[float, np.ndarray]:
+    """``efc_diagA`` (1/kg) of the pad contact's normal row and the contact frame (3, 3).
 
     The approximate diagonal MuJoCo uses depends only on ``body_invweight0``, not on the state or
-    on ``solref``; the probe places the fingertip 0.1 mm into the object and reads it.
+    on ``solref``; the probe places the fingertip 0.1 mm into the object and reads it, with the
+    contact frame (rows: normal, first and second tangent), which is constant for a fixed face.
     """
     data = mujoco.MjData(model)
     theta = angle_for_penetration(plant, touch_rad, 1e-4)
@@ -453,8 +498,22 @@ def probe_contact_diag(model: mujoco.MjModel, plant: GraspPlant, touch_rad: floa
     for i in range(data.ncon):
         c = data.contact[i]
         if pad in (c.geom1, c.geom2):
-            return float(data.efc_diagA[c.efc_address])
+            return float(data.efc_diagA[c.efc_address]), c.frame.reshape(3, 3).copy()
     raise RuntimeError("the calibration probe found no pad-object contact")
+
+
+def slip_tangent_index(frame: np.ndarray) -> int:
+    """Index (0 or 1) of the contact-frame tangent along Z, the slip direction.
+
+    Raises
+    ------
+    RuntimeError
+        If neither tangent is along Z (the face normal must lie in the finger plane).
+    """
+    for j in (0, 1):
+        if abs(abs(frame[1 + j, 2]) - 1.0) < 1e-9:
+            return j
+    raise RuntimeError(f"no contact tangent is along Z: frame {frame.tolist()}")
 
 
 @dataclass(frozen=True)
@@ -515,7 +574,8 @@ def build_model(
             f"object's half-width {settings.object_half_width_m} m"
         )
     draft = mujoco.MjModel.from_xml_string(_xml(plant, settings, dt, touch, None))
-    cal = calibrate(plant, settings, probe_contact_diag(draft, plant, touch))
+    diag_a, frame = probe_contact(draft, plant, touch)
+    cal = calibrate(plant, settings, diag_a, slip_tangent_index(frame))
     xml = _xml(plant, settings, dt, touch, cal)
     return BuiltModel(xml, mujoco.MjModel.from_xml_string(xml), touch, cal, settings)
 

@@ -1,0 +1,425 @@
+"""Closed-loop simulation of the grasp plant in MuJoCo, under the same grip controller.
+
+Each control period ``T`` the loop
+
+1. evaluates the model at the current state with the torque held from the previous period
+   (``mj_forward``) and reads the measurement: ``theta1`` and its rate (the independent joint's
+   ``qpos`` and ``qvel``), the normal contact force (``mj_contactForce``, normal component, summed
+   over the pad-object contacts) and the slip velocity (minus the slide joint's velocity: the slide
+   axis is +Z and slip is along -Z);
+2. calls ``controller.step(state, Measurement(...))`` and clips ``tau_a`` to the torque limit;
+3. advances ``integration_substeps`` MuJoCo steps of ``T / integration_substeps`` with the new
+   torque held (RK4 by default; with Euler the first step is ``mj_step2``, which reuses the
+   evaluation of step 1).
+
+So the measurement at ``t`` is the force at ``t`` before the new command, as in the built-in loop
+(with MuJoCo's soft contact the force depends weakly on the torque through the apparent mass
+``m_c``; a settled grasp therefore starts from the torque that holds it, not from zero).
+The ``m/mu`` schedule is applied at its switching times by changing the object's mass to
+``mu m`` (:mod:`.mujoco_model`), then ``mj_setConst`` and a re-calibration of the contact (its
+``efc_diagA`` depends on the object's mass).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict
+
+import mujoco
+import numpy as np
+
+from bionic_reflex.backends.mujoco_model import (
+    ACTUATOR,
+    CONTACT_PAIR,
+    FINGERTIP_SITE,
+    MAX_TIMESTEP_S,
+    OBJECT_BODY,
+    OBJECT_JOINT,
+    PAD_GEOM,
+    BuiltModel,
+    MujocoSettings,
+    angle_for_penetration,
+    build_model,
+    calibrate,
+    check_timestep,
+    probe_contact,
+    slip_tangent_index,
+)
+from bionic_reflex.controllers import GripController, Measurement
+from bionic_reflex.plant import GraspPlant
+from bionic_reflex.result import SimulationResult
+from bionic_reflex.simulate import RUNAWAY_ANGLE_RAD, SimulationError, SimulationOptions
+
+# Order of the recorded rows (the columns of SimulationResult).
+_ROWS = (
+    "time_s",
+    "theta1_rad",
+    "theta1_desired_rad",
+    "theta1_rate_rad_s",
+    "contact_force_n",
+    "desired_force_n",
+    "slip_velocity_m_s",
+    "slip_distance_m",
+    "m_over_mu_kg",
+    "m_over_mu_estimate_kg",
+    "actuator_torque_n_m",
+    "in_contact",
+)
+
+
+class MujocoGrasp:
+    """A compiled MuJoCo grasp with accessors in the plant's terms.
+
+    Parameters
+    ----------
+    plant : GraspPlant
+    built : BuiltModel
+        From :func:`~bionic_reflex.backends.mujoco_model.build_model`.
+    """
+
+    def __init__(self, plant: GraspPlant, built: BuiltModel) -> None:
+        self.plant = plant
+        self.built = built
+        self.model = built.model
+        self.data = mujoco.MjData(self.model)
+        self._scratch = mujoco.MjData(self.model)
+        m = self.model
+        n = plant.finger.n_links
+        self.n_joints = n
+        self.basis = np.ascontiguousarray(plant.constraints.basis[:, 0])
+        self.particular = np.ascontiguousarray(plant.constraints.particular)
+        joint_ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"j{j + 1}") for j in range(n)]
+        self.finger_qpos = np.array([m.jnt_qposadr[j] for j in joint_ids])
+        self.finger_dof = np.array([m.jnt_dofadr[j] for j in joint_ids])
+        ind = int(plant.constraints.independent[0])
+        self.theta_qpos = int(self.finger_qpos[ind])
+        self.theta_dof = int(self.finger_dof[ind])
+        self.site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, FINGERTIP_SITE)
+        self.actuator = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, ACTUATOR)
+        self.pad = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, PAD_GEOM)
+        self.has_object = plant.face is not None
+        self.object_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, OBJECT_BODY)
+        self.pair = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_PAIR, CONTACT_PAIR)
+        slide = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, OBJECT_JOINT)
+        self.slide_qpos = int(m.jnt_qposadr[slide]) if slide >= 0 else -1
+        self.slide_dof = int(m.jnt_dofadr[slide]) if slide >= 0 else -1
+        self._wrench = np.zeros(6)
+        self.calibration = built.calibration
+
+    # -- state ------------------------------------------------------------------------------
+    def set_state(self, theta_rad: float, rate_rad_s: float = 0.0) -> None:
+        """Put the finger at ``q = L theta + q0``, ``dq = L rate``, the object at rest; forward."""
+        d = self.data
+        mujoco.mj_resetData(self.model, d)
+        d.qpos[self.finger_qpos] = self.basis * theta_rad + self.particular
+        d.qvel[self.finger_dof] = self.basis * rate_rad_s
+        mujoco.mj_forward(self.model, d)
+
+    def holding_torque_n_m(self) -> float:
+        """Actuator torque (N m) that balances the plant's spring at the current ``theta1``.
+
+        ``tau_a = H f_e / (L^T r)`` with ``f_e = k delta`` of the plant; zero out of contact.
+        """
+        if self.plant.face is None:
+            return 0.0
+        theta = float(self.data.qpos[self.theta_qpos])
+        red = self.plant.reduced
+        force = self.plant.contact_force_n(theta)
+        lever = float(red.contact_gain([theta], self.plant.face.normal)[0])
+        gain = float(red.actuation_gain(self.plant.actuation_vector)[0])
+        return lever * force / gain
+
+    def joint_angles(self) -> np.ndarray:
+        """Finger joint angles (n,), rad."""
+        return self.data.qpos[self.finger_qpos].copy()
+
+    def fingertip_position(self) -> np.ndarray:
+        """Fingertip site in the base (world) frame, (3,), m."""
+        return self.data.site_xpos[self.site].copy()
+
+    def penetration_m(self) -> float:
+        """Plant penetration ``(tip - point) . normal`` of the fingertip site (m)."""
+        if self.plant.face is None:
+            return -math.inf
+        return self.plant.face.penetration_m(self.data.site_xpos[self.site, :2])
+
+    def contact_force_n(self) -> float:
+        """Normal force (N) of the pad-object contacts in the last evaluation, summed."""
+        d = self.data
+        total = 0.0
+        for i in range(d.ncon):
+            c = d.contact[i]
+            if c.geom1 == self.pad or c.geom2 == self.pad:
+                mujoco.mj_contactForce(self.model, d, i, self._wrench)
+                total += self._wrench[0]
+        return float(total)
+
+    def slip_velocity_m_s(self) -> float:
+        """Downward object speed (m/s): minus the +Z slide joint's velocity; 0 if fixed."""
+        return -float(self.data.qvel[self.slide_dof]) if self.slide_dof >= 0 else 0.0
+
+    def slip_distance_m(self) -> float:
+        """Downward object displacement (m) from its start."""
+        return -float(self.data.qpos[self.slide_qpos]) if self.slide_qpos >= 0 else 0.0
+
+    # -- object mass ------------------------------------------------------------------------
+    def set_mass_over_mu(self, mass_over_mu_kg: float) -> None:
+        """Give the object the mass ``mu m`` and re-calibrate the contact to the plant's stiffness.
+
+        ``efc_diagA`` of the pad contact contains the object's inverse weight, so after the mass
+        change (and ``mj_setConst``) the contact's ``solref`` is recomputed from a new probe.
+        """
+        if not self.has_object:
+            return
+        m = self.model
+        new = self.built.settings.friction_coefficient * float(mass_over_mu_kg)
+        old = float(m.body_mass[self.object_body])
+        if new == old:
+            return
+        m.body_mass[self.object_body] = new
+        m.body_inertia[self.object_body] *= new / old
+        mujoco.mj_setConst(m, self._scratch)
+        assert self.built.touch_rad is not None
+        diag_a, frame = probe_contact(m, self.plant, self.built.touch_rad)
+        cal = calibrate(self.plant, self.built.settings, diag_a, slip_tangent_index(frame))
+        m.pair_solref[self.pair] = cal.solref
+        m.pair_solreffriction[self.pair] = cal.solreffriction
+        self.calibration = cal
+
+
+def measured_contact_stiffness(
+    plant: GraspPlant,
+    object_angle_rad: float | None,
+    penetration_m: float,
+    mass_over_mu_kg: float | None = None,
+    timestep_s: float = 1e-4,
+    settings: MujocoSettings | None = None,
+    settle_s: float = 0.2,
+) -> tuple[float, float, float]:
+    """Contact stiffness (N/m) of the MuJoCo model, measured at a static press.
+
+    The finger is pressed by the constant actuator torque that holds the plant's spring at
+    ``penetration_m`` and, to come to rest, by a temporary viscous damper on the independent joint
+    (critical for the pressed finger; it exerts nothing at rest). Gravity is switched off so that a
+    sliding object rests on its slide joint under the press. After ``settle_s`` the normal force
+    from ``mj_contactForce`` is divided by the penetration of the fingertip site in the model.
+
+    Parameters
+    ----------
+    plant : GraspPlant
+        Must have a face.
+    object_angle_rad : float or None
+        Touch angle (rad), as for :func:`~.mujoco_model.build_model`; None: found.
+    penetration_m : float
+        Target penetration of the press (m), > 0.
+    mass_over_mu_kg : float, optional
+        Switch the object to this ``m/mu`` (kg) first, through the run-time re-calibration that
+        the simulation applies at the schedule's steps.
+    timestep_s : float
+        Time step (s).
+    settings : MujocoSettings, optional
+    settle_s : float
+        Settling time (s).
+
+    Returns
+    -------
+    tuple of float
+        ``(stiffness_n_per_m, force_n, penetration_m)`` at rest.
+    """
+    if plant.face is None:
+        raise ValueError("measured_contact_stiffness needs a plant with a contact face")
+    if not penetration_m > 0.0:
+        raise ValueError(f"penetration_m must be > 0, got {penetration_m!r}")
+    built = build_model(plant, object_angle_rad, timestep_s, settings)
+    grasp = MujocoGrasp(plant, built)
+    if mass_over_mu_kg is not None:
+        grasp.set_mass_over_mu(mass_over_mu_kg)
+    assert built.touch_rad is not None
+    theta = angle_for_penetration(plant, built.touch_rad, penetration_m)
+    red = plant.reduced
+    lever = float(red.contact_gain([theta], plant.face.normal)[0])
+    inertia = float(red.inertia([theta])[0, 0])
+    model = grasp.model
+    model.opt.gravity[:] = 0.0
+    model.dof_damping[grasp.theta_dof] = 2.0 * math.sqrt(
+        plant.contact.stiffness_n_per_m * lever**2 * inertia
+    )
+    grasp.set_state(theta)
+    grasp.data.ctrl[grasp.actuator] = grasp.holding_torque_n_m()
+    mujoco.mj_step(model, grasp.data, nstep=round(settle_s / model.opt.timestep))
+    mujoco.mj_forward(model, grasp.data)
+    force = grasp.contact_force_n()
+    delta = grasp.penetration_m()
+    return force / delta, force, delta
+
+
+def simulate_mujoco(
+    plant: GraspPlant,
+    controller: GripController,
+    options: SimulationOptions,
+    object_angle_rad: float | None = None,
+    settings: MujocoSettings | None = None,
+) -> SimulationResult:
+    """Simulate ``plant`` in MuJoCo under ``controller``; same columns as the built-in run.
+
+    Parameters
+    ----------
+    plant : GraspPlant
+    controller : GripController
+        Stepped once per ``controller.control_period_s``.
+    options : SimulationOptions
+        The MuJoCo time step is ``control_period_s / integration_substeps`` (<= 5e-4 s).
+    object_angle_rad : float, optional
+        ``theta1`` (rad) at which the fingertip touches the face; default: found from the face.
+    settings : MujocoSettings, optional
+        Model choices (contact impedance, friction, integrator, pad size).
+
+    Returns
+    -------
+    SimulationResult
+        ``info["backend"] == "mujoco"``, with the time step, the calibration, the wall time (s)
+        and ``max_coupling_error_rad``, the largest ``|q_j - L_j theta1 - q0_j|`` over the
+        dependent joints and the control periods (rad).
+
+    Raises
+    ------
+    SimulationError
+        If a measured quantity or command becomes non-finite, ``theta1`` runs away beyond a full
+        turn, MuJoCo reports an unstable state, the fingertip sinks by the pad's radius into the
+        object, or the object slides out of the grasp; the message names the time and the
+        quantity.
+    """
+    period = float(controller.control_period_s)
+    substeps = int(options.integration_substeps)
+    try:
+        dt = check_timestep(period / substeps)
+    except ValueError:
+        need = math.ceil(period / MAX_TIMESTEP_S - 1e-9)
+        raise ValueError(
+            "the MuJoCo time step control_period_s / integration_substeps = "
+            f"{period / substeps:.3g} s exceeds {MAX_TIMESTEP_S} s; use "
+            f"integration_substeps >= {need}"
+        ) from None
+    built = build_model(plant, object_angle_rad, dt, settings)
+    grasp = MujocoGrasp(plant, built)
+    model, data = grasp.model, grasp.data
+    limit = float(plant.torque_limit_n_m)
+    n_periods = round(options.duration_s / period) + 1
+    record_every = max(1, round(options.record_period_s / period))
+    n_records = (n_periods - 1) // record_every + 1
+    rows = np.full((len(_ROWS), n_records), np.nan)
+    schedule = plant.grasped.mass_over_mu_kg
+    switch_times = list(schedule.times_s[1:])
+    next_switch = 0
+    grasp.set_state(float(options.initial_angle_rad), float(options.initial_rate_rad_s))
+    # A settled grasp was held by the torque that balances the spring: start from it, so that the
+    # first evaluation does not see the finger accelerating out of the object.
+    data.ctrl[grasp.actuator] = min(max(grasp.holding_torque_n_m(), -limit), limit)
+    state = controller.init(bool(options.initial_in_contact))
+    use_reflex = controller.reflex is not None
+    ind = int(plant.constraints.independent[0])
+    coupled = [
+        (int(grasp.finger_qpos[j]), float(grasp.basis[j]), float(grasp.particular[j]))
+        for j in range(grasp.n_joints)
+        if j != ind
+    ]
+    th_q, th_v, act = grasp.theta_qpos, grasp.theta_dof, grasp.actuator
+    slide_q, slide_v = grasp.slide_qpos, grasp.slide_dof
+    has_object = grasp.has_object
+    max_slip = (
+        built.settings.object_half_height_m - built.settings.pad_radius_m
+        if has_object and slide_q >= 0
+        else math.inf
+    )
+    max_coupling_error = 0.0
+    # mj_step2 integrates with Euler when the model's integrator is RK4, so RK4 uses mj_step.
+    rk4 = built.settings.integrator == "RK4"
+    warnings = [
+        (data.warning[w], name)
+        for w, name in (
+            (mujoco.mjtWarning.mjWARN_BADQACC, "qacc"),
+            (mujoco.mjtWarning.mjWARN_BADQVEL, "qvel"),
+            (mujoco.mjtWarning.mjWARN_BADQPOS, "qpos"),
+        )
+    ]
+    pad_radius = built.settings.pad_radius_m
+    qpos, qvel = data.qpos, data.qvel
+    isfinite = math.isfinite
+    col = 0
+    wall = time.perf_counter()
+    for k in range(n_periods):
+        t = k * period
+        while next_switch < len(switch_times) and t >= switch_times[next_switch] - 0.5 * dt:
+            grasp.set_mass_over_mu(float(schedule(switch_times[next_switch])))
+            next_switch += 1
+        mujoco.mj_forward(model, data)
+        theta = float(qpos[th_q])
+        rate = float(qvel[th_v])
+        force = grasp.contact_force_n() if has_object else 0.0
+        velocity = -float(qvel[slide_v]) if slide_v >= 0 else 0.0
+        distance = -float(qpos[slide_q]) if slide_q >= 0 else 0.0
+        command, state = controller.step(state, Measurement(t, theta, rate, force, velocity))
+        f_d = command.desired_force_n
+        tau = min(max(command.actuator_torque_n_m, -limit), limit)
+        for qj, bj, pj in coupled:
+            err = abs(qpos[qj] - bj * theta - pj)
+            if err > max_coupling_error:
+                max_coupling_error = err
+        if k % record_every == 0:
+            rows[:, col] = (
+                t, theta, command.setpoint_rad, rate, force, f_d, velocity, distance,
+                float(schedule(t)), -1.0 / state.a_hat_per_kg if use_reflex else math.nan,
+                tau, 1.0 if state.in_contact else 0.0,
+            )  # fmt: skip
+            col += 1
+            if has_object and grasp.penetration_m() >= pad_radius:
+                _fail(t, "penetration_m", f"reached the pad radius ({pad_radius} m)")
+        if not (
+            isfinite(theta) and isfinite(rate) and isfinite(force) and isfinite(velocity)
+            and isfinite(tau) and isfinite(f_d)
+        ):  # fmt: skip
+            for name, value in (
+                ("theta1_rad", theta), ("theta1_rate_rad_s", rate), ("contact_force_n", force),
+                ("slip_velocity_m_s", velocity), ("actuator_torque_n_m", tau),
+                ("desired_force_n", f_d),
+            ):  # fmt: skip
+                if not isfinite(value):
+                    _fail(t, name, "became non-finite")
+        if abs(theta) > RUNAWAY_ANGLE_RAD:
+            _fail(t, "theta1_rad", f"ran away (|theta1| = {abs(theta):.3g} rad > 2 pi)")
+        if abs(distance) > max_slip:
+            _fail(t, "slip_distance_m", f"exceeds the object's half-height ({max_slip:.3g} m)")
+        data.ctrl[act] = tau
+        if rk4:
+            mujoco.mj_step(model, data, nstep=substeps)
+        else:
+            # mj_forward above did the position and velocity stages of this step.
+            mujoco.mj_step2(model, data)
+            if substeps > 1:
+                mujoco.mj_step(model, data, nstep=substeps - 1)
+        for warning, name in warnings:
+            if warning.number > 0:
+                _fail(t, name, "was reported unstable (non-finite or huge) by MuJoCo")
+    wall = time.perf_counter() - wall
+    cal = grasp.calibration
+    info = {
+        "backend": "mujoco",
+        "mujoco_version": mujoco.__version__,
+        "control_period_s": period,
+        "integration_step_s": dt,
+        "record_period_s": period * record_every,
+        "wall_time_s": wall,
+        "max_coupling_error_rad": max_coupling_error,
+        "touch_angle_rad": built.touch_rad,
+        "contact_diag_a_per_kg": cal.diag_a if cal is not None else None,
+        "contact_solref": list(cal.solref) if cal is not None else None,
+        "settings": asdict(built.settings),
+        "cone": "elliptic",
+    }
+    return SimulationResult(**dict(zip(_ROWS, rows, strict=True)), info=info)
+
+
+def _fail(t: float, quantity: str, what: str) -> None:
+    """Raise :class:`SimulationError` naming the time (s) and the quantity."""
+    raise SimulationError(f"MuJoCo simulation diverged at t = {t:.6g} s: {quantity} {what}")
