@@ -438,6 +438,7 @@ def test_impedance_gains_reject_bad_values(kwargs, field):
         ({"derivative_filter_time_s": -1e-3}, "derivative_filter_time_s"),
         ({"gravity_m_s2": 0.0}, "gravity_m_s2"),
         ({"gravity_m_s2": math.nan}, "gravity_m_s2"),
+        ({"safety_margin": -0.1}, "safety_margin"),
     ],
 )
 def test_reflex_params_reject_bad_values(kwargs, field):

@@ -385,3 +385,29 @@ def test_joint_si_reading_is_slow(force_joint_si):
     f = res.contact_force_n[w]
     assert np.max(f) <= 2.0 * 1.001
     assert res.at(5.99)["contact_force_n"] > row["contact_force_n"]
+
+
+# --------------------------------------------------------------------------------------------
+# Beyond the paper: a safety margin on the reflex's grip force
+# --------------------------------------------------------------------------------------------
+
+
+def test_safety_margin_makes_the_object_stick_and_slide_less(slip_run):
+    """With f_d = 1.05 m_hat (g + b v) the object sticks (v exactly 0) between load events and
+    slides less per event than under the paper's law (margin 0).
+
+    The paper's f_d = m_hat g at rest is the least force that holds, so any shortfall of the
+    estimate lets the object creep; 5 % more than the holding force satisfies the stiction
+    condition f_e >= m g with room to spare. Fails if the margin is not applied to f_d, or is
+    applied to the estimate (which would bias Fig. 7).
+    """
+    margin = run_scenario("slip-reflex", reflex={"safety_margin": 0.05})
+    res = margin.result
+    for t0, t1 in ((5.5, 9.99), (10.5, 14.99)):
+        window = (res.time_s >= t0) & (res.time_s <= t1)
+        assert np.all(res.slip_velocity_m_s[window] == 0.0)
+    with_margin = margin.metrics["reflex"]["load_steps"]
+    paper = slip_run.metrics["reflex"]["load_steps"]
+    for a, b in zip(with_margin, paper, strict=True):
+        assert a["slip_distance_m"] < b["slip_distance_m"]
+        assert abs(a["estimate_error_pct"]) < 3.0

@@ -102,6 +102,7 @@ class ReflexSection:
     estimate_max_kg: float = ReflexParams.estimate_max_kg
     slip_threshold_m_s: float = ReflexParams.slip_threshold_m_s
     derivative_filter_time_s: float = ReflexParams.derivative_filter_time_s
+    safety_margin: float = ReflexParams.safety_margin
 
 
 @dataclass(frozen=True)

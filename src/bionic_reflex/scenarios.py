@@ -194,6 +194,7 @@ def build(config: ScenarioConfig) -> BuiltScenario:
                     estimate_max_kg=c.reflex.estimate_max_kg,
                     slip_threshold_m_s=c.reflex.slip_threshold_m_s,
                     derivative_filter_time_s=c.reflex.derivative_filter_time_s,
+                    safety_margin=c.reflex.safety_margin,
                     gravity_m_s2=c.object.gravity_m_s2,
                 ),
                 period,

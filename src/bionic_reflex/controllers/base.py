@@ -41,8 +41,8 @@ class Controller(Protocol):
 
     control_period_s: float
 
-    def init(self) -> Any:
-        """Return the initial controller state."""
+    def init(self, *args: Any, **kwargs: Any) -> Any:
+        """Return the initial controller state (options, such as the initial phase, may vary)."""
         ...
 
     def step(self, state: Any, measurement: Measurement) -> tuple[Any, Any]:

@@ -19,6 +19,8 @@ Choices the paper leaves open, made explicit here:
   ``alpha f^2 T > 2`` (about 2.5 N at 1 kHz with alpha = 320), this is stable at any rate.
 * **Bounds.** ``a_hat`` is projected onto ``[-1/m_min, -1/m_max]``, so ``m_hat`` stays positive
   and bounded.
+* **Safety margin** (our addition, off by default): ``f_d = (1 + margin) m_hat (g + b v)``. The
+  paper's law (margin 0) holds the object exactly at the edge of slipping.
 """
 
 from __future__ import annotations
@@ -32,8 +34,8 @@ from numba import njit
 from bionic_reflex._validation import non_negative, positive
 from bionic_reflex.controllers.base import Measurement
 
-_ALPHA, _B, _G, _M_MIN, _M_MAX, _V_TH, _TAU_F, _DT = range(8)
-N_REFLEX_PARAMS = 8
+_ALPHA, _B, _G, _M_MIN, _M_MAX, _V_TH, _TAU_F, _DT, _MARGIN = range(9)
+N_REFLEX_PARAMS = 9
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,10 @@ class ReflexParams:
         the filter off.
     gravity_m_s2 : float
         Gravity the reflex compensates (m/s^2).
+    safety_margin : float
+        Fraction added to the grip force, ``f_d = (1 + margin) m_hat (g + b v)`` (>= 0). The
+        paper's law is ``0``: it holds the object exactly at the edge of slipping, so the object
+        creeps once the estimate is a hair low; a few percent makes the grasp stick.
     """
 
     adaptive_gain: float = 320.0
@@ -67,6 +73,7 @@ class ReflexParams:
     slip_threshold_m_s: float = 1e-4
     derivative_filter_time_s: float = 1e-3
     gravity_m_s2: float = 9.81
+    safety_margin: float = 0.0
 
     def __post_init__(self) -> None:
         positive("adaptive_gain", self.adaptive_gain)
@@ -84,6 +91,7 @@ class ReflexParams:
         non_negative("slip_threshold_m_s", self.slip_threshold_m_s)
         non_negative("derivative_filter_time_s", self.derivative_filter_time_s)
         positive("gravity_m_s2", self.gravity_m_s2)
+        non_negative("safety_margin", self.safety_margin)
 
     def packed(self, control_period_s: float) -> np.ndarray:
         """Parameter vector for compiled code."""
@@ -96,6 +104,7 @@ class ReflexParams:
         out[_V_TH] = self.slip_threshold_m_s
         out[_TAU_F] = self.derivative_filter_time_s
         out[_DT] = positive("control_period_s", control_period_s)
+        out[_MARGIN] = self.safety_margin
         return out
 
 
@@ -128,7 +137,7 @@ def reflex_step(params, a_hat, v_prev, u_filt, f_filt, primed, velocity, force):
         a_hat = a_hi
     m_hat = -1.0 / a_hat
     v_pos = velocity if velocity > 0.0 else 0.0
-    f_d = m_hat * (g + params[_B] * v_pos)
+    f_d = (1.0 + params[_MARGIN]) * m_hat * (g + params[_B] * v_pos)
     return f_d, a_hat, velocity, u_filt, f_filt, True
 
 
