@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")  # files only; no display is assumed
 import matplotlib.pyplot as plt
@@ -88,6 +89,29 @@ def slip_reflex_figure(results: Sequence[SimulationResult]) -> Figure:
     for ax in (ax6, ax7, axf):
         ax.grid(True, alpha=0.3)
         ax.legend()
+    return fig
+
+
+def difference_figure(reference: SimulationResult, other: SimulationResult) -> Figure:
+    """``other - reference`` of theta1, contact force and slip velocity against time.
+
+    Overlaid curves of two backends that agree hide their differences; this shows them. The
+    other run is interpolated onto the reference's samples.
+    """
+    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.0), sharex=True, layout="constrained")
+    t = reference.time_s
+    rows = (
+        ("theta1_rad", 1e6, "theta1 (urad)"),
+        ("contact_force_n", 1e3, "contact force (mN)"),
+        ("slip_velocity_m_s", 1e3, "slip velocity (mm/s)"),
+    )
+    for ax, (name, scale, label) in zip(axes, rows, strict=True):
+        diff = np.interp(t, other.time_s, getattr(other, name)) - getattr(reference, name)
+        ax.plot(t, diff * scale, **_STYLE)
+        ax.set_ylabel(f"diff. {label}")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title(f"{_label(other, 'other')} minus {_label(reference, 'reference')}")
+    axes[-1].set_xlabel("time (s)")
     return fig
 
 

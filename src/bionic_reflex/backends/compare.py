@@ -15,8 +15,9 @@ def compare_backends(
 ) -> tuple[list[tuple[str, str, str]], list[Path]]:
     """Run ``config`` on the built-in model and on MuJoCo; write a table and an overlay figure.
 
-    Writes ``NAME-compare.csv`` (metric, builtin, mujoco), ``NAME-compare.json`` and
-    ``NAME-compare.png`` (the scenario's figure with both runs overlaid) in ``out_dir``.
+    Writes ``NAME-compare.csv`` (metric, builtin, mujoco), ``NAME-compare.json``,
+    ``NAME-compare.png`` (the scenario's figure with both runs overlaid) and
+    ``NAME-compare-diff.png`` (MuJoCo minus built-in against time) in ``out_dir``.
 
     Returns
     -------
@@ -24,7 +25,7 @@ def compare_backends(
     paths : list of Path
         The files written.
     """
-    from bionic_reflex.plotting import save_figure, scenario_figure
+    from bionic_reflex.plotting import difference_figure, save_figure, scenario_figure
 
     runs: dict[str, ScenarioRun] = {
         backend: run_scenario(config, backend=backend) for backend in ("builtin", "mujoco")
@@ -35,6 +36,7 @@ def compare_backends(
     out = Path(out_dir)
     stem = f"{config.name}-compare"
     csv_path, json_path, png_path = (out / f"{stem}.{ext}" for ext in ("csv", "json", "png"))
+    diff_path = out / f"{stem}-diff.png"
     with atomic_writer(csv_path) as handle:
         handle.write("metric,builtin,mujoco\n")
         for row in rows:
@@ -49,4 +51,5 @@ def compare_backends(
     )
     figure = scenario_figure(config, [runs["builtin"].result, runs["mujoco"].result])
     save_figure(figure, str(png_path))
-    return rows, [csv_path, json_path, png_path]
+    save_figure(difference_figure(runs["builtin"].result, runs["mujoco"].result), str(diff_path))
+    return rows, [csv_path, json_path, png_path, diff_path]
