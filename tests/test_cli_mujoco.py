@@ -7,8 +7,10 @@ import json
 
 import mujoco
 import numpy as np
+import pytest
 
 from bionic_reflex.cli import main
+from bionic_reflex.runner import run_scenario
 
 
 def test_run_with_mujoco_backend_writes_its_own_files(tmp_path, capsys):
@@ -75,3 +77,58 @@ def test_export_mjcf_of_unknown_scenario_is_a_user_error(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "no-such-scenario" in err[0]
     assert not path.exists()
+
+
+# --------------------------------------------------------------------------------------------
+# The registered paper scenarios, unchanged, on MuJoCo (issue 4: "meet the claims of the
+# closed-loop issue"). Tolerances are those of tests/test_paper_figures.py; the MuJoCo-specific
+# differences (soft coupling, soft contact) are within them, see test_mujoco_backend.py.
+# --------------------------------------------------------------------------------------------
+
+
+def _window(t: np.ndarray, start: float, stop: float) -> np.ndarray:
+    return (t >= start) & (t < stop)
+
+
+@pytest.mark.parametrize("stiffness", [3_000.0, 10_000.0, 30_000.0], ids=lambda k: f"k={k:g}")
+def test_registered_force_tracking_on_mujoco_meets_figs_4_5(stiffness):
+    """Figs. 4-5 on MuJoCo with the registered scenario, at 3, 10 and 30 kN/m, same gains:
+    within 1 % of 2 N and 5 N over the last 0.5 s before each next step, 2 % settling within
+    300 ms of each step, and the fingertip never leaves the object once pressing.
+
+    Fails if the MuJoCo contact calibration or the coupling makes the force loop miss the
+    paper's claims for the stiffness the controller does not know.
+    """
+    run = run_scenario("force-tracking", backend="mujoco", contact={"stiffness_n_per_m": stiffness})
+    res = run.result
+    t = res.time_s
+    for stop, target in ((6.0, 2.0), (10.0, 5.0)):
+        tail = _window(t, stop - 0.5, stop)
+        assert np.mean(res.contact_force_n[tail]) == pytest.approx(target, rel=0.01)
+    for step in run.metrics["force"]["force_steps"]:
+        assert step["settling_time_2pct_s"] <= 0.3
+    assert np.all(res.contact_force_n[t >= 1.01] > 0.0)
+
+
+def test_cli_run_slip_reflex_on_mujoco_meets_figs_6_7(tmp_path):
+    """`bionic-reflex run slip-reflex --backend mujoco` (the command of issue 4's "done when"):
+    held before 5 s, slip below 1 mm/s within 300 ms of each load step and until the next,
+    m_hat within 3 % of m/mu before each next step.
+
+    Fails if the reflex does not hold the object on MuJoCo's friction, or the files are not
+    written.
+    """
+    assert main(["run", "slip-reflex", "--backend", "mujoco", "--out", str(tmp_path)]) == 0
+    record = json.loads((tmp_path / "slip-reflex-mujoco.json").read_text())
+    reflex = record["metrics"]["reflex"]
+    assert reflex["initial_interval"]["peak_slip_velocity_m_s"] < 1e-3
+    for event in reflex["load_steps"]:
+        assert event["slip_arrest_time_s"] <= 0.3
+        assert event["held_at_end"]
+        assert abs(event["estimate_error_pct"]) < 3.0
+    with open(tmp_path / "slip-reflex-mujoco.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    t = np.array([float(r["time_s"]) for r in rows])
+    v = np.array([float(r["slip_velocity_m_s"]) for r in rows])
+    for start, stop in ((5.0, 10.0), (10.0, 15.0)):
+        assert np.all(v[_window(t, start + 0.3, stop)] < 1e-3)

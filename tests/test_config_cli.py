@@ -76,9 +76,8 @@ def test_to_toml_escapes_control_characters():
     """TOML forbids raw control characters (other than tab) in basic strings; to_toml must
     escape them so that ``show-config`` output is always valid TOML.
 
-    ``_toml_value`` escapes only backslash, double quote and newline, so a name or description
-    with a carriage return (e.g. from a Windows-edited file) or an escape character writes a
-    file ``tomllib`` rejects. Fails while that is so.
+    A description with a carriage return (e.g. from a Windows-edited file) or an escape
+    character must still round-trip. Fails if a control character is written raw.
     """
     for char in ("\r", "\x01", "\x1b", "\x7f"):
         config = replace(REGISTRY["force-tracking"], description=f"a{char}b")
@@ -301,6 +300,46 @@ BAD_INPUTS: dict[str, tuple[list[str], dict[str, str], list[str]]] = {
         {},
         ["impedance.gain_units", "si"],
     ),
+    "name-with-a-slash": (["run", "step-response", "--set", "name=a/b"], {}, ["name", "a/b"]),
+    "name-escaping-the-out-dir": (
+        ["run", "step-response", "--set", "name=../x"],
+        {},
+        ["name", "../x"],
+    ),
+    "empty-name": (["run", "step-response", "--set", 'name=""'], {}, ["name"]),
+    "one-name-for-three-scenarios": (["run", "--set", "name=x"], {}, ["x", "more than once"]),
+    "mujoco-time-step-too-long": (
+        ["run", "step-response", "--backend", "mujoco", "--set", "simulation.control_rate_hz=1000"],
+        {},
+        ["simulation.integration_substeps", "MuJoCo"],
+    ),
+    "settled-grasp-out-of-reach": (
+        [
+            "run",
+            "slip-reflex",
+            "--set",
+            "reflex.initial_estimate_kg=10",
+            "--set",
+            "contact.stiffness_n_per_m=100",
+        ],
+        {},
+        ["simulation.settled_grasp", "contact.stiffness_n_per_m"],
+    ),
+    "too-many-samples": (
+        ["run", "step-response", "--set", "simulation.duration_s=1e7"],
+        {},
+        ["simulation.duration_s", "record_rate_hz"],
+    ),
+    "record-rate-not-a-divisor": (
+        ["run", "step-response", "--set", "simulation.record_rate_hz=3000"],
+        {},
+        ["simulation.record_rate_hz", "3000"],
+    ),
+    "independent-joint-out-of-range": (
+        ["run", "step-response", "--set", "coupling.independent_joint=5"],
+        {},
+        ["coupling.independent_joint", "5"],
+    ),
 }
 
 
@@ -335,15 +374,14 @@ def test_cli_bad_input_exits_2_with_one_line_and_writes_nothing(case, tmp_path, 
 def test_cli_non_utf8_config_file_is_a_user_error(tmp_path, capsys):
     """A --config file that is not UTF-8 text is a user mistake: status 2, one line, no traceback.
 
-    ``load_toml`` catches only OSError around ``read_text``; the UnicodeDecodeError of a binary
-    or Latin-1 file escapes as a traceback (exit 1). Fails while that is so.
+    Fails if the UnicodeDecodeError of a binary or Latin-1 file escapes as a traceback.
     """
     bad = tmp_path / "latin1.toml"
     bad.write_bytes('description = "caf\xe9"\n'.encode("latin-1"))
     out = tmp_path / "out"
     try:
         status = _main(["run", "--config", str(bad), "--out", str(out)])
-    except UnicodeDecodeError as exc:  # pragma: no cover - the bug
+    except UnicodeDecodeError as exc:  # pragma: no cover - would be a bug
         pytest.fail(f"uncaught {exc!r}")
     err = capsys.readouterr().err
     assert status == 2
@@ -354,10 +392,9 @@ def test_cli_non_utf8_config_file_is_a_user_error(tmp_path, capsys):
 def test_cli_run_of_valid_config_without_a_step_does_not_crash(tmp_path, capsys):
     """A valid free-space config whose set-point equals the initial angle (no step) must run.
 
-    ``build`` accepts it, but ``metrics.step_metrics`` raises ValueError("no step to measure"),
-    which ``run_scenario`` does not handle and ``cli.main`` does not catch: a traceback, after
-    the output directory was created. Expected: status 0 (metrics without a step section) or a
-    one-line status-2 message, never an uncaught exception. Fails while that is so.
+    Expected: status 0 with no step section in the metrics (there is no step to measure) or a
+    one-line status-2 message, never an uncaught exception. Fails if the metrics of a run
+    without a step raise.
     """
     out = tmp_path / "out"
     argv = ["run", "step-response", "--set", "command.setpoint_rad=[0.0]", "--out", str(out)]
@@ -404,3 +441,19 @@ def test_console_script_entry_point():
     assert "Traceback" not in bad.stderr
     assert len(bad.stderr.strip().splitlines()) == 1
     assert "no-such-scenario" in bad.stderr
+
+
+@pytest.mark.parametrize("target", ["missing-dir/finger.xml", "a-directory"])
+def test_export_mjcf_to_an_unwritable_target_is_a_user_error(target, tmp_path, capsys):
+    """`export-mjcf NAME FILE` with FILE in a missing directory, or FILE a directory: status 2,
+    one line naming FILE, and no file (temporary or not) left behind.
+
+    Fails if the path is only discovered by the writer (a traceback) or a temporary file stays.
+    """
+    (tmp_path / "a-directory").mkdir()
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    status = _main(["export-mjcf", "slip-reflex", str(tmp_path / target)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2
+    assert len(err) == 1 and "FILE" in err[0]
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before

@@ -489,7 +489,8 @@ def test_reduced_gravity_is_gradient_of_potential(
     r = red.constraints.n_independent
     theta = rng.uniform(-1.5, 1.5, r)
     g = rng.uniform(-10.0, 10.0, 2)
-    h = 1e-6
+    # A step in theta moves q by h |L|: keep that small when the coupling amplifies theta.
+    h = 1e-6 / max(1.0, float(np.abs(red.basis).max()))
     fd = np.array(
         [
             (
@@ -681,3 +682,26 @@ def test_reduced_forward_dynamics_checks_tau() -> None:
         reduced.forward_dynamics([0.3], [0.0], 1.0)
     with pytest.raises(ValueError, match=r"^tau must have 3 entries"):
         reduced.forward_dynamics([0.3], [0.0], [1.0, 2.0])
+
+
+@given(couplings(), st.integers(0, 2**32 - 1))
+@settings(max_examples=25, deadline=None)
+def test_inertia_derivative_matches_finite_differences(
+    coupling: tuple[np.ndarray, np.ndarray, tuple[int, ...]], seed: int
+) -> None:
+    """dD'/dtheta_j from the closed-form dD/dq equals central differences of inertia(theta).
+
+    Fails if the contraction with L uses the wrong index (e.g. L[m, j] swapped for L[j, m]).
+    """
+    a, c, idx = coupling
+    rng = np.random.default_rng(seed)
+    finger = _random_finger(rng, a.shape[1])
+    red = finger.reduce(CouplingConstraints(matrix=a, offset_rad=c, independent=idx))
+    r = red.constraints.n_independent
+    theta = rng.uniform(-1.0, 1.0, r)
+    h = 1e-6 / max(1.0, float(np.abs(red.basis).max()))
+    fd = np.array(
+        [(red.inertia(theta + h * e) - red.inertia(theta - h * e)) / (2.0 * h) for e in np.eye(r)]
+    )
+    scale = float(np.abs(red.inertia(theta)).max()) * (1.0 + float(np.abs(red.basis).max()))
+    np.testing.assert_allclose(red.inertia_derivative(theta), fd, rtol=1e-5, atol=1e-7 * scale)

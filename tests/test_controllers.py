@@ -426,8 +426,8 @@ def test_impedance_gains_reject_bad_values(kwargs, field):
 @pytest.mark.parametrize(
     ("kwargs", "field"),
     [
-        ({"adaptive_gain": 0.0}, "adaptive_gain"),
-        ({"adaptive_gain": -320.0}, "adaptive_gain"),
+        ({"adaptive_gain_per_n2_s": 0.0}, "adaptive_gain_per_n2_s"),
+        ({"adaptive_gain_per_n2_s": -320.0}, "adaptive_gain_per_n2_s"),
         ({"slip_gain_per_s": 0.0}, "slip_gain_per_s"),
         ({"initial_estimate_kg": 0.0}, "initial_estimate_kg"),
         ({"initial_estimate_kg": 20.0}, "initial_estimate_kg"),

@@ -430,8 +430,9 @@ def test_two_runs_are_bitwise_identical():
 def test_every_registered_scenario_runs_cleanly(name):
     """Registry sweep: each scenario builds and runs; columns finite, equal length, 0..duration.
 
-    The m/mu estimate is NaN exactly when the reflex is off (documented). ``to_pandas`` has
-    the CSV columns. Fails if a registered scenario is broken or the result is ragged.
+    The m/mu estimate is NaN exactly when the reflex is off, and m/mu itself exactly when the
+    object cannot slip (both documented). ``to_pandas`` has the CSV columns. Fails if a
+    registered scenario is broken or the result is ragged.
     """
     config = REGISTRY[name]
     built = build(config)
@@ -442,6 +443,8 @@ def test_every_registered_scenario_runs_cleanly(name):
     for key, arr in cols.items():
         assert arr.shape == (n,), key
         if key == "m_over_mu_estimate_kg" and not config.reflex.enabled:
+            assert np.all(np.isnan(arr))
+        elif key == "m_over_mu_kg" and not config.object.can_slip:
             assert np.all(np.isnan(arr))
         else:
             assert np.all(np.isfinite(arr)), key
@@ -495,9 +498,8 @@ def test_csv_header_is_the_column_list(short_slip_result, tmp_path):
 def test_csv_file_permissions_follow_umask(short_slip_result, tmp_path):
     """Result files are created like ``open(path, "w")``: mode 0o666 masked by the umask.
 
-    The atomic writer uses ``tempfile.mkstemp``, which creates the file with mode 0o600 and
-    ``os.replace`` keeps it, so results come out private (-rw-------) unlike any other file
-    the user writes. Fails while that is so.
+    The atomic writer starts from ``tempfile.mkstemp``, which creates a private file (0o600);
+    fails if that mode survives the move into place.
     """
     import os
 
@@ -532,8 +534,7 @@ def test_reflex_metrics_of_a_run_shorter_than_the_load_schedule():
 
     The config is valid (build accepts it), so measuring it must not crash; the load step at
     5 s lies inside the run and must be reported, the one at 10 s lies beyond it and cannot
-    be. Fails while ``reflex_metrics`` indexes the empty window of a step after the end
-    (IndexError at metrics.py ``last = np.nonzero(window)[0][-1]``).
+    be. Fails if ``reflex_metrics`` indexes the empty window of a step after the end.
     """
     run = run_scenario("slip-reflex", simulation={"duration_s": 7.0})
     steps = run.metrics["reflex"]["load_steps"]
@@ -546,7 +547,7 @@ def test_force_metrics_of_a_run_ending_before_the_next_force_step():
     end)" (its docstring); a force-tracking run cut at 3 s has one 2 N step, settled by 3 s.
 
     The error must then be finite and small (< 1 %), and no "mean of empty slice" warning may
-    be raised. Fails while the tail window is taken before the next *scheduled* step (6 s),
+    be raised. Fails if the tail window is taken before the next *scheduled* step (6 s),
     which lies beyond the run, giving NaN.
     """
     import warnings

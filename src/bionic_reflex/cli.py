@@ -17,6 +17,13 @@ import numpy as np
 from bionic_reflex import __version__
 from bionic_reflex.config import ConfigError, ScenarioConfig, load_toml, parse_override, to_toml
 from bionic_reflex.metrics import metric_rows
+from bionic_reflex.runner import (
+    check_backend,
+    check_file_target,
+    check_output_dir,
+    run_scenario,
+    write_outputs,
+)
 from bionic_reflex.scenarios import PAPER_SCENARIOS, REGISTRY, build, get_scenario
 from bionic_reflex.simulate import SimulationError
 
@@ -95,8 +102,17 @@ def _configs(names: Sequence[str], args: argparse.Namespace) -> list[ScenarioCon
     if args.overrides:
         overrides = dict(parse_override(o) for o in args.overrides)
         configs = [c.with_overrides(overrides) for c in configs]
+    backend = getattr(args, "backend", "builtin")
     for c in configs:
         build(c)  # every error surfaces before any simulation runs or any file is written
+        check_backend(c, "mujoco" if args.command in ("compare", "export-mjcf") else backend)
+    names_seen = [c.name for c in configs]
+    duplicates = sorted({n for n in names_seen if names_seen.count(n) > 1})
+    if duplicates:
+        raise ConfigError(
+            f"scenario name(s) {', '.join(duplicates)} given more than once: their files would "
+            "overwrite each other"
+        )
     return configs
 
 
@@ -145,15 +161,12 @@ def _cmd_model(config: ScenarioConfig) -> None:
     print("theta1 (rad)   D' (kg m^2)    dD'/dtheta1 (kg m^2/rad)   tip (m)")
     for th in (0.0, 0.25, 0.5, 0.75, 1.0):
         d = float(reduced.inertia([th])[0, 0])
-        eps = 1e-6
-        slope = float((reduced.inertia([th + eps]) - reduced.inertia([th - eps]))[0, 0] / (2 * eps))
+        slope = float(reduced.inertia_derivative([th])[0, 0, 0])
         tip = reduced.fingertip_position([th])
         print(f"{th:12.3f}   {d:.6e}   {slope: .6e}                  ({tip[0]:.5f}, {tip[1]:.5f})")
 
 
 def _cmd_run(args: argparse.Namespace) -> None:
-    from bionic_reflex.runner import check_output_dir, run_scenario, write_outputs
-
     configs = _configs(args.names, args)
     out = check_output_dir(args.out)
     for config in configs:
@@ -170,7 +183,6 @@ def _cmd_run(args: argparse.Namespace) -> None:
 
 def _cmd_compare(args: argparse.Namespace) -> None:
     from bionic_reflex.backends.compare import compare_backends
-    from bionic_reflex.runner import check_output_dir
 
     config = _single_config(args)
     out = check_output_dir(args.out)
@@ -187,8 +199,9 @@ def _cmd_export(args: argparse.Namespace) -> None:
     from bionic_reflex.backends.mujoco import export_mjcf
 
     config = _single_config(args)
+    target = check_file_target(args.file, "FILE")
     built = build(config)
-    export_mjcf(built.plant, config.contact.object_angle_rad, args.file)
+    export_mjcf(built.plant, config.contact.object_angle_rad, target)
     print(f"wrote {args.file}")
 
 

@@ -95,7 +95,7 @@ class ReflexSection:
     """The bionic reflex (Sec. IV-C: alpha = 320, b = 20)."""
 
     enabled: bool = False
-    adaptive_gain_per_n2_s: float = ReflexParams.adaptive_gain
+    adaptive_gain_per_n2_s: float = ReflexParams.adaptive_gain_per_n2_s
     slip_gain_per_s: float = ReflexParams.slip_gain_per_s
     initial_estimate_kg: float = ReflexParams.initial_estimate_kg
     estimate_min_kg: float = ReflexParams.estimate_min_kg

@@ -191,6 +191,14 @@ class ReducedFinger:
         """Reduced inertia ``D' = L^T D(q) L`` (r, r), kg m^2."""
         return self.basis.T @ self.finger.mass_matrix(self.joint_angles(theta)) @ self.basis
 
+    def inertia_derivative(self, theta: object) -> np.ndarray:
+        """``dD'/dtheta_j = L^T (sum_m L[m, j] dD/dq_m) L``, shape (r, r, r) indexed ``[j]``.
+
+        Exact (from the closed-form ``dD/dq``), kg m^2/rad.
+        """
+        dd = self.finger.mass_matrix_derivative(self.joint_angles(theta))
+        return np.einsum("mj,mkl,ka,lb->jab", self.basis, dd, self.basis, self.basis)
+
     def velocity_matrix(self, theta: object, dtheta: object) -> np.ndarray:
         """Reduced velocity matrix ``C' = L^T C(q, L dtheta) L`` (r, r), kg m^2/s."""
         q = self.joint_angles(theta)

@@ -45,10 +45,6 @@ class SlippingObject:
             if v <= 0.0:
                 raise ValueError(f"object.mass_over_mu_kg must be > 0, got {v!r} at {t} s")
 
-    def holding_force_n(self, t_s: float) -> float:
-        """Least normal force (N) that holds the object at time ``t_s``: ``m g``."""
-        return float(self.mass_over_mu_kg(t_s)) * self.gravity_m_s2
-
 
 @njit(cache=True, inline="always")
 def object_step(velocity, distance, force_start, force_end, mass_over_mu, gravity, dt):

@@ -12,6 +12,7 @@ import numpy as np
 
 matplotlib.use("Agg")  # files only; no display is assumed
 import matplotlib.pyplot as plt
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from bionic_reflex.config import ScenarioConfig
@@ -24,9 +25,21 @@ def _label(result: SimulationResult, default: str) -> str:
     return str(result.info.get("backend", default))
 
 
-def step_response_figure(results: Sequence[SimulationResult]) -> Figure:
-    """Fig. 3: theta1 and its set-point against time."""
-    fig, ax = plt.subplots(figsize=(6.4, 4.0), layout="constrained")
+def _panels(n: int, height_in: float, axes: Sequence[Axes] | None) -> tuple[Figure, list[Axes]]:
+    """``n`` stacked panels sharing the time axis, or the caller's ``axes``."""
+    if axes is not None:
+        if len(axes) != n:
+            raise ValueError(f"axes must hold {n} Axes for this figure, got {len(axes)}")
+        return axes[0].get_figure(), list(axes)
+    fig, new = plt.subplots(n, 1, figsize=(6.4, height_in), sharex=True, layout="constrained")
+    return fig, list(np.atleast_1d(new))
+
+
+def step_response_figure(
+    results: Sequence[SimulationResult], axes: Sequence[Axes] | None = None
+) -> Figure:
+    """Fig. 3: theta1 and its set-point against time (one panel; or draw into ``axes``)."""
+    fig, (ax,) = _panels(1, 4.0, axes)
     for res in results:
         ax.plot(res.time_s * 1e3, res.theta1_rad, label=f"theta1 ({_label(res, 'sim')})", **_STYLE)
     ax.plot(
@@ -40,9 +53,11 @@ def step_response_figure(results: Sequence[SimulationResult]) -> Figure:
     return fig
 
 
-def force_tracking_figure(results: Sequence[SimulationResult]) -> Figure:
-    """Figs. 4-5: desired and contact force, and the tracking error, against time."""
-    fig, (ax4, ax5) = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True, layout="constrained")
+def force_tracking_figure(
+    results: Sequence[SimulationResult], axes: Sequence[Axes] | None = None
+) -> Figure:
+    """Figs. 4-5: desired and contact force, and the tracking error (two panels)."""
+    fig, (ax4, ax5) = _panels(2, 6.0, axes)
     ref = results[0]
     ax4.plot(ref.time_s, ref.desired_force_n, "k--", label="desired f_d", **_STYLE)
     for res in results:
@@ -68,9 +83,11 @@ def force_tracking_figure(results: Sequence[SimulationResult]) -> Figure:
     return fig
 
 
-def slip_reflex_figure(results: Sequence[SimulationResult]) -> Figure:
-    """Figs. 6-7: slip velocity, m/mu and its estimate, and the grip force, against time."""
-    fig, (ax6, ax7, axf) = plt.subplots(3, 1, figsize=(6.4, 8.0), sharex=True, layout="constrained")
+def slip_reflex_figure(
+    results: Sequence[SimulationResult], axes: Sequence[Axes] | None = None
+) -> Figure:
+    """Figs. 6-7: slip velocity, m/mu and its estimate, and the grip force (three panels)."""
+    fig, (ax6, ax7, axf) = _panels(3, 8.0, axes)
     ref = results[0]
     for res in results:
         lab = _label(res, "sim")
@@ -92,13 +109,15 @@ def slip_reflex_figure(results: Sequence[SimulationResult]) -> Figure:
     return fig
 
 
-def difference_figure(reference: SimulationResult, other: SimulationResult) -> Figure:
+def difference_figure(
+    reference: SimulationResult, other: SimulationResult, axes: Sequence[Axes] | None = None
+) -> Figure:
     """``other - reference`` of theta1, contact force and slip velocity against time.
 
     Overlaid curves of two backends that agree hide their differences; this shows them. The
     other run is interpolated onto the reference's samples.
     """
-    fig, axes = plt.subplots(3, 1, figsize=(6.4, 7.0), sharex=True, layout="constrained")
+    fig, axes = _panels(3, 7.0, axes)
     t = reference.time_s
     rows = (
         ("theta1_rad", 1e6, "theta1 (urad)"),

@@ -89,6 +89,16 @@ class SimulationResult:
             np.savetxt(handle, data, delimiter=",", fmt="%.9g")
 
 
+def blank_fixed_object(rows: np.ndarray, names: tuple[str, ...], can_slip: bool) -> None:
+    """Set the m/mu column of recorded ``rows`` to NaN when the object cannot slip.
+
+    A fixed object has no m/mu that matters; a schedule left in its config must not appear in the
+    results as if it did.
+    """
+    if not can_slip:
+        rows[names.index("m_over_mu_kg")] = np.nan
+
+
 class atomic_writer:  # noqa: N801 - used as a context manager, like open()
     """Open a temporary file beside ``path`` and move it into place on success only."""
 
@@ -110,10 +120,12 @@ class atomic_writer:  # noqa: N801 - used as a context manager, like open()
 
     def __exit__(self, exc_type, exc, tb) -> None:
         self._handle.close()
-        if exc_type is None:
-            os.replace(self._tmp, self.path)
-        else:
-            os.unlink(self._tmp)
+        try:
+            if exc_type is None:
+                os.replace(self._tmp, self.path)
+        finally:
+            if os.path.exists(self._tmp):  # failed, or replace refused (e.g. path is a directory)
+                os.unlink(self._tmp)
 
 
 def write_json(path: str | os.PathLike[str], payload: dict[str, Any]) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from dataclasses import dataclass
@@ -44,10 +45,9 @@ def run_scenario(
     -------
     ScenarioRun
     """
-    if backend not in BACKENDS:
-        raise ConfigError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
     config = resolve(name_or_config, **overrides)
     built = build(config)
+    check_backend(config, backend)
     if backend == "builtin":
         result = simulate(built.plant, built.controller, built.options)
     else:
@@ -60,6 +60,35 @@ def run_scenario(
             object_angle_rad=config.contact.object_angle_rad,
         )
     return ScenarioRun(config=config, result=result, metrics=scenario_metrics(config, result))
+
+
+def check_backend(config: ScenarioConfig, backend: str) -> None:
+    """Reject a backend, or a config the backend cannot run, with a ConfigError."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
+    if backend == "mujoco":
+        from bionic_reflex.backends.mujoco_model import MAX_TIMESTEP_S
+
+        sim = config.simulation
+        step = 1.0 / (sim.control_rate_hz * sim.integration_substeps)
+        if step > MAX_TIMESTEP_S:
+            need = math.ceil(MAX_TIMESTEP_S**-1 / sim.control_rate_hz - 1e-9)
+            raise ConfigError(
+                f"simulation.integration_substeps = {sim.integration_substeps} gives a MuJoCo "
+                f"time step of {step:.3g} s, above {MAX_TIMESTEP_S} s where the fingertip "
+                f"passes through the object; use integration_substeps >= {need}"
+            )
+
+
+def check_file_target(path: str | os.PathLike[str], option: str) -> Path:
+    """Check that a file can be written at ``path`` (its directory exists and is writable)."""
+    target = Path(path)
+    parent = target.parent if str(target.parent) else Path(".")
+    if target.is_dir():
+        raise ConfigError(f"{option} {str(target)!r} is a directory, not a file")
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise ConfigError(f"{option} {str(target)!r}: directory {str(parent)!r} is not writable")
+    return target
 
 
 def check_output_dir(out_dir: str | os.PathLike[str]) -> Path:

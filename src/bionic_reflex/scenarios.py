@@ -7,10 +7,15 @@ scenario's description and in the README.
 
 from __future__ import annotations
 
+import math
+import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, replace
 from typing import Any
 
 from bionic_reflex.config import (
+    SECTIONS,
     CommandSection,
     ConfigError,
     ContactSection,
@@ -102,49 +107,67 @@ class BuiltScenario:
     options: SimulationOptions
 
 
-def _section_error(section: str, exc: Exception) -> ConfigError:
-    return ConfigError(f"{section}.{exc}")
+# A run records every quantity at each sample; this bounds its memory (about 1 GB).
+MAX_RECORDED_SAMPLES = 10_000_000
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+@contextmanager
+def _section(name: str) -> Iterator[None]:
+    """Report a ValueError raised while building section ``name`` as a ConfigError on its key."""
+    try:
+        yield
+    except ConfigError:
+        raise
+    except ValueError as exc:
+        message = str(exc)
+        # Messages that already name their section (e.g. "coupling matrix has ...") keep it.
+        if message.split(" ", 1)[0].split(".", 1)[0] in SECTIONS:
+            raise ConfigError(message) from None
+        raise ConfigError(f"{name}.{message}") from None
 
 
 def build(config: ScenarioConfig) -> BuiltScenario:
     """Turn a config into plant, controller and options; ConfigError names the bad key."""
     c = config
-    try:
+    if not _NAME.fullmatch(c.name):
+        raise ConfigError(
+            f"name {c.name!r} must be letters, digits, '.', '_' or '-' (it names the output "
+            "files), starting with a letter or digit"
+        )
+    sim = c.simulation
+    period = _check_rates(sim)
+    with _section("finger"):
         finger = FingerParams(
             link_lengths_m=c.finger.link_lengths_m,
             link_masses_kg=c.finger.link_masses_kg,
             com_distances_m=c.finger.com_distances_m,
             link_inertias_kg_m2=c.finger.link_inertias_kg_m2,
         )
-    except ValueError as exc:
-        raise _section_error("finger", exc) from None
-    try:
-        constraints = CouplingConstraints(
-            matrix=[list(row) for row in c.coupling.matrix],
-            offset_rad=list(c.coupling.offset_rad),
-            independent=(c.coupling.independent_joint,),
-        )
-    except ValueError as exc:
-        raise _section_error("coupling", exc) from None
+    with _section("coupling"):
+        try:
+            constraints = CouplingConstraints(
+                matrix=[list(row) for row in c.coupling.matrix],
+                offset_rad=list(c.coupling.offset_rad),
+                independent=(c.coupling.independent_joint,),
+            )
+        except ValueError as exc:
+            raise ValueError(str(exc).replace("independent ", "independent_joint ", 1)) from None
     if constraints.n_joints != finger.n_links:
         raise ConfigError(
             f"coupling.matrix has {constraints.n_joints} columns but finger has "
             f"{finger.n_links} links"
         )
     reduced = PlanarFinger(finger).reduce(constraints)
-    try:
+    with _section("contact"):
         face = ContactFace.at_angle(reduced, c.contact.object_angle_rad)
         spring = SpringContact(c.contact.stiffness_n_per_m, c.contact.damping_n_s_per_m)
-    except ValueError as exc:
-        raise _section_error("contact", exc) from None
-    try:
+    with _section("object"):
         schedule = Schedule(
             c.object.mass_over_mu_times_s, c.object.mass_over_mu_kg, "mass_over_mu_kg"
         )
         grasped = SlippingObject(schedule, c.object.gravity_m_s2, c.object.can_slip)
-    except ValueError as exc:
-        raise _section_error("object", exc) from None
-    try:
+    with _section("actuation"):
         plant = GraspPlant(
             finger=finger,
             constraints=constraints,
@@ -154,9 +177,7 @@ def build(config: ScenarioConfig) -> BuiltScenario:
             contact=spring,
             grasped=grasped,
         )
-    except ValueError as exc:
-        raise _section_error("actuation", exc) from None
-    try:
+    with _section("impedance"):
         gains = ImpedanceGains(
             desired_inertia=c.impedance.desired_inertia,
             desired_damping=c.impedance.desired_damping,
@@ -165,53 +186,30 @@ def build(config: ScenarioConfig) -> BuiltScenario:
             contact_on_force_n=c.impedance.contact_on_force_n,
             contact_off_force_n=c.impedance.contact_off_force_n,
         )
-    except ValueError as exc:
-        raise _section_error("impedance", exc) from None
-    sim = c.simulation
-    for key in ("control_rate_hz", "record_rate_hz", "duration_s"):
-        value = getattr(sim, key)
-        if not value > 0.0 or value == float("inf"):
-            raise ConfigError(f"simulation.{key} must be a finite number > 0, got {value!r}")
-    if sim.integration_substeps < 1:
-        raise ConfigError(
-            f"simulation.integration_substeps must be >= 1, got {sim.integration_substeps!r}"
-        )
-    if sim.record_rate_hz > sim.control_rate_hz:
-        raise ConfigError(
-            f"simulation.record_rate_hz ({sim.record_rate_hz!r}) must not exceed "
-            f"control_rate_hz ({sim.control_rate_hz!r})"
-        )
-    period = 1.0 / sim.control_rate_hz
     reflex = None
     if c.reflex.enabled:
-        try:
-            reflex = BionicReflex(
-                ReflexParams(
-                    adaptive_gain=c.reflex.adaptive_gain_per_n2_s,
-                    slip_gain_per_s=c.reflex.slip_gain_per_s,
-                    initial_estimate_kg=c.reflex.initial_estimate_kg,
-                    estimate_min_kg=c.reflex.estimate_min_kg,
-                    estimate_max_kg=c.reflex.estimate_max_kg,
-                    slip_threshold_m_s=c.reflex.slip_threshold_m_s,
-                    derivative_filter_time_s=c.reflex.derivative_filter_time_s,
-                    safety_margin=c.reflex.safety_margin,
-                    gravity_m_s2=c.object.gravity_m_s2,
-                ),
-                period,
+        with _section("reflex"):
+            params = ReflexParams(
+                adaptive_gain_per_n2_s=c.reflex.adaptive_gain_per_n2_s,
+                slip_gain_per_s=c.reflex.slip_gain_per_s,
+                initial_estimate_kg=c.reflex.initial_estimate_kg,
+                estimate_min_kg=c.reflex.estimate_min_kg,
+                estimate_max_kg=c.reflex.estimate_max_kg,
+                slip_threshold_m_s=c.reflex.slip_threshold_m_s,
+                derivative_filter_time_s=c.reflex.derivative_filter_time_s,
+                safety_margin=c.reflex.safety_margin,
+                gravity_m_s2=c.object.gravity_m_s2,
             )
-        except ValueError as exc:
-            raise _section_error("reflex", exc) from None
-    try:
+            reflex = BionicReflex(params, period)
+    with _section("command"):
         setpoint = Schedule(c.command.setpoint_times_s, c.command.setpoint_rad, "setpoint_rad")
         force = Schedule(c.command.force_times_s, c.command.force_n, "force_n")
-    except ValueError as exc:
-        raise _section_error("command", exc) from None
     for t, v in zip(force.times_s, force.values, strict=True):
         if v < 0.0:
             raise ConfigError(
                 f"command.force_n must be >= 0 (a finger cannot pull), got {v!r} at {t} s"
             )
-    try:
+    with _section("actuation"):
         impedance = ForceTrackingImpedance(
             reduced=reduced,
             face=face,
@@ -220,22 +218,9 @@ def build(config: ScenarioConfig) -> BuiltScenario:
             actuation_vector=plant.actuation_vector,
             torque_limit_n_m=c.actuation.torque_limit_n_m,
         )
-    except ValueError as exc:
-        raise _section_error("actuation", exc) from None
     controller = GripController(impedance, setpoint, force, reflex, period)
-    initial_angle = sim.initial_angle_rad
-    initial_in_contact = False
-    if sim.settled_grasp:
-        if plant.face is None:
-            raise ConfigError("simulation.settled_grasp = true needs contact.enabled = true")
-        f0 = (
-            c.reflex.initial_estimate_kg * c.object.gravity_m_s2
-            if reflex is not None
-            else float(force(0.0))
-        )
-        initial_angle = plant.angle_for_force(f0, c.contact.object_angle_rad)
-        initial_in_contact = True
-    try:
+    initial_angle, initial_in_contact = _initial_grasp(c, plant, controller)
+    with _section("simulation"):
         options = SimulationOptions(
             duration_s=sim.duration_s,
             integration_substeps=sim.integration_substeps,
@@ -243,9 +228,54 @@ def build(config: ScenarioConfig) -> BuiltScenario:
             initial_angle_rad=initial_angle,
             initial_in_contact=initial_in_contact,
         )
-    except ValueError as exc:
-        raise _section_error("simulation", exc) from None
     return BuiltScenario(config=c, plant=plant, controller=controller, options=options)
+
+
+def _check_rates(sim: SimulationSection) -> float:
+    """Validate the simulation rates; return the control period (s)."""
+    for key in ("control_rate_hz", "record_rate_hz", "duration_s"):
+        value = getattr(sim, key)
+        if not (value > 0.0 and math.isfinite(value)):
+            raise ConfigError(f"simulation.{key} must be a finite number > 0, got {value!r}")
+    if sim.integration_substeps < 1:
+        raise ConfigError(
+            f"simulation.integration_substeps must be >= 1, got {sim.integration_substeps!r}"
+        )
+    ratio = sim.control_rate_hz / sim.record_rate_hz
+    if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
+        raise ConfigError(
+            f"simulation.record_rate_hz ({sim.record_rate_hz!r}) must divide control_rate_hz "
+            f"({sim.control_rate_hz!r}) a whole number of times"
+        )
+    samples = sim.duration_s * sim.record_rate_hz
+    if samples > MAX_RECORDED_SAMPLES:
+        raise ConfigError(
+            f"simulation.duration_s x record_rate_hz = {samples:.3g} samples exceeds "
+            f"{MAX_RECORDED_SAMPLES:.0e}; lower record_rate_hz or duration_s"
+        )
+    return 1.0 / sim.control_rate_hz
+
+
+def _initial_grasp(
+    c: ScenarioConfig, plant: GraspPlant, controller: GripController
+) -> tuple[float, bool]:
+    """Initial theta1 (rad) and phase: a settled grasp presses with the initial desired force."""
+    if not c.simulation.settled_grasp:
+        return c.simulation.initial_angle_rad, False
+    if plant.face is None:
+        raise ConfigError("simulation.settled_grasp = true needs contact.enabled = true")
+    if controller.reflex is not None:
+        p = controller.reflex.params
+        f0 = (1.0 + p.safety_margin) * p.initial_estimate_kg * p.gravity_m_s2
+    else:
+        f0 = float(controller.desired_force_n(0.0))
+    try:
+        return plant.angle_for_force(f0, c.contact.object_angle_rad), True
+    except ValueError:
+        raise ConfigError(
+            f"simulation.settled_grasp: no finger angle presses with the initial force "
+            f"{f0:.4g} N against contact.stiffness_n_per_m = {c.contact.stiffness_n_per_m!r}"
+        ) from None
 
 
 def resolve(name_or_config: str | ScenarioConfig, **overrides: Any) -> ScenarioConfig:

@@ -19,17 +19,33 @@ from numba import njit
 
 from bionic_reflex._validation import finite, positive
 from bionic_reflex.contact import spring_normal_force
-from bionic_reflex.controllers.grip import GripController, grip_step
+from bionic_reflex.controllers.grip import (
+    STATE_A_HAT,
+    STATE_IN_CONTACT,
+    GripController,
+    grip_step,
+)
 from bionic_reflex.finger_kernels import reduced_terms_1dof
 from bionic_reflex.friction import object_step
 from bionic_reflex.plant import GraspPlant
-from bionic_reflex.result import COLUMNS, SimulationResult
+from bionic_reflex.result import COLUMNS, SimulationResult, blank_fixed_object
 from bionic_reflex.schedule import schedule_value
 
 
 class SimulationError(RuntimeError):
     """The run diverged; the message names the time and the quantity."""
 
+
+# Rows of the recorded output: the CSV columns, in their order (compile-time constants).
+RESULT_ROWS = tuple(COLUMNS)
+_T, _TH, _TH_D, _DTH, _F, _F_D, _V, _Z, _M, _M_HAT, _TAU, _PHASE = (
+    RESULT_ROWS.index(name)
+    for name in (
+        "time_s", "theta1_rad", "theta1_desired_rad", "theta1_rate_rad_s", "contact_force_n",
+        "desired_force_n", "slip_velocity_m_s", "slip_distance_m", "m_over_mu_kg",
+        "m_over_mu_estimate_kg", "actuator_torque_n_m", "in_contact",
+    )
+)  # fmt: skip
 
 # Quantities checked each control period, in the order of the failure codes.
 _CHECKED = (
@@ -134,18 +150,18 @@ def simulate_kernel(
             tau_a = -torque_limit
         m_true = schedule_value(mass_times, mass_values, t)
         if k % record_every == 0:
-            out[0, col] = t
-            out[1, col] = theta
-            out[2, col] = setpoint
-            out[3, col] = dtheta
-            out[4, col] = force
-            out[5, col] = f_d
-            out[6, col] = velocity
-            out[7, col] = distance
-            out[8, col] = m_true
-            out[9, col] = -1.0 / state[1]
-            out[10, col] = tau_a
-            out[11, col] = state[0]
+            out[_T, col] = t
+            out[_TH, col] = theta
+            out[_TH_D, col] = setpoint
+            out[_DTH, col] = dtheta
+            out[_F, col] = force
+            out[_F_D, col] = f_d
+            out[_V, col] = velocity
+            out[_Z, col] = distance
+            out[_M, col] = m_true
+            out[_M_HAT, col] = -1.0 / state[STATE_A_HAT]
+            out[_TAU, col] = tau_a
+            out[_PHASE, col] = state[STATE_IN_CONTACT]
             col += 1
         checks = (theta, dtheta, force, velocity, tau_a, f_d)
         for q in range(6):
@@ -258,6 +274,7 @@ def simulate(
         )
     if controller.reflex is None:
         out[RESULT_ROWS.index("m_over_mu_estimate_kg")] = np.nan
+    blank_fixed_object(out, RESULT_ROWS, plant.grasped.can_slip)
     columns = dict(zip(RESULT_ROWS, out, strict=True))
     info = {
         "backend": "builtin",
@@ -266,7 +283,3 @@ def simulate(
         "record_period_s": period * record_every,
     }
     return SimulationResult(**columns, info=info)
-
-
-# The kernel writes the result rows in the order of the CSV columns.
-RESULT_ROWS = tuple(COLUMNS)

@@ -48,24 +48,11 @@ from bionic_reflex.backends.mujoco_model import (
 )
 from bionic_reflex.controllers import GripController, Measurement
 from bionic_reflex.plant import GraspPlant
-from bionic_reflex.result import SimulationResult
+from bionic_reflex.result import COLUMNS, SimulationResult, blank_fixed_object
 from bionic_reflex.simulate import RUNAWAY_ANGLE_RAD, SimulationError, SimulationOptions
 
-# Order of the recorded rows (the columns of SimulationResult).
-_ROWS = (
-    "time_s",
-    "theta1_rad",
-    "theta1_desired_rad",
-    "theta1_rate_rad_s",
-    "contact_force_n",
-    "desired_force_n",
-    "slip_velocity_m_s",
-    "slip_distance_m",
-    "m_over_mu_kg",
-    "m_over_mu_estimate_kg",
-    "actuator_torque_n_m",
-    "in_contact",
-)
+# Order of the recorded rows: the columns of SimulationResult.
+_ROWS = tuple(COLUMNS)
 
 
 class MujocoGrasp:
@@ -417,6 +404,7 @@ def simulate_mujoco(
         "settings": asdict(built.settings),
         "cone": "elliptic",
     }
+    blank_fixed_object(rows, _ROWS, plant.grasped.can_slip)
     return SimulationResult(**dict(zip(_ROWS, rows, strict=True)), info=info)
 
 

@@ -25,7 +25,8 @@ from bionic_reflex.schedule import Schedule, schedule_value
 
 # Layout of the packed state that compiled code updates in place.
 _IN_CONTACT, _A_HAT, _V_PREV, _U_FILT, _F_FILT, _PRIMED = range(6)
-N_GRIP_STATE = 6
+STATE_IN_CONTACT = _IN_CONTACT
+STATE_A_HAT = _A_HAT
 
 
 class GripState(NamedTuple):

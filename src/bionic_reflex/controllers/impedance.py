@@ -1,19 +1,21 @@
 """Force-tracking impedance control of the reduced finger, after Jung, Hsia and Bonitz (2004).
 
-Paper Eqs. (10)-(14). With the reduced model ``D' theta_dd + C' theta_d + tau_c = tau'`` and
-``tau_c = H |f_e|`` (Eq. (9)), the law
+Paper Eqs. (10)-(14). Notation: ``theta`` is ``theta1``, ``theta_dot`` and ``theta_ddot`` its
+rate and acceleration, ``theta_ref`` the set-point (the paper's ``theta_1d``). With the reduced
+model ``D' theta_ddot + C' theta_dot + tau_c = tau'`` and ``tau_c = H |f_e|`` (Eq. (9)), the law
 
-    tau' = D' U + C' theta_d + tau_c,
-    U = theta_dd_d + (B (theta_d_d - theta_d) + K (theta_d - theta) + tau_d - tau_c) / M
+    tau' = D' U + C' theta_dot + tau_c,
+    U = theta_ref_ddot + (B (theta_ref_dot - theta_dot) + K (theta_ref - theta) + tau_d - tau_c) / M
 
-makes the closed loop the target impedance ``M e_dd + B e_d + K e = tau_c - tau_d``
-(``e = theta_d - theta``). Two phases:
+makes the closed loop the target impedance ``M e_ddot + B e_dot + K e = tau_c - tau_d``
+(``e = theta_ref - theta``). The gravity term ``G'`` of Eq. (7) is left out, as in the paper's
+Eq. (8): gravity is along -Z, normal to the finger plane, so ``G' = 0``. Two phases:
 
 * **free space**: ``tau_d = 0``, position control of ``theta1`` to the set-point with M, B, K;
 * **contact**: ``K = 0``, set-point ``theta1e`` (the known object angle) and ``tau_d = H f_d``, so
   at rest ``tau_c = tau_d``, that is ``|f_e| = f_d``, whatever the contact stiffness.
 
-The set-points are steps, so ``theta_d_d = 0`` and, as in the paper's Sec. IV-A, the desired
+The set-points are steps, so ``theta_ref_dot = 0`` and, as in the paper's Sec. IV-A, the desired
 acceleration ("inertia term", an impulse for a step) is dropped; M stays in the law.
 
 **Phase switch** (not specified by the paper; chosen to be free of chatter): the controller enters
@@ -28,10 +30,11 @@ bring the finger back into contact.
 readings convert them to the joint-space gains the law uses (``h = H(theta1e)``, the fingertip's
 path length per radian at the object, m/rad):
 
-* ``"contact-normal"`` (default, the ``paper`` preset): an impedance along the contact normal in SI
-  (kg, N s/m, N/m), ``M_j = M h^2``, ``B_j = B h^2``, ``K_j = K h^2``. Free space: zeta = 1 and
-  omega_n = 95 rad/s; against 10 kN/m: omega_n = 100 rad/s, zeta = 0.95. This is the reading that
-  reproduces "near real time" force tracking with a well-damped response.
+* ``"contact-normal"`` (default, and :meth:`ImpedanceGains.paper`): an impedance along the
+  contact normal in SI (kg, N s/m, N/m), ``M_j = M h^2``, ``B_j = B h^2``, ``K_j = K h^2``.
+  Free space: zeta = 1 and omega_n = 95 rad/s; against 10 kN/m: omega_n = 100 rad/s,
+  zeta = 0.95. This is the reading that reproduces "near real time" force tracking with a
+  well-damped response.
 * ``"joint-n-mm"``: joint-space gains with torques in N mm (kg mm^2, N mm s/rad, N mm/rad), i.e.
   ``1e-3`` times the numbers in SI. Same free-space response; in contact zeta is about 0.2.
 * ``"joint-si"``: the literal reading, joint space in SI (kg m^2, N m s/rad, N m/rad). Force
@@ -40,6 +43,7 @@ path length per radian at the object, m/rad):
 
 from __future__ import annotations
 
+import typing
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
@@ -53,11 +57,10 @@ from bionic_reflex.controllers.base import Measurement
 from bionic_reflex.finger_kernels import reduced_terms_1dof
 
 GainUnits = Literal["contact-normal", "joint-n-mm", "joint-si"]
-GAIN_UNITS: tuple[str, ...] = ("contact-normal", "joint-n-mm", "joint-si")
+GAIN_UNITS: tuple[str, ...] = typing.get_args(GainUnits)
 
 # Layout of the packed parameter vector passed to compiled code.
 _M, _B, _K, _F_ON, _F_OFF, _TAU_MAX, _ACT_GAIN, _THETA_E = range(8)
-N_IMPEDANCE_PARAMS = 8
 
 
 @dataclass(frozen=True)
@@ -99,6 +102,14 @@ class ImpedanceGains:
             raise ValueError(
                 f"contact_off_force_n ({off!r}) must not exceed contact_on_force_n ({on!r})"
             )
+
+    @classmethod
+    def paper(cls) -> ImpedanceGains:
+        """The paper's gains (Sec. IV-A: M = 1, B = 190, K = 9025) in the reading we justify.
+
+        ``gain_units = "contact-normal"``; see the module docstring for why.
+        """
+        return cls(desired_inertia=1.0, desired_damping=190.0, desired_stiffness=9025.0)
 
     def joint_space(self, lever_arm_m_per_rad: float) -> tuple[float, float, float]:
         """Joint-space gains ``(M_j, B_j, K_j)`` in kg m^2, N m s/rad, N m/rad.

@@ -44,7 +44,7 @@ class ReflexParams:
 
     Parameters
     ----------
-    adaptive_gain : float
+    adaptive_gain_per_n2_s : float
         ``alpha`` (1/(N^2 s)), > 0: ``alpha f_e^2`` is the estimate's convergence rate (1/s).
     slip_gain_per_s : float
         ``b`` (1/s), the slip velocity decay rate of Eq. (21), > 0.
@@ -65,7 +65,7 @@ class ReflexParams:
         creeps once the estimate is a hair low; a few percent makes the grasp stick.
     """
 
-    adaptive_gain: float = 320.0
+    adaptive_gain_per_n2_s: float = 320.0
     slip_gain_per_s: float = 20.0
     initial_estimate_kg: float = 0.05
     estimate_min_kg: float = 1e-3
@@ -76,7 +76,7 @@ class ReflexParams:
     safety_margin: float = 0.0
 
     def __post_init__(self) -> None:
-        positive("adaptive_gain", self.adaptive_gain)
+        positive("adaptive_gain_per_n2_s", self.adaptive_gain_per_n2_s)
         positive("slip_gain_per_s", self.slip_gain_per_s)
         lo = positive("estimate_min_kg", self.estimate_min_kg)
         hi = positive("estimate_max_kg", self.estimate_max_kg)
@@ -93,10 +93,15 @@ class ReflexParams:
         positive("gravity_m_s2", self.gravity_m_s2)
         non_negative("safety_margin", self.safety_margin)
 
+    @classmethod
+    def paper(cls) -> ReflexParams:
+        """The paper's reflex (Sec. IV-C: alpha = 320, b = 20) starting from a 50 g estimate."""
+        return cls(adaptive_gain_per_n2_s=320.0, slip_gain_per_s=20.0, initial_estimate_kg=0.05)
+
     def packed(self, control_period_s: float) -> np.ndarray:
         """Parameter vector for compiled code."""
         out = np.zeros(N_REFLEX_PARAMS)
-        out[_ALPHA] = self.adaptive_gain
+        out[_ALPHA] = self.adaptive_gain_per_n2_s
         out[_B] = self.slip_gain_per_s
         out[_G] = self.gravity_m_s2
         out[_M_MIN] = self.estimate_min_kg
