@@ -27,6 +27,8 @@ from bionic_reflex.schedule import Schedule, schedule_value
 _IN_CONTACT, _A_HAT, _V_PREV, _U_FILT, _F_FILT, _PRIMED = range(6)
 STATE_IN_CONTACT = _IN_CONTACT
 STATE_A_HAT = _A_HAT
+# Without a reflex the state still carries a reflex part, unused (it reads m_hat = 1 kg).
+_NO_REFLEX = ReflexState(a_hat_per_kg=-1.0)
 
 
 class GripState(NamedTuple):
@@ -162,7 +164,7 @@ class GripController:
 
     def init(self, in_contact: bool = False) -> GripState:
         """Initial state: the given impedance phase and the reflex's initial estimate."""
-        reflex = self.reflex.init() if self.reflex is not None else ReflexState(-1.0)
+        reflex = self.reflex.init() if self.reflex is not None else _NO_REFLEX
         return GripState(self.impedance.init(in_contact), reflex)
 
     @staticmethod

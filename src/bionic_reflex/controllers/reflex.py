@@ -130,7 +130,8 @@ def reflex_step(params, a_hat, v_prev, u_filt, f_filt, primed, velocity, force):
     else:
         u_filt = -g
         f_filt = force
-    # The first sample has no derivative yet, so it does not adapt.
+    # The first sample has no derivative yet, so it does not adapt; nor does a zero regressor
+    # (no contact force, no information about m), hence the floor.
     if primed and velocity > params[_V_TH] and f_filt > 1e-12:
         target = u_filt / f_filt
         a_hat = target + (a_hat - target) * np.exp(-params[_ALPHA] * f_filt * f_filt * dt)
