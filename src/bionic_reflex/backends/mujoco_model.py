@@ -336,7 +336,11 @@ def _xml(
     touch_rad: float | None,
     calibration: ContactCalibration | None,
 ) -> str:
-    """The MJCF text; ``calibration`` None writes placeholder contact references."""
+    """The MJCF text; with ``calibration`` None, the uncalibrated draft that the probe measures.
+
+    The draft's contact references (unit stiffness) only have to make a contact appear, so that
+    the probe can read its ``efc_diagA`` and frame; the calibrated model replaces them.
+    """
     fp = plant.finger
     cc = plant.constraints
     n = fp.n_links
