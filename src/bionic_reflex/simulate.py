@@ -86,6 +86,15 @@ class SimulationOptions:
     initial_rate_rad_s: float = 0.0
     initial_in_contact: bool = False
 
+    def grid(self, control_period_s: float) -> tuple[int, int, int]:
+        """``(control periods, periods per record, records)`` of a run at ``control_period_s``.
+
+        Every backend samples on this grid, so their results share one time base.
+        """
+        n_periods = round(self.duration_s / control_period_s) + 1
+        record_every = max(1, round(self.record_period_s / control_period_s))
+        return n_periods, record_every, (n_periods - 1) // record_every + 1
+
     def __post_init__(self) -> None:
         positive("duration_s", self.duration_s)
         if not isinstance(self.integration_substeps, int) or self.integration_substeps < 1:
@@ -227,9 +236,7 @@ def simulate(
         message names the time and the quantity.
     """
     period = controller.control_period_s
-    n_periods = round(options.duration_s / period) + 1
-    record_every = max(1, round(options.record_period_s / period))
-    n_records = (n_periods - 1) // record_every + 1
+    n_periods, record_every, n_records = options.grid(period)
     out = np.full((len(RESULT_ROWS), n_records), np.nan)
     lengths, masses, coms, inertias = plant.finger.arrays()
     constraints = plant.constraints

@@ -292,9 +292,7 @@ def simulate_mujoco(
     grasp = MujocoGrasp(plant, built)
     model, data = grasp.model, grasp.data
     limit = float(plant.torque_limit_n_m)
-    n_periods = round(options.duration_s / period) + 1
-    record_every = max(1, round(options.record_period_s / period))
-    n_records = (n_periods - 1) // record_every + 1
+    n_periods, record_every, n_records = options.grid(period)
     rows = np.full((len(_ROWS), n_records), np.nan)
     schedule = plant.grasped.mass_over_mu_kg
     switch_times = list(schedule.times_s[1:])
