@@ -117,7 +117,7 @@ def _python_kernel_ns(controller) -> float:
     if len(args) != 15:  # the loop below spells the kernel's arguments out
         raise SystemExit(f"grip_step now takes {len(args)} kernel arguments; update this loop")
 
-    @njit
+    @njit(_nrt=False)  # as the simulation loop: no reference counting of the arrays per step
     def loop(args, state, n):
         imp, rf, use, c_l, c_m, c_c, c_i, c_b, c_o, c_p, sp_t, sp_v, fd_t, fd_v, lim = args
         sink = 0.0

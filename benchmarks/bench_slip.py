@@ -7,8 +7,9 @@ Times, warm and in the same process:
    (closed-form reduced terms, RK4 with zero-order hold, the same impedance law, reflex and
    stick-slip), as the reference of what compiled scalar code can do. It evaluates the reduced
    terms four times per step (the controller and RK4's first stage share the terms computed at
-   the end of the previous step); ``simulate`` evaluates them five times, since the controller
-   is a separate object that computes its own model terms;
+   the end of the previous step); so does ``simulate`` when the controller's model is the
+   plant's and it reads the angle exactly (otherwise five times: the controller computes its
+   own model terms);
 3. optionally (``--python``) the same hand-written loop as plain Python;
 4. the cost of the real-hand conditions (issue 9): ``slip-reflex-real-hand`` against the ideal
    ``slip-reflex`` at the same control rate, at its 1 kHz and at 10 kHz. Sensors, joint

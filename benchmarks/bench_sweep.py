@@ -7,9 +7,17 @@ scenario, 10 kHz control and integration, 150 000 periods a run), timed wall-clo
 2. ``run_sweep`` on one worker (in-process) and on all cores (process pool): the whole path,
    expansion and validation, metrics, atomic chunks, the table and its files;
 3. a hand-written compiled batch loop of the same equations (``bench_slip.py``'s reference loop,
-   called over the same 256 parameter sets from one compiled function), one core.
+   called over the same parameter sets from one compiled function), one core.
 
-Run: ``.venv/bin/python benchmarks/bench_sweep.py [--runs 256] [--workers 2]``.
+The cost per run compares 1 and 3 (and 2 on one worker) a few stiffnesses at a time: the
+three measurements of each group of ``--group`` rows (64 runs) follow each other, every group
+is measured ``--rounds`` times and the best of each is kept. On a shared machine the speed of
+a core drifts by 20-30 % over minutes, so a ratio of two long measurements taken at different
+times measures the neighbours as much as the code. The parallel speed-up compares whole
+sweeps, interleaved in rounds.
+
+Run: ``.venv/bin/python benchmarks/bench_sweep.py [--runs 256] [--workers 2] [--rounds 3]
+[--group 4]``.
 """
 
 from __future__ import annotations
@@ -35,11 +43,15 @@ from bionic_reflex.study.sweep import run_sweep
 from bionic_reflex.study.sweep_spec import base_config, expand, parse_spec, run_config
 
 
-def _spec(side: int) -> str:
+def _spec(side: int, stiffnesses: list[float] | None = None) -> str:
+    """The sweep's spec; with ``stiffnesses``, its rows at those stiffnesses (N/m)."""
+    k = f"{{ logspace = [5000.0, 20000.0, {side}] }}"
+    if stiffnesses is not None:
+        k = "[" + ", ".join(repr(v) for v in stiffnesses) + "]"
     return f"""
 base = "slip-reflex"
 [grid]
-"contact.stiffness_n_per_m" = {{ logspace = [5000.0, 20000.0, {side}] }}
+"contact.stiffness_n_per_m" = {k}
 "reflex.slip_gain_per_s" = {{ linspace = [10.0, 40.0, {side}] }}
 """
 
@@ -79,31 +91,34 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=256, help="a square number")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--rounds", type=int, default=3, help="rounds of every measurement")
+    parser.add_argument("--group", type=int, default=4, help="stiffnesses measured together")
     args = parser.parse_args()
     side = math.isqrt(args.runs)
     spec = parse_spec(_spec(side))
     base = base_config(spec)
-    configs = [run_config(base, r) for r in expand(spec)]
+    configs = [run_config(base, r) for r in expand(spec)]  # b varies fastest
     n_runs = len(configs)
     periods = n_runs * (round(base.simulation.duration_s * base.simulation.control_rate_hz) + 1)
+    size = side * args.group
+    rows = [range(i, min(i + size, n_runs)) for i in range(0, n_runs, size)]
+    row_specs = [
+        parse_spec(_spec(side, [configs[i].contact.stiffness_n_per_m for i in r[::side]]))
+        for r in rows
+    ]
+    load_before = os.getloadavg()[0]
 
     warm = build(configs[0])
     simulate(warm.plant, warm.controller, warm.options)
-    cpu = {}
-    start, cpu0 = time.perf_counter(), _cpu_s()
-    for config in configs:
-        built = build(config)
-        simulate(built.plant, built.controller, built.options)
-    t_serial = time.perf_counter() - start
-    cpu["serial"] = _cpu_s() - cpu0
 
-    times = {}
-    for workers in (1, args.workers):
+    def serial(indices) -> None:
+        for i in indices:
+            built = build(configs[i])
+            simulate(built.plant, built.controller, built.options)
+
+    def sweep(row_spec, workers: int) -> None:
         with tempfile.TemporaryDirectory() as out:
-            start, cpu0 = time.perf_counter(), _cpu_s()
-            run_sweep(spec, out, executor=LocalExecutor(workers), progress=False)
-            times[workers] = time.perf_counter() - start
-            cpu[workers] = _cpu_s() - cpu0
+            run_sweep(row_spec, out, executor=LocalExecutor(workers), progress=False)
 
     loop = njit(_make_loop(_terms_jit, _accel_jit))
     params = [_reference_args(c) for c in configs]
@@ -126,30 +141,72 @@ def main() -> None:
             total += out[3, -1]
         return total
 
-    batch(scalars[:1], k_e[:1], b[:1], theta0[:1], m_times, m_values, out)  # compile
-    start, cpu0 = time.perf_counter(), _cpu_s()
-    batch(scalars, k_e, b, theta0, m_times, m_values, out)
-    t_ref = time.perf_counter() - start
-    cpu["reference"] = _cpu_s() - cpu0
+    def reference(indices) -> None:
+        sl = slice(indices[0], indices[-1] + 1)
+        batch(scalars[sl], k_e[sl], b[sl], theta0[sl], m_times, m_values, out)
 
-    def line(name: str, seconds: float, cpu_s: float) -> str:
-        rate = periods / seconds
+    reference(rows[0][:1])  # compile
+    sweep(parse_spec(_spec(1)), 1)  # warm the sweep path
+
+    def timed(job, *job_args) -> float:
+        start = time.perf_counter()
+        job(*job_args)
+        return time.perf_counter() - start
+
+    # Cost per run: the three measurements of a row back to back, best of the rounds per row.
+    kinds = ("serial", "sweep1", "reference")
+    best = {kind: [math.inf] * len(rows) for kind in kinds}
+    for _ in range(args.rounds):
+        for j, (indices, row_spec) in enumerate(zip(rows, row_specs, strict=True)):
+            for kind, job, job_args in (
+                ("serial", serial, (indices,)),
+                ("sweep1", sweep, (row_spec, 1)),
+                ("reference", reference, (indices,)),
+            ):
+                best[kind][j] = min(best[kind][j], timed(job, *job_args))
+    total = {kind: sum(best[kind]) for kind in kinds}
+
+    # Parallel speed-up: whole sweeps, the serial loop and the pool alternating.
+    whole = {"serial": math.inf, "pool": math.inf}
+    cpu_pool = 0.0
+    for _ in range(args.rounds):
+        whole["serial"] = min(whole["serial"], timed(serial, range(n_runs)))
+        cpu0 = _cpu_s()
+        t = timed(sweep, spec, args.workers)
+        if t < whole["pool"]:
+            whole["pool"], cpu_pool = t, _cpu_s() - cpu0
+
+    def line(name: str, seconds: float, extra: str = "") -> str:
         return (
-            f"{name:<44} {seconds:8.2f} s {rate / 1e6:7.2f} M periods/s "
-            f"{seconds / n_runs * 1e3:7.1f} ms/run  (CPU {cpu_s:6.2f} s)"
+            f"{name:<48} {seconds:8.2f} s {periods / seconds / 1e6:7.2f} M periods/s "
+            f"{seconds / n_runs * 1e3:7.1f} ms/run{extra}"
         )
 
     print(f"{n_runs} runs x {periods // n_runs} control periods (slip-reflex, 15 s at 10 kHz)")
-    print(f"load average before: {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    print(line("serial loop over build + simulate", t_serial, cpu["serial"]))
-    print(line("run_sweep, 1 worker (in-process)", times[1], cpu[1]))
     print(
-        line(f"run_sweep, {args.workers} worker processes", times[args.workers], cpu[args.workers])
+        f"load average before: {load_before:.2f} on {os.cpu_count()} cores; "
+        f"best of {args.rounds} rounds"
     )
-    print(line("hand-written compiled batch loop, 1 core", t_ref, cpu["reference"]))
-    print(f"parallel speed-up over the serial loop : {t_serial / times[args.workers]:.2f}x")
-    print(f"cost per run, sweep (1 worker) / hand-written batch : {times[1] / t_ref:.2f}")
-    print(f"cost per run, simulate / hand-written batch         : {t_serial / t_ref:.2f}")
+    print(line("serial loop over build + simulate (by group)", total["serial"]))
+    print(line("run_sweep, 1 worker, in-process (by group)", total["sweep1"]))
+    print(line("hand-written compiled batch loop (by group)", total["reference"]))
+    print(line("serial loop over build + simulate (whole)", whole["serial"]))
+    print(
+        line(
+            f"run_sweep, {args.workers} worker processes (whole)",
+            whole["pool"],
+            f"  (CPU {cpu_pool:.2f} s)",
+        )
+    )
+    print(f"parallel speed-up over the serial loop : {whole['serial'] / whole['pool']:.2f}x")
+    print(
+        "cost per run, sweep (1 worker) / hand-written batch : "
+        f"{total['sweep1'] / total['reference']:.2f}"
+    )
+    print(
+        "cost per run, simulate / hand-written batch         : "
+        f"{total['serial'] / total['reference']:.2f}"
+    )
 
 
 if __name__ == "__main__":

@@ -1,14 +1,17 @@
 """simulate(..., controller_step=...): the same compiled loop with another controller step.
 
 That the swapped loop reproduces the original run is shown in tests/export/test_export_c.py,
-where the exported C step (double) gives the Python run exactly.
+where the exported C step (double) gives the Python run exactly, and below with grip_step itself.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from numba import njit
 
+from bionic_reflex.control.grip import grip_step
+from bionic_reflex.sim.result import COLUMNS
 from bionic_reflex.sim.simulate import simulate
 from bionic_reflex.study.scenarios import build, resolve
 
@@ -23,3 +26,33 @@ def test_controller_step_with_other_arguments_is_refused():
     built = build(resolve("step-response", **{"simulation.duration_s": 0.01}))
     with pytest.raises(ValueError, match="grip_step's arguments"):
         simulate(built.plant, built.controller, built.options, _wrong)
+
+
+def _same(a, b) -> bool:
+    return bool(np.array_equal(a, b, equal_nan=True))
+
+
+@pytest.mark.parametrize(
+    "name, overrides",
+    [
+        ("slip-reflex", {"simulation.duration_s": 6.5}),
+        (
+            "slip-reflex",
+            {"simulation.duration_s": 6.5, "impedance.law": "robust", "reflex.law": "robust"},
+        ),
+    ],
+    ids=["paper-laws", "robust-laws"],
+)
+def test_loop_sharing_the_plant_terms_gives_the_run_bit_for_bit(name, overrides):
+    """With the controller's model equal to the plant's and an exact angle reading, the loop hands
+    the controller the terms its integrator computed at the same angle (grip_law) instead of
+    letting it compute them (grip_step). That must not change a bit of any column, through the
+    first load step (slip, arrest, adaptation). The reference is the loop compiled with
+    grip_step itself passed as the controller step, which never shares.
+    """
+    built = build(resolve(name, **overrides))
+    shared = simulate(built.plant, built.controller, built.options)
+    own = simulate(built.plant, built.controller, built.options, controller_step=grip_step)
+    assert np.nanmax(shared.slip_distance_m) > 1e-4  # the load step made it slip
+    for column in COLUMNS:
+        assert _same(getattr(shared, column), getattr(own, column)), column

@@ -39,7 +39,7 @@ from bionic_reflex.control.impedance import (
     N_IMPEDANCE_PARAMS,
     ForceTrackingImpedance,
     ImpedanceState,
-    impedance_step,
+    impedance_law,
 )
 from bionic_reflex.control.reflex import (
     N_REFLEX_PARAMS,
@@ -52,7 +52,7 @@ from bionic_reflex.control.reflex import (
 from bionic_reflex.control.robust_force import (
     RobustForceControl,
     RobustForceState,
-    robust_force_step,
+    robust_force_law,
 )
 from bionic_reflex.control.robust_reflex import (
     HISTORY_LENGTH,
@@ -60,6 +60,7 @@ from bionic_reflex.control.robust_reflex import (
     RobustReflexState,
     robust_reflex_step,
 )
+from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 from bionic_reflex.model.schedule import Schedule, schedule_value
 
 # Layout of the packed state that compiled code updates in place.
@@ -220,6 +221,29 @@ def grip_step(
     Returns ``(tau_a, f_d, setpoint)`` in N m, N and rad. A rejected measurement returns the last
     safe command and raises the fault flag (module docstring).
     """
+    # The controller's model at the measured angle (NaN for a NaN reading, then unused).
+    dp, slope, _, _, jx, jy = reduced_terms_1dof(
+        lengths, masses, coms, inertias, basis, offset, theta
+    )
+    tau_a, f_d, setpoint = grip_law(
+        imp, reflex, use_reflex, sp_times, sp_values, fd_times, fd_values, limits, state,
+        t, theta, dtheta, force, velocity, dp, slope, jx * direction[0] + jy * direction[1],
+    )  # fmt: skip
+    return tau_a, f_d, setpoint
+
+
+@njit(cache=True, inline="always")
+def grip_law(
+    imp, reflex, use_reflex, sp_times, sp_values, fd_times, fd_values, limits, state,
+    t, theta, dtheta, force, velocity, dp, slope, h,
+):  # fmt: skip
+    """:func:`grip_step` given the controller model's terms at ``theta``.
+
+    ``dp``, ``slope`` and ``h`` are ``D'`` (kg m^2), ``dD'/dtheta`` (kg m^2/rad) and the lever
+    arm ``H`` (m/rad) of the controller's model at the measured angle
+    (:func:`~bionic_reflex.control.impedance.impedance_law`). A loop that already has them, for
+    the same model at the same angle, passes them instead of computing them again.
+    """
     if not measurement_ok(limits, t, theta, dtheta, force, velocity):
         state[_FAULT] = 1.0
         state[_PRIMED] = 0.0
@@ -264,9 +288,8 @@ def grip_step(
     if use_reflex and t < reflex[REFLEX_GRASP_TIME]:
         f_d = 0.0  # before the grasp command the finger closes under position control
     if imp[IMPEDANCE_LAW_INDEX] > 0.5:
-        tau_a, in_contact, r, r_dot, z, f_ff, r_m, primed_f = robust_force_step(
-            imp, lengths, masses, coms, inertias, basis, offset, direction,
-            theta, dtheta, force, setpoint, f_d, state[_IN_CONTACT] > 0.5,
+        tau_a, in_contact, r, r_dot, z, f_ff, r_m, primed_f = robust_force_law(
+            imp, dp, slope, h, theta, dtheta, force, setpoint, f_d, state[_IN_CONTACT] > 0.5,
             state[_R_REF], state[_R_REF_RATE], state[_R_INT], state[_R_FF], state[_R_RM],
             state[_R_PRIMED] > 0.5,
         )  # fmt: skip
@@ -277,10 +300,9 @@ def grip_step(
         state[_R_RM] = r_m
         state[_R_PRIMED] = 1.0 if primed_f else 0.0
     else:
-        tau_a, in_contact = impedance_step(
-            imp, lengths, masses, coms, inertias, basis, offset, direction,
-            theta, dtheta, force, setpoint, f_d, state[_IN_CONTACT] > 0.5,
-        )  # fmt: skip
+        tau_a, in_contact = impedance_law(
+            imp, dp, slope, h, theta, dtheta, force, setpoint, f_d, state[_IN_CONTACT] > 0.5
+        )
     state[_IN_CONTACT] = 1.0 if in_contact else 0.0
     state[_TAU_SAFE] = tau_a
     state[_FD_SAFE] = f_d

@@ -153,15 +153,31 @@ def impedance_step(
 
     Returns ``(tau_a, in_contact)``: the actuator torque (N m) and the phase after the switch.
     """
+    dp, slope, _, _, jx, jy = reduced_terms_1dof(
+        lengths, masses, coms, inertias, basis, offset, theta
+    )
+    tau_a, in_contact = impedance_law(
+        params, dp, slope, jx * direction[0] + jy * direction[1],
+        theta, dtheta, force, setpoint, desired_force, in_contact,
+    )  # fmt: skip
+    return tau_a, in_contact
+
+
+@njit(cache=True, inline="always")
+def impedance_law(
+    params, dp, slope, h, theta, dtheta, force, setpoint, desired_force, in_contact
+):  # fmt: skip
+    """:func:`impedance_step` given the model's terms at ``theta``.
+
+    ``dp``, ``slope`` and ``h`` are ``D'`` (kg m^2), ``dD'/dtheta`` (kg m^2/rad) and the lever
+    arm ``H = (J L)^T p`` (m/rad) of the controller's model
+    (:func:`~bionic_reflex.model.finger_kernels.reduced_terms_1dof`).
+    """
     if in_contact:
         if force <= params[_F_OFF] and desired_force < params[_F_ON]:
             in_contact = False
     elif force >= params[_F_ON] or desired_force >= params[_F_ON]:
         in_contact = True
-    dp, slope, _, _, jx, jy = reduced_terms_1dof(
-        lengths, masses, coms, inertias, basis, offset, theta
-    )
-    h = jx * direction[0] + jy * direction[1]
     tau_c = h * force
     if in_contact:
         stiffness = 0.0

@@ -61,7 +61,7 @@ from bionic_reflex.control.impedance import (
     _TAU_MAX,
     N_IMPEDANCE_PARAMS,
     ForceTrackingImpedance,
-    impedance_step,
+    impedance_law,
 )
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 
@@ -221,6 +221,27 @@ def robust_force_step(
     in free space ``reference``, ``reference_rate`` and ``integral`` are the filtered position
     set-point (rad), its rate (rad/s) and the position integral (N m).
     """
+    dp, slope, _, _, jx, jy = reduced_terms_1dof(
+        lengths, masses, coms, inertias, basis, offset, theta
+    )
+    tau_a, in_contact, r, r_dot, z, f_f, r_m, primed = robust_force_law(
+        params, dp, slope, jx * direction[0] + jy * direction[1],
+        theta, dtheta, force, setpoint, desired_force, in_contact,
+        reference, reference_rate, integral, filtered_force, model_reference, primed,
+    )  # fmt: skip
+    return tau_a, in_contact, r, r_dot, z, f_f, r_m, primed
+
+
+@njit(cache=True, inline="always")
+def robust_force_law(
+    params, dp, slope, h, theta, dtheta, force, setpoint, desired_force, in_contact,
+    reference, reference_rate, integral, filtered_force, model_reference, primed,
+):  # fmt: skip
+    """:func:`robust_force_step` given the model's terms at ``theta``.
+
+    ``dp``, ``slope`` and ``h``: ``D'``, ``dD'/dtheta`` and the lever arm ``H``, as for
+    :func:`~bionic_reflex.control.impedance.impedance_law`.
+    """
     # Free space: the paper's law, aimed at the set-point through the position filter, plus
     # the integral of the position error (N m). Its (r, r_dot, integral) are the position
     # reference (rad, rad/s) and that integral; they restart from theta on leaving contact.
@@ -234,10 +255,9 @@ def robust_force_step(
     next_position = params[_P11] * position + params[_P12] * position_rate + params[_PB1] * setpoint
     position_rate = params[_P21] * position + params[_P22] * position_rate + params[_PB2] * setpoint
     # The paper's law switches the phase and gives the free-space torque.
-    tau_a, now_in_contact = impedance_step(
-        params, lengths, masses, coms, inertias, basis, offset, direction,
-        theta, dtheta, force, next_position, desired_force, in_contact,
-    )  # fmt: skip
+    tau_a, now_in_contact = impedance_law(
+        params, dp, slope, h, theta, dtheta, force, next_position, desired_force, in_contact
+    )
     if not now_in_contact:
         error = dead_zone(next_position - theta, params[_DZ_POS])
         position_integral += params[_KI_POS] * params[_DT] * error
@@ -273,10 +293,6 @@ def robust_force_step(
         integral = limit_z
     elif integral < -limit_z:
         integral = -limit_z
-    _, slope, _, _, jx, jy = reduced_terms_1dof(
-        lengths, masses, coms, inertias, basis, offset, theta
-    )
-    h = jx * direction[0] + jy * direction[1]
     friction = params[_F_COMP] * r_dot / (abs(r_dot) + params[_F_COMP_RATE])
     tau_reduced = (
         h * (r + integral) + friction - params[_B_D] * dtheta + 0.5 * slope * dtheta * dtheta

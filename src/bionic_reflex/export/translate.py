@@ -96,7 +96,8 @@ class Translator:
     Parameters
     ----------
     prefix : str
-        Prefix of the generated C functions (they are ``static``).
+        Prefix of the generated C functions. They are ``static inline``: the kernels are small
+        and each has few callers, so inlined they leave ``bionic_reflex_step`` one frame.
     """
 
     def __init__(self, prefix: str = "br_") -> None:
@@ -431,7 +432,7 @@ class Translator:
             result = "void"
         else:
             result = _c_type(kernel.return_types[0])
-        head = f"static {result} {kernel.c_name}("
+        head = f"static inline {result} {kernel.c_name}("
         if len(head) + sum(len(p) + 2 for p in parts) <= 100:
             return f"{head}{', '.join(parts)})"
         return head + "\n" + ",\n".join(f"    {p}" for p in parts) + ")"

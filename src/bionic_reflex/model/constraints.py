@@ -116,11 +116,11 @@ class CouplingConstraints:
         dep = [i for i in range(n) if i not in idx]
         q0 = np.zeros(n)
         q0[dep] = np.linalg.solve(a[:, dep], c) if dep else 0.0
-        object.__setattr__(self, "matrix", a)
-        object.__setattr__(self, "offset_rad", c)
+        # Read-only, like the frozen fields around them: one coupling may serve many plants.
+        for name, value in (("matrix", a), ("offset_rad", c), ("basis", basis), ("particular", q0)):
+            value.flags.writeable = False
+            object.__setattr__(self, name, value)
         object.__setattr__(self, "independent", idx)
-        object.__setattr__(self, "basis", basis)
-        object.__setattr__(self, "particular", q0)
 
     @classmethod
     def paper(cls) -> CouplingConstraints:

@@ -165,6 +165,56 @@ def gravity_torque(lengths, masses, coms, q, gravity_xy):
 
 
 @njit(cache=True, inline="always")
+def _link_sums(mass, com, inertia, length, w, c, s, px, py, vx, vy, ax, ay, dp, slope):
+    """Add link i to the running sums of :func:`reduced_terms_1dof` (c, s: cos and sin phi_i)."""
+    cvx = vx - com * w * s
+    cvy = vy + com * w * c
+    cax = ax - com * w * w * c
+    cay = ay - com * w * w * s
+    dp += mass * (cvx * cvx + cvy * cvy) + inertia * w * w
+    slope += 2.0 * mass * (cvx * cax + cvy * cay)
+    px += length * c
+    py += length * s
+    vx -= length * w * s
+    vy += length * w * c
+    ax -= length * w * w * c
+    ay -= length * w * w * s
+    return px, py, vx, vy, ax, ay, dp, slope
+
+
+@njit(cache=True, inline="always")
+def _reduced_terms_3(lengths, masses, coms, inertias, basis, offset, theta):
+    """:func:`reduced_terms_1dof` of a three-link chain, unrolled: the same arithmetic, bit for bit.
+
+    The three angles' sines and cosines are taken first, so the running sums need not be saved
+    and restored around each call to the trigonometric functions, as the loop must.
+    """
+    w0 = 0.0 + basis[0]
+    w1 = w0 + basis[1]
+    w2 = w1 + basis[2]
+    phi0 = 0.0 + (basis[0] * theta + offset[0])
+    phi1 = phi0 + (basis[1] * theta + offset[1])
+    phi2 = phi1 + (basis[2] * theta + offset[2])
+    c0 = np.cos(phi0)
+    s0 = np.sin(phi0)
+    c1 = np.cos(phi1)
+    s1 = np.sin(phi1)
+    c2 = np.cos(phi2)
+    s2 = np.sin(phi2)
+    px, py, vx, vy, ax, ay, dp, slope = _link_sums(
+        masses[0], coms[0], inertias[0], lengths[0], w0, c0, s0,
+        0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+    )  # fmt: skip
+    px, py, vx, vy, ax, ay, dp, slope = _link_sums(
+        masses[1], coms[1], inertias[1], lengths[1], w1, c1, s1, px, py, vx, vy, ax, ay, dp, slope
+    )
+    px, py, vx, vy, ax, ay, dp, slope = _link_sums(
+        masses[2], coms[2], inertias[2], lengths[2], w2, c2, s2, px, py, vx, vy, ax, ay, dp, slope
+    )
+    return dp, slope, px, py, vx, vy
+
+
+@njit(cache=True, inline="always")
 def reduced_terms_1dof(lengths, masses, coms, inertias, basis, offset, theta):
     """Allocation-free reduced terms of a chain with one independent coordinate.
 
@@ -175,7 +225,8 @@ def reduced_terms_1dof(lengths, masses, coms, inertias, basis, offset, theta):
     derivative ``a_i = dv_i/dtheta`` is the same sum with ``w^2 (-cos phi, -sin phi)``. Then
     ``D' = sum_i m_i |v_i|^2 + I_i w_i^2`` (the kinetic energy on the constraint manifold is
     ``1/2 D' theta_d^2``) and ``dD'/dtheta = 2 sum_i m_i v_i . a_i``. The tests check both against
-    ``L^T D L`` of the full model.
+    ``L^T D L`` of the full model. A three-link chain, the usual finger, takes an unrolled path
+    that does the same arithmetic.
 
     Returns
     -------
@@ -183,7 +234,20 @@ def reduced_terms_1dof(lengths, masses, coms, inertias, basis, offset, theta):
         ``(D', dD'/dtheta, tip_x, tip_y, (J L)_x, (J L)_y)`` in kg m^2, kg m^2/rad, m, m, m/rad,
         m/rad.
     """
-    n = lengths.shape[0]
+    if lengths.shape[0] == 3:
+        dp, slope, px, py, vx, vy = _reduced_terms_3(
+            lengths, masses, coms, inertias, basis, offset, theta
+        )
+    else:
+        dp, slope, px, py, vx, vy = _reduced_terms_chain(
+            lengths, masses, coms, inertias, basis, offset, theta
+        )
+    return dp, slope, px, py, vx, vy
+
+
+@njit(cache=True, inline="always")
+def _reduced_terms_chain(lengths, masses, coms, inertias, basis, offset, theta):
+    """:func:`reduced_terms_1dof` of a chain of any length: one pass over the links."""
     phi = 0.0
     w = 0.0
     # Running sums over the links proximal to link i (position, velocity and its slope).
@@ -195,21 +259,11 @@ def reduced_terms_1dof(lengths, masses, coms, inertias, basis, offset, theta):
     ay = 0.0
     dp = 0.0
     slope = 0.0
-    for i in range(n):
+    for i in range(lengths.shape[0]):
         phi += basis[i] * theta + offset[i]
         w += basis[i]
-        c = np.cos(phi)
-        s = np.sin(phi)
-        cvx = vx - coms[i] * w * s
-        cvy = vy + coms[i] * w * c
-        cax = ax - coms[i] * w * w * c
-        cay = ay - coms[i] * w * w * s
-        dp += masses[i] * (cvx * cvx + cvy * cvy) + inertias[i] * w * w
-        slope += 2.0 * masses[i] * (cvx * cax + cvy * cay)
-        px += lengths[i] * c
-        py += lengths[i] * s
-        vx -= lengths[i] * w * s
-        vy += lengths[i] * w * c
-        ax -= lengths[i] * w * w * c
-        ay -= lengths[i] * w * w * s
+        px, py, vx, vy, ax, ay, dp, slope = _link_sums(
+            masses[i], coms[i], inertias[i], lengths[i], w, np.cos(phi), np.sin(phi),
+            px, py, vx, vy, ax, ay, dp, slope,
+        )  # fmt: skip
     return dp, slope, px, py, vx, vy

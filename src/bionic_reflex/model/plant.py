@@ -95,9 +95,10 @@ class GraspPlant:
             return 0.0
         red = self.reduced
         tip = red.fingertip_position([theta_rad])
-        rate = (
-            float(np.dot(red.fingertip_jacobian([theta_rad])[:, 0], self.face.normal)) * rate_rad_s
-        )
+        rate = 0.0
+        if rate_rad_s != 0.0:  # the static force (a settled grasp's search) needs no Jacobian
+            jacobian = red.fingertip_jacobian([theta_rad])[:, 0]
+            rate = float(np.dot(jacobian, self.face.normal)) * rate_rad_s
         return self.contact.normal_force_n(self.face.penetration_m(tip), rate)
 
     def angle_for_force(self, force_n: float, object_angle_rad: float) -> float:

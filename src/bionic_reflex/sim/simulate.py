@@ -8,7 +8,9 @@ step with the normal force taken linear over the step
 
 The whole loop is compiled (numba) and calls the same compiled controller step as
 :meth:`bionic_reflex.control.GripController.step`, so one implementation of the equations
-serves every use.
+serves every use. When the controller's model is the plant's and it reads the angle exactly, the
+loop calls that step's :func:`~bionic_reflex.control.grip.grip_law` with the model terms the
+integrator computed at the same angle, which the step would compute again (the same numbers).
 """
 
 from __future__ import annotations
@@ -25,11 +27,12 @@ import numpy as np
 from numba import njit
 
 from bionic_reflex._validation import finite, positive
-from bionic_reflex.conditions.sensors import SensorModel, sense
+from bionic_reflex.conditions.sensors import CHANNELS, SensorModel, sense
 from bionic_reflex.control.grip import (
     STATE_A_HAT,
     STATE_IN_CONTACT,
     GripController,
+    grip_law,
     grip_step,
 )
 from bionic_reflex.model.contact import spring_normal_force
@@ -169,10 +172,11 @@ class SimulationOptions:
 
 @njit(cache=True, inline="always")
 def _plant_terms(lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta):
-    """Reduced plant at one state: ``(D', C' dtheta + H f_e, f_e)``.
+    """Reduced plant at one state: ``(D', C' dtheta + H f_e, f_e, dD'/dtheta, (J L)_x, (J L)_y)``.
 
     The acceleration is ``(tau' - rest) / D'``; ``tau'`` is left out so that the terms at the end
-    of an integration step serve as the first stage of the next one.
+    of an integration step serve as the first stage of the next one (and, when the controller's
+    model is the plant's, as the controller's model terms).
     """
     dp, slope, tx, ty, jx, jy = reduced_terms_1dof(
         lengths, masses, coms, inertias, basis, offset, theta
@@ -183,15 +187,23 @@ def _plant_terms(lengths, masses, coms, inertias, basis, offset, face, contact, 
         h = jx * face[3] + jy * face[4]
         penetration = (tx - face[1]) * face[3] + (ty - face[2]) * face[4]
         force = spring_normal_force(penetration, h * dtheta, contact[0], contact[1])
-    return dp, 0.5 * slope * dtheta * dtheta + h * force, force
+    return dp, 0.5 * slope * dtheta * dtheta + h * force, force, slope, jx, jy
 
 
-@njit(cache=True, nogil=True)
+# Compiled without numba's reference-counted runtime (``_nrt=False``): every array is the
+# caller's, so nothing needs counting, and with the runtime on, each array handed to the
+# inlined controller step cost an atomic increment and decrement every control period, which
+# took half the loop's time (numba issues #2345 and #2350; benchmarks/bench_slip.py). The loop
+# therefore allocates nothing: its scratch arrays are arguments.
+_LOOP_OPTIONS = {"nogil": True, "_nrt": False}
+
+
+@njit(cache=True, **_LOOP_OPTIONS)
 def simulate_kernel(
     ctrl_args, state, lengths, masses, coms, inertias, basis, offset, face, contact,
     actuation_gain, torque_limit, can_slip, lift_time, gravity, mass_times, mass_values,
     control_period, substeps, n_periods, record_every, theta0, dtheta0, out, stop,
-    sensor_params, noise, sensor_filter, sensor_line, friction, motor_lag,
+    sensor_params, noise, sensor_filter, sensor_line, friction, motor_lag, sensed, share_terms,
 ):  # fmt: skip
     """Run the loop; fill ``out`` (rows in the order of :data:`RESULT_ROWS`, one column a record).
 
@@ -199,7 +211,11 @@ def simulate_kernel(
     (:mod:`bionic_reflex.conditions.sensors`; all channels inactive for ideal sensors).
     ``friction`` is ``(c', s', b')``, the joint friction reflected onto theta1
     (:mod:`bionic_reflex.model.joint_friction`), ``motor_lag`` the motor's decay factors over half
-    and a whole integration step (zeros: no lag).
+    and a whole integration step (zeros: no lag). ``sensed`` (2, 4) is scratch for the true and
+    the measured values of the four sensor channels. ``share_terms`` says that the controller's
+    model is the plant's and that it reads the angle exactly: the model terms it needs at the
+    measured angle are then those the integrator computed at the end of the last step, and are
+    passed to :func:`~bionic_reflex.control.grip.grip_law` instead of being computed again.
 
     Returns ``(status, period, quantity, value)``: status 0 on success, 1 if quantity
     ``quantity`` (index into the checked list) became non-finite or ran away with ``value`` at
@@ -210,7 +226,7 @@ def simulate_kernel(
     dtheta = dtheta0
     velocity = 0.0
     distance = 0.0
-    dp, rest, force = _plant_terms(
+    dp, rest, force, slope, jx, jy = _plant_terms(
         lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta
     )
     # Unpacked by name: numba cannot inline a call made with *args.
@@ -221,8 +237,8 @@ def simulate_kernel(
     for c in range(sensor_params.shape[0]):
         if sensor_params[c, 5] > 0.5:
             sensing = True
-    true_values = np.zeros(4)
-    measured = np.zeros(4)
+    true_values = sensed[0]
+    measured = sensed[1]
     f_coulomb, f_static, f_viscous = friction[0], friction[1], friction[2]
     # Dry friction makes the joints a hybrid system: stuck (exactly still) or sliding in
     # `direction`; viscous friction alone needs no events.
@@ -246,10 +262,16 @@ def simulate_kernel(
             sense(sensor_params, noise, k, sensor_filter, sensor_line, true_values, measured)
             m_theta, m_rate = measured[0], measured[1]
             m_force, m_velocity = measured[2], measured[3]
-        tau_a, f_d, setpoint = grip_step(
-            imp, reflex, use_reflex, c_l, c_m, c_c, c_i, c_b, c_o, c_p, sp_t, sp_v, fd_t, fd_v,
-            lim, state, t, m_theta, m_rate, m_force, m_velocity,
-        )  # fmt: skip
+        if share_terms:
+            tau_a, f_d, setpoint = grip_law(
+                imp, reflex, use_reflex, sp_t, sp_v, fd_t, fd_v, lim, state,
+                t, m_theta, m_rate, m_force, m_velocity, dp, slope, jx * c_p[0] + jy * c_p[1],
+            )  # fmt: skip
+        else:
+            tau_a, f_d, setpoint = grip_step(
+                imp, reflex, use_reflex, c_l, c_m, c_c, c_i, c_b, c_o, c_p, sp_t, sp_v, fd_t,
+                fd_v, lim, state, t, m_theta, m_rate, m_force, m_velocity,
+            )  # fmt: skip
         if tau_a > torque_limit:
             tau_a = torque_limit
         elif tau_a < -torque_limit:
@@ -312,19 +334,19 @@ def simulate_kernel(
                 a1 = (tau1 - rest - (coulomb + f_viscous * dtheta)) / dp
                 th = theta + 0.5 * h * dtheta
                 dth2 = dtheta + 0.5 * h * a1
-                dp2, rest2, _ = _plant_terms(
+                dp2, rest2, _, _, _, _ = _plant_terms(
                     lengths, masses, coms, inertias, basis, offset, face, contact, th, dth2
                 )
                 a2 = (tau2 - rest2 - (coulomb + f_viscous * dth2)) / dp2
                 th = theta + 0.5 * h * dth2
                 dth3 = dtheta + 0.5 * h * a2
-                dp3, rest3, _ = _plant_terms(
+                dp3, rest3, _, _, _, _ = _plant_terms(
                     lengths, masses, coms, inertias, basis, offset, face, contact, th, dth3
                 )
                 a3 = (tau2 - rest3 - (coulomb + f_viscous * dth3)) / dp3
                 th = theta + h * dth3
                 dth4 = dtheta + h * a3
-                dp4, rest4, _ = _plant_terms(
+                dp4, rest4, _, _, _, _ = _plant_terms(
                     lengths, masses, coms, inertias, basis, offset, face, contact, th, dth4
                 )
                 a4 = (tau4 - rest4 - (coulomb + f_viscous * dth4)) / dp4
@@ -334,7 +356,7 @@ def simulate_kernel(
                     # The sliding velocity changed sign within the step: the joints stick.
                     dtheta = 0.0
                     stuck = True
-                dp, rest, force = _plant_terms(
+                dp, rest, force, slope, jx, jy = _plant_terms(
                     lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta
                 )
             if slipping_allowed:
@@ -342,6 +364,12 @@ def simulate_kernel(
                     velocity, distance, f_start, force, m_true, gravity, h
                 )
     return 0, n_periods, -1, 0.0
+
+
+@njit
+def _unused_grip_law(*args):
+    """Stands in for grip_law in a loop whose controller step is replaced (never called)."""
+    return 0.0, 0.0, 0.0
 
 
 @functools.cache
@@ -361,10 +389,15 @@ def _kernel_with(controller_step: Callable) -> Callable:
     loop = simulate_kernel.py_func
     namespace = dict(loop.__globals__)
     namespace["grip_step"] = controller_step
+    # simulate() never shares the plant's terms with a replacement, so the loop need not carry
+    # (and compile) the Python controller beside it.
+    namespace["grip_law"] = _unused_grip_law
     swapped = types.FunctionType(
         loop.__code__, namespace, loop.__name__, loop.__defaults__, loop.__closure__
     )
-    return njit(swapped, nogil=True)  # nogil, as simulate_kernel: Ctrl-C must reach it
+    # nogil, as simulate_kernel: Ctrl-C must reach it. With the runtime, since a replacement may
+    # allocate (the exported C controller's wrapper allocates its buffers).
+    return njit(swapped, nogil=True)
 
 
 def _motor_lag_factors(bandwidth_hz: float, step_s: float) -> tuple[float, float]:
@@ -442,6 +475,21 @@ def simulate(
         _motor_lag_factors(plant.motor_bandwidth_hz, period / options.integration_substeps)
     )
     kernel = simulate_kernel if controller_step is None else _kernel_with(controller_step)
+    # A replacement step computes its own model terms; so does a controller whose model or angle
+    # reading differs from the plant's.
+    model = controller.impedance.model_arrays()[:6]  # lengths ... offset; not the direction
+    share_terms = (
+        controller_step is None
+        and sensors.theta1.is_ideal
+        and all(
+            np.array_equal(a, b)
+            for a, b in zip(
+                model,
+                (lengths, masses, coms, inertias, constraints.basis[:, 0], constraints.particular),
+                strict=True,
+            )
+        )
+    )
     stop = np.zeros(1, dtype=np.int64)
     status, period_index, quantity, value = call_interruptibly(
         kernel,
@@ -477,6 +525,8 @@ def simulate(
         sensor_line,
         friction,
         motor_lag,
+        np.zeros((2, len(CHANNELS))),
+        share_terms,
     )
     if status == 2 or stop[0] != 0:  # stopped, or Ctrl-C came as the loop finished
         raise SimulationInterrupted(min(period_index, n_periods - 1) * period)

@@ -11,6 +11,7 @@ config. Reading rejects unknown keys, wrong types and non-physical values with a
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
 import os
@@ -451,7 +452,7 @@ def numeric_keys() -> list[str]:
     """Every ``section.key`` whose value is a number or a list of numbers."""
     keys = []
     for section, cls in SECTIONS.items():
-        hints = typing.get_type_hints(cls)
+        hints = field_types(cls)
         for f in fields(cls):
             tp = hints[f.name]
             while typing.get_origin(tp) is tuple:
@@ -556,9 +557,15 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
     raise ConfigError(f"{key}: unsupported type {tp!r}")  # pragma: no cover - schema bug
 
 
+@functools.cache
+def field_types(cls: type) -> dict[str, Any]:
+    """The resolved type of each field of the config dataclass ``cls`` (cached; do not modify)."""
+    return typing.get_type_hints(cls)
+
+
 def _apply(obj: Any, data: dict[str, Any], prefix: str) -> Any:
     """Return a copy of dataclass ``obj`` with the entries of ``data`` applied, strictly."""
-    hints = typing.get_type_hints(type(obj))
+    hints = field_types(type(obj))
     known = {f.name for f in fields(obj)}
     changes: dict[str, Any] = {}
     for key, value in data.items():

@@ -9,6 +9,7 @@ by default the plant's.
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections.abc import Iterator
@@ -55,6 +56,7 @@ from bionic_reflex.study.config import (
     CommandSection,
     ConfigError,
     ContactSection,
+    CouplingSection,
     ObjectSection,
     ReflexSection,
     ScenarioConfig,
@@ -306,6 +308,19 @@ def _params(cls: type[T], section: Any, **extra: Any) -> T:
     return cls(**kwargs, **extra)
 
 
+@functools.lru_cache(maxsize=64)
+def _coupling(section: CouplingSection) -> CouplingConstraints:
+    """The coupling a section describes (cached: a sweep builds the same one for every run).
+
+    It is immutable, so the plants of many runs can share it.
+    """
+    return CouplingConstraints(
+        matrix=[list(row) for row in section.matrix],
+        offset_rad=list(section.offset_rad),
+        independent=(section.independent_joint,),
+    )
+
+
 def build(config: ScenarioConfig) -> BuiltScenario:
     """Turn a config into plant, controller and options; ConfigError names the bad key."""
     c = config
@@ -331,11 +346,7 @@ def build(config: ScenarioConfig) -> BuiltScenario:
         )
     with _section("coupling"):
         try:
-            constraints = CouplingConstraints(
-                matrix=[list(row) for row in c.coupling.matrix],
-                offset_rad=list(c.coupling.offset_rad),
-                independent=(c.coupling.independent_joint,),
-            )
+            constraints = _coupling(c.coupling)
         except ValueError as exc:
             raise ValueError(str(exc).replace("independent ", "independent_joint ", 1)) from None
     if constraints.n_joints != finger.n_links:

@@ -43,7 +43,7 @@ from bionic_reflex.sim.simulate import SimulationError
 from bionic_reflex.study.config import ConfigError, ScenarioConfig
 from bionic_reflex.study.executors import Executor, LocalExecutor
 from bionic_reflex.study.metrics import scenario_metrics
-from bionic_reflex.study.scenarios import build
+from bionic_reflex.study.scenarios import BuiltScenario, build
 from bionic_reflex.study.sweep_spec import (
     SweepRun,
     SweepSpec,
@@ -101,6 +101,10 @@ def package_version() -> str:
         return metadata.version("bionic-reflex")
     except metadata.PackageNotFoundError:  # a source tree without installation
         return "0.0.0+unknown"
+
+
+# Run id -> the build its validation made, while run_sweep runs a sweep on this machine.
+_PREBUILT: dict[int, BuiltScenario] = {}
 
 
 def simulate_builtin(config: ScenarioConfig) -> SimulationResult:
@@ -210,13 +214,14 @@ def run_batch(
     """Run a batch; one record per run. A diverging run is recorded, not raised."""
     records = []
     for run in runs:
-        config = run_config(base, run)
+        built = _PREBUILT.get(run.run_id) if simulate_fn is simulate_builtin else None
+        config = built.config if built is not None else run_config(base, run)
         record: dict[str, Any] = {"run_id": run.run_id, "replicate": run.replicate}
         if replicate_key is not None:
             record[replicate_key] = run.overrides[replicate_key]
         record.update(run.values)
         try:
-            result = simulate_fn(config)
+            result = built.simulate() if built is not None else simulate_fn(config)
         except SimulationError as exc:
             record.update(status="diverged", message=str(exc))
             records.append(record)
@@ -337,7 +342,8 @@ def run_sweep(
     SweepInterrupted
         On Ctrl-C; the finished tasks are stored.
     """
-    runs = expand(spec, confirm_large)
+    prebuilt: dict[int, BuiltScenario] = {}
+    runs = expand(spec, confirm_large, keep_built=prebuilt)
     if simulate_fn is None:
         if spec.backend != "builtin":
             raise ConfigError(
@@ -359,7 +365,12 @@ def run_sweep(
         estimates = [estimate_run_s(run_config(base, r), spec.backend) for r in missing]
         batches = make_batches(missing, estimates, executor.n_workers, spec.batch_runs)
         tasks = [(base, batch, simulate_fn, rep_key) for batch in batches]
-        _execute(executor, tasks, store, len(missing), len(runs) - len(missing), progress)
+        # The validated builds serve this process and the workers it forks (not remote ones).
+        _PREBUILT.update(prebuilt if simulate_fn is simulate_builtin else {})
+        try:
+            _execute(executor, tasks, store, len(missing), len(runs) - len(missing), progress)
+        finally:
+            _PREBUILT.clear()
     records = store.records()
     leading = ["run_id", "replicate", *([rep_key] if rep_key else []), *spec.axis_keys]
     leading += ["status", "message"]

@@ -30,13 +30,16 @@ from bionic_reflex.study.config import (
     SECTIONS,
     ConfigError,
     ScenarioConfig,
+    field_types,
     load_toml,
     read_text_file,
     to_toml,
 )
-from bionic_reflex.study.scenarios import REGISTRY, build, get_scenario
+from bionic_reflex.study.scenarios import REGISTRY, BuiltScenario, build, get_scenario
 
 DEFAULT_MAX_RUNS = 10_000
+# Validated builds kept for the run (about 15 kB each): the first runs of a large sweep only.
+MAX_KEPT_BUILDS = 2048
 DEFAULT_REPLICATE_KEY = "sensors.seed"
 DISTRIBUTIONS = ("uniform", "normal", "loguniform")
 GRID_FORMS = ("linspace", "logspace")
@@ -367,7 +370,7 @@ def _key_type(config: ScenarioConfig, key: str) -> Any:
     obj = getattr(config, section)
     if sub not in {f.name for f in fields(obj)}:
         return None
-    tp = typing.get_type_hints(type(obj))[sub]
+    tp = field_types(type(obj))[sub]
     if index is not None and typing.get_origin(tp) is tuple:
         return typing.get_args(tp)[0]
     return tp
@@ -397,7 +400,12 @@ def random_draws(spec: SweepSpec) -> np.ndarray:
     return np.column_stack(columns) if columns else np.zeros((1, 0))
 
 
-def expand(spec: SweepSpec, confirm_large: bool = False, validate: bool = True) -> list[SweepRun]:
+def expand(
+    spec: SweepSpec,
+    confirm_large: bool = False,
+    validate: bool = True,
+    keep_built: dict[int, BuiltScenario] | None = None,
+) -> list[SweepRun]:
     """The sweep's runs, in a fixed order (grid, then sample, then replicate, last fastest).
 
     Parameters
@@ -408,6 +416,9 @@ def expand(spec: SweepSpec, confirm_large: bool = False, validate: bool = True) 
     validate : bool
         Build every run's config, so a bad key or a non-physical value (for instance a normal
         draw that makes a stiffness negative) is a ConfigError before anything runs.
+    keep_built : dict, optional
+        Filled with the validated builds, by run id, of the first :data:`MAX_KEPT_BUILDS` runs,
+        so that running them need not build them again.
 
     Raises
     ------
@@ -444,9 +455,11 @@ def expand(spec: SweepSpec, confirm_large: bool = False, validate: bool = True) 
     if validate:
         for run in runs:
             try:
-                build(_with(base, run.overrides))
+                built = build(_with(base, run.overrides))
             except ConfigError as exc:
                 raise ConfigError(f"run {run.run_id} ({_describe(run.values)}): {exc}") from None
+            if keep_built is not None and len(keep_built) < MAX_KEPT_BUILDS:
+                keep_built[run.run_id] = built
     return runs
 
 
