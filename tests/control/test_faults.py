@@ -157,3 +157,29 @@ def test_default_limits_never_trip_in_the_registered_scenarios():
         force = res.contact_force_n_measured
         assert np.all((force >= lim.force_min_n) & (force <= lim.force_max_n)), name
         assert np.all(np.abs(res.slip_velocity_m_s_measured) <= lim.slip_velocity_limit_m_s), name
+
+
+def test_a_sample_lost_mid_slip_keeps_the_robust_reflex_estimate():
+    """A slip of an 80 g object under a constant 0.5 N grip, seen at 1 kHz by the robust reflex
+    (initial estimate 50 g). After 40 ms its window estimate, in use, is m/mu (the impulse
+    identity is exact for a constant force). One NaN slip reading must not drop it back to the
+    committed 50 g: the next accepted sample opens a new window, too short to give an estimate,
+    so without the commit on the fault the estimate in use would fall by 38 %.
+    """
+    controller = build(REGISTRY["slip-reflex-real-hand-robust"]).controller
+    period = controller.control_period_s
+    m_true, force = 0.08, 0.5
+    accel = 9.81 - force / m_true
+    state = controller.init(True)
+    estimates = []
+    for k in range(45):
+        t = 5.0 + k * period
+        velocity = 0.02 + accel * k * period
+        reading = math.nan if k == 40 else velocity
+        _, state = controller.step(state, Measurement(t, 0.5, 0.0, force, reading))
+        estimates.append(state.mass_over_mu_estimate_kg)
+    before = estimates[39]
+    assert before == pytest.approx(m_true, rel=0.02)
+    assert state.reflex.confirmed
+    # The fault holds the estimate; the samples after it start a new window from that floor.
+    np.testing.assert_allclose(estimates[40:], before, rtol=1e-9)

@@ -11,8 +11,9 @@ phase and the reflex estimate as they were, raises the fault flag of the state a
 reflex's velocity derivative (the next accepted sample primes it again, since a difference across
 a gap is not a derivative over one period). The next accepted measurement clears the flag. No
 measurement, however wrong, makes the command NaN or infinite. A fault also closes the robust
-reflex's slip window without committing it and refills its force history from the next
-accepted sample.
+reflex's slip window, committing its running estimate if that was in use (so a sample lost
+mid-slip does not lower the grip), and refills its force history from the next accepted
+sample.
 
 **Laws by name.** The force loop is the paper's impedance law
 (:class:`~bionic_reflex.control.impedance.ForceTrackingImpedance`) or the robust force law
@@ -247,6 +248,12 @@ def grip_law(
     if not measurement_ok(limits, t, theta, dtheta, force, velocity):
         state[_FAULT] = 1.0
         state[_PRIMED] = 0.0
+        if state[_X_WINDOW] > 0.5 and -1.0 / state[_A_HAT] > state[_X_COMMIT]:
+            # The window's running estimate was in use (long enough, above the committed one):
+            # commit it as the window's end would, so a slip the sensor stops showing for a
+            # sample does not drop the grip back to the lower committed estimate.
+            state[_X_COMMIT] = -1.0 / state[_A_HAT]
+            state[_X_CONFIRMED] = 1.0
         state[_X_WINDOW] = 0.0
         state[_X_PRIMED] = 0.0
         return state[_TAU_SAFE], state[_FD_SAFE], state[_SP_SAFE]
