@@ -30,7 +30,8 @@ from bionic_reflex.control import Measurement
 from bionic_reflex.control.grip import grip_step
 from bionic_reflex.export.c_export import SOURCE_NAME, export_controller
 from bionic_reflex.export.native import STRICT_FLAGS, CController, compile_shared
-from bionic_reflex.study.scenarios import REGISTRY, build
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import REGISTRY
 
 N_C = 2_000_000
 N_PY = 20_000

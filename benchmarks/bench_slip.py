@@ -28,8 +28,9 @@ import time
 import numpy as np
 from numba import njit
 
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import resolve
 from bionic_reflex.sim.simulate import simulate
-from bionic_reflex.study.scenarios import build, resolve
 
 # Paper finger (Sec. IV-A), coupling basis [1, 5/4, 5/6], uniform rods; r = (1, 0, 0).
 L1, L2, L3 = 0.040, 0.030, 0.020

@@ -36,9 +36,9 @@ from numba import njit
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_slip import _accel_jit, _make_loop, _terms_jit
+from bionic_reflex.scenario.build import build
 from bionic_reflex.sim.simulate import simulate
 from bionic_reflex.study.executors import LocalExecutor
-from bionic_reflex.study.scenarios import build
 from bionic_reflex.study.sweep import run_sweep
 from bionic_reflex.study.sweep_spec import base_config, expand, parse_spec, run_config
 

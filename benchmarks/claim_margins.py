@@ -14,9 +14,9 @@ Takes about 20 s::
 
 from __future__ import annotations
 
+from bionic_reflex.analysis.claims import RECORD_PERIOD_S, check_claims
 from bionic_reflex.runner import run_scenario
-from bionic_reflex.study.claims import RECORD_PERIOD_S, check_claims
-from bionic_reflex.study.scenarios import PAPER_SCENARIOS
+from bionic_reflex.scenario.registry import PAPER_SCENARIOS
 
 FLOORS = (  # by the quantity's unit suffix, most specific first
     ("_m_s", 1e-6),

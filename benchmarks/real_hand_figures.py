@@ -11,14 +11,14 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from bionic_reflex.plotting import (
+from bionic_reflex.plots.paper import (
     law_comparison_figure,
     measured_figure,
     save_figure,
     scenario_figure,
 )
 from bionic_reflex.runner import run_scenario
-from bionic_reflex.study.scenarios import resolve
+from bionic_reflex.scenario.registry import resolve
 
 
 def main() -> None:

@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import math
 
+from bionic_reflex.analysis import real_hand_claims as claims
 from bionic_reflex.runner import run_scenario
-from bionic_reflex.study import real_hand_claims as claims
-from bionic_reflex.study.scenarios import resolve
+from bionic_reflex.scenario.registry import resolve
 
 SEEDS = range(10)
 LAWS = {"paper": "-real-hand", "robust": "-real-hand-robust"}

@@ -21,9 +21,9 @@ import pytest
 
 import bionic_reflex
 from bionic_reflex import cli
+from bionic_reflex.scenario.config import ConfigError, ScenarioConfig, from_dict, load_toml, to_toml
+from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY
 from bionic_reflex.sim.result import COLUMNS
-from bionic_reflex.study.config import ConfigError, ScenarioConfig, from_dict, load_toml, to_toml
-from bionic_reflex.study.scenarios import PAPER_SCENARIOS, REGISTRY
 
 
 def _main(argv: list[str]) -> int:

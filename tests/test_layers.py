@@ -1,7 +1,7 @@
 """The package's rooms import downward only, and no module imports itself through others.
 
-Rooms in order (``../shared/STYLE.md``, "Growing the tree"): model -> control -> conditions ->
-sim -> study -> backends / export -> the thin top layer (runner, compare, plotting, cli).
+Rooms in order, the data's path: model -> control -> conditions -> sim -> scenario -> analysis ->
+backends / export -> study -> plots -> the thin top layer (runner, compare, cli).
 Imports inside functions count: a lazy import is still an arrow.
 """
 
@@ -22,11 +22,14 @@ RANKS = {
     "control": 2,
     "conditions": 3,
     "sim": 4,
-    "study": 5,
-    "backends": 6,
-    "export": 6,
+    "scenario": 5,
+    "analysis": 6,
+    "backends": 7,
+    "export": 7,
+    "study": 8,
+    "plots": 9,
 }
-TOP = 7  # runner, compare, plotting, cli and the package's __init__
+TOP = 10  # runner, compare, cli and the package's __init__
 
 
 def _module_name(path: Path) -> str:

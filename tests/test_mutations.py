@@ -1,9 +1,10 @@
 """The paper-figure checks notice bugs: each change, injected into what is built, is rejected.
 
 A bug lives in code, not in the config: each change below is made to the plant or controller that
-:func:`~bionic_reflex.study.scenarios.build` returns, while the scenario's config still reads the
-paper's values. The checks of :mod:`bionic_reflex.study.claims` are plain functions of the result;
-the same function accepts the real run (``test_paper_figures.py``) and must reject every mutant:
+:func:`~bionic_reflex.scenario.build.build` returns, while the scenario's config still reads the
+paper's values. The checks of :mod:`bionic_reflex.analysis.claims` are plain functions of the
+result; the same function accepts the real run (``test_paper_figures.py``) and must reject every
+mutant:
 
 * slip-reflex at 1 kHz instead of 10 kHz (arrest 295 ms instead of 156 ms);
 * the adaptive gain alpha divided by 10;
@@ -25,12 +26,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from bionic_reflex.analysis import claims
 from bionic_reflex.control import BionicReflex, GripController
 from bionic_reflex.model.plant import GraspPlant
+from bionic_reflex.scenario.build import BuiltScenario, build
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import simulate
-from bionic_reflex.study import claims
-from bionic_reflex.study.scenarios import REGISTRY, BuiltScenario, build, resolve
 
 
 def _controller(

@@ -1,6 +1,6 @@
 """The paper's figure claims (Sec. IV, Figs. 3-7), checked on the built-in closed-loop simulation.
 
-The checks are the plain functions of :mod:`bionic_reflex.study.claims` (one per figure claim,
+The checks are the plain functions of :mod:`bionic_reflex.analysis.claims` (one per figure claim,
 two-sided bounds whose margins come from the convergence study of
 ``benchmarks/claim_margins.py``); ``tests/test_mutations.py`` shows that the same functions
 reject runs with a bug injected into what is built. Besides them, this file checks the claims
@@ -25,8 +25,8 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
+from bionic_reflex.analysis import claims
 from bionic_reflex.runner import ScenarioRun, run_scenario
-from bionic_reflex.study import claims
 
 BAND = 0.02  # 2 % settling band
 SLIP_ARRESTED_M_S = 1e-3  # "arrested": slip velocity below 1 mm/s

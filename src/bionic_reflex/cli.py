@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from bionic_reflex import __version__
-from bionic_reflex.conditions.presets import PRESETS, preset_names
+from bionic_reflex.analysis.metrics import metric_rows
 from bionic_reflex.runner import (
     check_backend,
     check_file_target,
@@ -32,17 +32,18 @@ from bionic_reflex.runner import (
     run_scenario,
     write_outputs,
 )
-from bionic_reflex.sim.result import OutputError
-from bionic_reflex.sim.simulate import SimulationError, SimulationInterrupted
-from bionic_reflex.study.config import (
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.config import (
     ConfigError,
     ScenarioConfig,
     load_toml,
     parse_override,
     to_toml,
 )
-from bionic_reflex.study.metrics import metric_rows
-from bionic_reflex.study.scenarios import PAPER_SCENARIOS, REGISTRY, build, get_scenario
+from bionic_reflex.scenario.presets import PRESETS, preset_names
+from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, get_scenario
+from bionic_reflex.sim.result import OutputError
+from bionic_reflex.sim.simulate import SimulationError, SimulationInterrupted
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
@@ -367,7 +368,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         executor.close()
     paths = list(outcome.paths)
     if not args.no_figures:
-        from bionic_reflex.sweep_plots import write_sweep_figures
+        from bionic_reflex.plots.sweep import write_sweep_figures
 
         paths += write_sweep_figures(outcome.table, spec, out)
     print(f"  ran {outcome.n_run_now} runs, reused {outcome.n_reused} stored")
@@ -427,7 +428,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         executor.close()
     paths = list(outcome.paths)
     if not args.no_figures:
-        from bionic_reflex.tune_plots import write_tune_figures
+        from bionic_reflex.plots.tune import write_tune_figures
 
         table = trials_table(outcome.study, spec)
         paths += write_tune_figures(table, importances(outcome.study), spec, out)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from bionic_reflex.analysis.metrics import metric_rows
 from bionic_reflex.runner import ScenarioRun, run_scenario
+from bionic_reflex.scenario.config import ScenarioConfig
 from bionic_reflex.sim.result import atomic_writer, write_file_set, write_json
-from bionic_reflex.study.config import ScenarioConfig
-from bionic_reflex.study.metrics import metric_rows
 
 
 def compare_backends(
@@ -26,7 +26,7 @@ def compare_backends(
     paths : list of Path
         The files written.
     """
-    from bionic_reflex.plotting import difference_figure, save_figure, scenario_figure
+    from bionic_reflex.plots.paper import difference_figure, save_figure, scenario_figure
 
     runs: dict[str, ScenarioRun] = {
         backend: run_scenario(config, backend=backend) for backend in ("builtin", "mujoco")

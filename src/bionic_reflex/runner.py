@@ -11,6 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from bionic_reflex.analysis.metrics import scenario_metrics
+from bionic_reflex.scenario.build import build, sensor_model
+from bionic_reflex.scenario.config import ConfigError, ScenarioConfig, to_toml
+from bionic_reflex.scenario.registry import resolve
 from bionic_reflex.sim.result import (
     OutputError,
     SimulationResult,
@@ -19,9 +23,6 @@ from bionic_reflex.sim.result import (
     write_json,
 )
 from bionic_reflex.sim.simulate import simulate
-from bionic_reflex.study.config import ConfigError, ScenarioConfig, to_toml
-from bionic_reflex.study.metrics import scenario_metrics
-from bionic_reflex.study.scenarios import build, resolve, sensor_model
 from bionic_reflex.study.sweep import SweepOutcome
 from bionic_reflex.study.sweep import run_sweep as study_run_sweep
 from bionic_reflex.study.sweep_spec import SweepSpec, base_config, expand, run_config
@@ -256,7 +257,7 @@ def write_outputs(
     the true ones (zoomed on the first load or force step).
     """
     from bionic_reflex import __version__
-    from bionic_reflex.plotting import measured_figure, save_figure, scenario_figure
+    from bionic_reflex.plots.paper import measured_figure, save_figure, scenario_figure
 
     csv_path, png_path, json_path = result_paths(out_dir, stem or run.config.name)
     payload = {

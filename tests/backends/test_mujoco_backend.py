@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 
 from bionic_reflex import CouplingConstraints, FingerParams, PlanarFinger
+from bionic_reflex.analysis.claims import check_claims
 from bionic_reflex.backends.mujoco import (
     MujocoSettings,
     build_model,
@@ -43,7 +44,6 @@ from bionic_reflex.model.plant import GraspPlant
 from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.sim.result import COLUMNS, SimulationResult
 from bionic_reflex.sim.simulate import SimulationError, SimulationOptions, simulate
-from bionic_reflex.study.claims import check_claims
 
 T = 1e-4  # control period of the paper scenarios (s)
 R1 = (1.0, 0.0, 0.0)

@@ -14,7 +14,8 @@ import pytest
 
 from bionic_reflex.backends.mujoco import mjcf_xml
 from bionic_reflex.runner import run_scenario
-from bionic_reflex.study.scenarios import build, resolve
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import resolve
 
 FRICTION = {
     "simulation.duration_s": 0.8,

@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import pytest
 
+from bionic_reflex.analysis import real_hand_claims as claims
 from bionic_reflex.runner import run_scenario
-from bionic_reflex.study import real_hand_claims as claims
-from bionic_reflex.study.scenarios import resolve
+from bionic_reflex.scenario.registry import resolve
 
 SLIP = {
     "simulation.duration_s": 2.5,

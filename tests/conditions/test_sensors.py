@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from bionic_reflex.conditions.sensors import CHANNELS, SensorChannel, SensorModel, sense
-from bionic_reflex.study.config import ScenarioConfig, SensorsSection
-from bionic_reflex.study.scenarios import sensor_model
+from bionic_reflex.scenario.build import sensor_model
+from bionic_reflex.scenario.config import ScenarioConfig, SensorsSection
 
 PERIOD_S = 1e-3
 

@@ -28,8 +28,9 @@ from bionic_reflex.control import (
     ReflexState,
 )
 from bionic_reflex.runner import run_scenario
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.simulate import simulate
-from bionic_reflex.study.scenarios import REGISTRY, build, resolve
 
 G = 9.81
 PERIOD = 1e-4

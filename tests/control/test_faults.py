@@ -16,8 +16,9 @@ from hypothesis import strategies as st
 
 from bionic_reflex.control import GripController, Measurement, MeasurementLimits
 from bionic_reflex.control.grip import GripCommand
-from bionic_reflex.study.config import ConfigError
-from bionic_reflex.study.scenarios import REGISTRY, build, resolve
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.config import ConfigError
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 
 BAD = (math.nan, math.inf, -math.inf)
 

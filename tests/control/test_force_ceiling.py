@@ -6,9 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bionic_reflex.analysis.metrics import scenario_metrics
 from bionic_reflex.control.reflex import ReflexParams, reflex_step
-from bionic_reflex.study.metrics import scenario_metrics
-from bionic_reflex.study.scenarios import build, get_scenario
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import get_scenario
 
 
 def _run(name: str, **overrides):

@@ -20,7 +20,8 @@ from bionic_reflex.control.robust_force import (
     RobustForceGains,
     RobustForceState,
 )
-from bionic_reflex.study.scenarios import REGISTRY, build
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import REGISTRY
 
 PERIOD = 1e-3
 
@@ -178,9 +179,9 @@ def test_force_settles_in_100_ms_at_1_khz_with_ideal_sensors_at_every_stiffness(
     The lower bound is the reference filter's own 2 % settling (5.83 / w = 62 ms at 15 Hz,
     from the step's start): a faster result would mean the filter is bypassed.
     """
+    from bionic_reflex.analysis.real_hand_claims import force_settling_claim
     from bionic_reflex.runner import run_scenario
-    from bionic_reflex.study.real_hand_claims import force_settling_claim
-    from bionic_reflex.study.scenarios import resolve, robust_overrides
+    from bionic_reflex.scenario.registry import resolve, robust_overrides
 
     base = resolve("force-tracking", simulation={"control_rate_hz": 1000.0})
     config = base.with_overrides(robust_overrides(base))

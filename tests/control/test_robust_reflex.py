@@ -19,7 +19,8 @@ from bionic_reflex.control.robust_reflex import (
     RobustReflexParams,
     RobustReflexState,
 )
-from bionic_reflex.study.scenarios import REGISTRY, build
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import REGISTRY
 
 G = 9.81
 T = 1e-3

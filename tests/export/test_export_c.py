@@ -22,6 +22,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from bionic_reflex import cli
+from bionic_reflex.analysis.metrics import scenario_metrics
 from bionic_reflex.control import Measurement
 from bionic_reflex.export.c_export import (
     HEADER_NAME,
@@ -31,9 +32,9 @@ from bionic_reflex.export.c_export import (
 )
 from bionic_reflex.export.native import STRICT_FLAGS, CController, compile_shared, replay_python
 from bionic_reflex.export.translate import TranslationError, Translator
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.simulate import simulate
-from bionic_reflex.study.metrics import scenario_metrics
-from bionic_reflex.study.scenarios import REGISTRY, build, resolve
 
 pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no system C compiler")
 
@@ -232,7 +233,7 @@ def _robust_float_agrees_and_meets_the_targets(built, controllers, ref):
     accumulate float's rounding (about 3 mN of integral over 10 s, 6e-4 of the peak torque),
     hence 1e-3 rather than 1e-4.
     """
-    from bionic_reflex.study import real_hand_claims as claims
+    from bionic_reflex.analysis import real_hand_claims as claims
 
     meas = np.column_stack(
         [ref.time_s, ref.theta1_rad, ref.theta1_rate_rad_s, ref.contact_force_n,

@@ -15,8 +15,9 @@ import pytest
 
 from bionic_reflex.control import Measurement
 from bionic_reflex.runner import run_scenario
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.simulate import simulate
-from bionic_reflex.study.scenarios import REGISTRY, build, resolve
 
 # Output of main before sensors, joint friction and motor lag were added (commit 0a52671, and
 # unchanged at c3387f8, the main this branch was last rebased on):

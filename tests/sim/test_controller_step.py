@@ -11,9 +11,10 @@ import pytest
 from numba import njit
 
 from bionic_reflex.control.grip import grip_step
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import resolve
 from bionic_reflex.sim.result import COLUMNS
 from bionic_reflex.sim.simulate import simulate
-from bionic_reflex.study.scenarios import build, resolve
 
 
 @njit

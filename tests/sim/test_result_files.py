@@ -219,7 +219,7 @@ def test_cli_interrupt_while_plotting_writes_nothing(tmp_path, monkeypatch, caps
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("bionic_reflex.plotting.scenario_figure", interrupted)
+    monkeypatch.setattr("bionic_reflex.plots.paper.scenario_figure", interrupted)
     status = cli.main(["run", "step-response", "--out", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 130

@@ -24,13 +24,14 @@ import pytest
 from scipy import signal
 
 from bionic_reflex import cli
+from bionic_reflex.analysis.claims import check_claims
 from bionic_reflex.model.contact import SpringContact, spring_normal_force
 from bionic_reflex.model.friction import object_step
 from bionic_reflex.runner import ScenarioRun, run_scenario
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, resolve
 from bionic_reflex.sim.result import COLUMNS
 from bionic_reflex.sim.simulate import SimulationError, SimulationOptions, simulate
-from bionic_reflex.study.claims import check_claims
-from bionic_reflex.study.scenarios import PAPER_SCENARIOS, REGISTRY, build, resolve
 
 RECORD_PERIOD_S = 1e-3  # registered scenarios record at 1 kHz
 

@@ -158,8 +158,8 @@ def test_a_sweep_made_by_other_code_is_not_resumed(serial, monkeypatch) -> None:
     programs' numbers in one table (review finding): the code's digest is in the fingerprint,
     and the store refuses the directory.
     """
+    from bionic_reflex.scenario.config import ConfigError
     from bionic_reflex.study import sweep_spec
-    from bionic_reflex.study.config import ConfigError
 
     _, out = serial
     monkeypatch.setattr(sweep_spec, "code_digest", lambda: "0" * 64)
@@ -202,7 +202,7 @@ first_seed = 1
 
 
 def test_a_reflex_too_slow_to_hold_is_dropped_and_figures_are_drawn(tmp_path) -> None:
-    from bionic_reflex.sweep_plots import write_sweep_figures
+    from bionic_reflex.plots.sweep import write_sweep_figures
 
     spec = parse_spec(SLIP)
     outcome = run_sweep(spec, tmp_path, executor=LocalExecutor(1), progress=False)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bionic_reflex.study.config import ConfigError
-from bionic_reflex.study.scenarios import REGISTRY
+from bionic_reflex.scenario.config import ConfigError
+from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.study.sweep_spec import (
     EXAMPLE_SPEC,
     base_config,

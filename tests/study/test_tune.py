@@ -10,9 +10,10 @@ import optuna
 import pandas as pd
 import pytest
 
+from bionic_reflex.analysis.metrics import scenario_metrics
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import get_scenario
 from bionic_reflex.study.executors import LocalExecutor
-from bionic_reflex.study.metrics import scenario_metrics
-from bionic_reflex.study.scenarios import build, get_scenario
 from bionic_reflex.study.tune import (
     pareto_front,
     pooled,
@@ -82,8 +83,8 @@ def test_slip_gain_comes_back_within_20_percent(tmp_path) -> None:
     assert 0.8 * 20.0 <= b <= 1.2 * 20.0
     assert out.best_value < 0.1 * target
     # The best config runs: `run --config best.toml` reads it.
-    from bionic_reflex.study.config import load_toml
-    from bionic_reflex.study.scenarios import REGISTRY
+    from bionic_reflex.scenario.config import load_toml
+    from bionic_reflex.scenario.registry import REGISTRY
 
     tuned = load_toml(tmp_path / "best.toml", REGISTRY)
     assert tuned.reflex.slip_gain_per_s == pytest.approx(b, rel=1e-12)

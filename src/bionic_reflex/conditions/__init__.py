@@ -1,1 +1,1 @@
-"""Real-hand conditions: sensors, actuation non-idealities, and named presets of them."""
+"""Real-hand conditions: sensors and their noise, delay and quantisation."""

@@ -183,7 +183,7 @@ def export_controller(
     Parameters
     ----------
     controller : GripController
-        The controller built from a config (:func:`bionic_reflex.study.scenarios.build`).
+        The controller built from a config (:func:`bionic_reflex.scenario.build.build`).
     scenario : str
         Name of the config, quoted in the files' comments.
     version : str

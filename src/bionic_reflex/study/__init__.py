@@ -1,1 +1,1 @@
-"""Scenarios as data: configs, the registry of named scenarios, and metrics of a result."""
+"""Many runs: sweeps, tuning, their executors and result stores (the only room with processes)."""

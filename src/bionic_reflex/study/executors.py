@@ -15,7 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Protocol
 
-from bionic_reflex.study.config import ConfigError
+from bionic_reflex.scenario.config import ConfigError
 
 CONNECT_TIMEOUT_S = 5.0
 EXECUTORS = ("local", "dask")

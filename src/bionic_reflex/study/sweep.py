@@ -6,7 +6,7 @@ finished task atomically, and writes the table (one row per run) with :mod:`swee
 
 A row holds the run's id, its replicate, the swept values (columns named by their keys), a
 ``status`` and ``message``, the headline metrics and every metric of
-:func:`~bionic_reflex.study.metrics.scenario_metrics`, flattened (``metrics.`` + the dotted path,
+:func:`~bionic_reflex.analysis.metrics.scenario_metrics`, flattened (``metrics.`` + the dotted path,
 list positions as numbers, e.g. ``metrics.reflex.load_steps.0.slip_arrest_time_s``; the unit is
 the name's suffix). Status:
 
@@ -38,12 +38,12 @@ from typing import Any
 
 import numpy as np
 
+from bionic_reflex.analysis.metrics import scenario_metrics
+from bionic_reflex.scenario.build import BuiltScenario, build
+from bionic_reflex.scenario.config import ConfigError, ScenarioConfig
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import SimulationError
-from bionic_reflex.study.config import ConfigError, ScenarioConfig
 from bionic_reflex.study.executors import Executor, LocalExecutor
-from bionic_reflex.study.metrics import scenario_metrics
-from bionic_reflex.study.scenarios import BuiltScenario, build
 from bionic_reflex.study.sweep_spec import (
     SweepRun,
     SweepSpec,

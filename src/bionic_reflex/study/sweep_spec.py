@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from bionic_reflex.conditions.presets import preset_overrides
-from bionic_reflex.study.config import (
+from bionic_reflex.scenario.build import BuiltScenario, build
+from bionic_reflex.scenario.config import (
     MAX_CONFIG_BYTES,
     SECTIONS,
     ConfigError,
@@ -35,7 +35,8 @@ from bionic_reflex.study.config import (
     read_text_file,
     to_toml,
 )
-from bionic_reflex.study.scenarios import REGISTRY, BuiltScenario, build, get_scenario
+from bionic_reflex.scenario.presets import preset_overrides
+from bionic_reflex.scenario.registry import REGISTRY, get_scenario
 
 DEFAULT_MAX_RUNS = 10_000
 # Validated builds kept for the run (about 15 kB each): the first runs of a large sweep only.
@@ -73,7 +74,7 @@ class SweepSpec:
     base : str
         A registered scenario name, or the path of a scenario config (TOML).
     conditions : str or None
-        A conditions preset applied to the base (``bionic_reflex.conditions.presets``).
+        A conditions preset applied to the base (``bionic_reflex.scenario.presets``).
     overrides : dict
         Fixed ``section.key`` overrides applied to every run (the spec's ``[set]`` table).
     grid : tuple of (key, values)

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from bionic_reflex.study.config import ConfigError
+from bionic_reflex.scenario.config import ConfigError
 
 CHUNK_DIR = "chunks"
 FINGERPRINT = ".fingerprint"

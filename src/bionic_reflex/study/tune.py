@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from bionic_reflex.study.config import ConfigError
+from bionic_reflex.scenario.config import ConfigError
 from bionic_reflex.study.executors import Executor, LocalExecutor
 from bionic_reflex.study.sweep import (
     SimulateFn,
@@ -497,7 +497,7 @@ def write_outputs(study: Any, spec: TuneSpec, out: Path) -> list[Path]:
 
     Files: ``best.toml`` (for ``run --config``; absent if no trial is feasible), ``trials.csv``,
     ``pareto-NAME.csv`` per trade-off quantity the trials report, ``importances.csv``, and the
-    figures of :mod:`bionic_reflex.tune_plots` are the top layer's.
+    figures of :mod:`bionic_reflex.plots.tune` are the top layer's.
     """
     paths = []
     table = trials_table(study, spec)

@@ -27,13 +27,14 @@ from typing import Any
 
 import tomli_w
 
-from bionic_reflex.study.config import (
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.config import (
     MAX_CONFIG_BYTES,
     ConfigError,
     ScenarioConfig,
     read_text_file,
 )
-from bionic_reflex.study.scenarios import REGISTRY, build
+from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.study.sweep_spec import (
     SweepSpec,
     _key_type,
@@ -377,7 +378,7 @@ def best_config_toml(spec: TuneSpec, values: dict[str, Any]) -> str:
 
     The spec's swept axes (the scenario distribution) keep the base's values.
     """
-    from bionic_reflex.study.config import to_toml
+    from bionic_reflex.scenario.config import to_toml
 
     config = _with(base_config(spec.sweep), values)
     return to_toml(config)

@@ -13,12 +13,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bionic_reflex.analysis import claims
 from bionic_reflex.model.contact import ContactFace
 from bionic_reflex.runner import ScenarioRun, run_scenario
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.config import ControllerModelSection
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.simulate import simulate
-from bionic_reflex.study import claims
-from bionic_reflex.study.config import ControllerModelSection
-from bionic_reflex.study.scenarios import REGISTRY, build, resolve
 
 # --------------------------------------------------------------------------------------------
 # Wrong initial estimates, paper's law (slip-reflex from a grasp settled at the estimate)

@@ -17,10 +17,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+from bionic_reflex.analysis.metrics import SLIP_ARRESTED_M_S
 from bionic_reflex.model.schedule import Schedule
+from bionic_reflex.scenario.config import ScenarioConfig
 from bionic_reflex.sim.result import SimulationResult
-from bionic_reflex.study.config import ScenarioConfig
-from bionic_reflex.study.metrics import SLIP_ARRESTED_M_S
 
 # An object that slid this far, or is still slipping at the end, was dropped.
 DROPPED_DISTANCE_M = 0.01

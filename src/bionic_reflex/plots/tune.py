@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-# matplotlib comes through plotting, which sets the file-only backend.
-from bionic_reflex.plotting import Axes, Figure, plt, save_figure
+# matplotlib comes through plots.paper, which sets the file-only backend.
+from bionic_reflex.plots.paper import Axes, Figure, plt, save_figure
 from bionic_reflex.study.tune import TRADE_OFF, pareto_front
 from bionic_reflex.study.tune_spec import TuneSpec
 

@@ -6,9 +6,9 @@ preset's control rate alone (1 kHz), then at 1 kHz each kind of non-ideality of 
 them (``real-hand``). Each row runs ``force-tracking`` and ``slip-reflex`` under those conditions
 on the built-in model and reports the force settling, the steady force error, the slip arrest
 and distance per load step, ``m_hat`` at the end and the grasp's outcome
-(:func:`~bionic_reflex.study.metrics.grasp_outcome`).
+(:func:`~bionic_reflex.analysis.metrics.grasp_outcome`).
 
-Run ``python -m bionic_reflex.study.degradation`` to print the table (Markdown) that the README
+Run ``python -m bionic_reflex.analysis.degradation`` to print the table (Markdown) that the README
 quotes; it takes about half a minute.
 """
 
@@ -18,11 +18,12 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from bionic_reflex.conditions.presets import preset_overrides
+from bionic_reflex.analysis.metrics import scenario_metrics
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.config import ScenarioConfig
+from bionic_reflex.scenario.presets import preset_overrides
+from bionic_reflex.scenario.registry import get_scenario
 from bionic_reflex.sim.simulate import SimulationError
-from bionic_reflex.study.config import ScenarioConfig
-from bionic_reflex.study.metrics import scenario_metrics
-from bionic_reflex.study.scenarios import build, get_scenario
 
 RATE_KEY = "simulation.control_rate_hz"
 SUBSTEPS_KEY = "simulation.integration_substeps"

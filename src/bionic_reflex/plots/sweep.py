@@ -13,8 +13,8 @@ from typing import Any
 
 import numpy as np
 
-# matplotlib comes through plotting, which sets the file-only backend.
-from bionic_reflex.plotting import Axes, Figure, plt, save_figure
+# matplotlib comes through plots.paper, which sets the file-only backend.
+from bionic_reflex.plots.paper import Axes, Figure, plt, save_figure
 from bionic_reflex.study.sweep import HEADLINES, HELD_FRACTION
 from bionic_reflex.study.sweep_spec import SweepSpec
 

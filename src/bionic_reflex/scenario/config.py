@@ -24,7 +24,6 @@ from typing import Any
 
 import numpy as np
 
-from bionic_reflex.conditions.presets import preset_overrides
 from bionic_reflex.control.grip import MeasurementLimits
 from bionic_reflex.control.impedance import ImpedanceGains
 from bionic_reflex.control.reflex import ReflexParams
@@ -33,6 +32,7 @@ from bionic_reflex.control.robust_reflex import RobustReflexParams
 from bionic_reflex.model.contact import SpringContact
 from bionic_reflex.model.friction import SlippingObject
 from bionic_reflex.model.params import PAPER_LINK_LENGTHS_M, PAPER_LINK_MASSES_KG
+from bionic_reflex.scenario.presets import preset_overrides
 
 
 class ConfigError(ValueError):
@@ -296,7 +296,7 @@ class ScenarioConfig:
         return _apply(self, {**top, **nested}, "")
 
     def with_conditions(self, preset: str) -> ScenarioConfig:
-        """A copy with the conditions preset ``preset`` applied (:mod:`~.conditions.presets`).
+        """A copy with the conditions preset ``preset`` applied (:mod:`.scenario.presets`).
 
         Raises
         ------

@@ -11,8 +11,8 @@ from typing import Any
 import numpy as np
 
 from bionic_reflex.model.schedule import Schedule
+from bionic_reflex.scenario.config import ScenarioConfig
 from bionic_reflex.sim.result import SimulationResult
-from bionic_reflex.study.config import ScenarioConfig
 
 SLIP_ARRESTED_M_S = 1e-3  # "slip arrested": v back below 1 mm/s (issue 3)
 # "Held": the object creeps slower than 1 um/s over the last CREEP_WINDOW_S before the next step.

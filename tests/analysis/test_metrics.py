@@ -12,15 +12,15 @@ import json
 import numpy as np
 import pytest
 
-from bionic_reflex.model.schedule import Schedule
-from bionic_reflex.sim.result import COLUMNS, SimulationResult, write_json
-from bionic_reflex.study.metrics import (
+from bionic_reflex.analysis.metrics import (
     HELD_CREEP_RATE_M_S,
     SLIP_ARRESTED_M_S,
     force_metrics,
     metric_rows,
     reflex_metrics,
 )
+from bionic_reflex.model.schedule import Schedule
+from bionic_reflex.sim.result import COLUMNS, SimulationResult, write_json
 
 DT = 1e-3
 G = 9.81

@@ -1,10 +1,8 @@
-"""The registry of named, complete scenarios, and how a config becomes plant + controller.
+"""How a config becomes plant, controller, sensors and options.
 
-Each registered scenario is data: a :class:`~bionic_reflex.study.config.ScenarioConfig`. The paper's
-are exactly as Sec. IV states them; where the paper is silent the choice is documented in the
-scenario's description and in the README. ``grasp-and-lift`` is ours: the paper's reflex from the
-open finger. The controller is built on its own model of the finger (``[controller_model]``),
-by default the plant's.
+The controller is built on its own model of the finger (``[controller_model]``), by default the
+plant's. Every check that needs more than one key (rates, reach, the settled grasp) is made here,
+before anything runs, with a :class:`~bionic_reflex.scenario.config.ConfigError` naming the key.
 """
 
 from __future__ import annotations
@@ -14,7 +12,7 @@ import math
 import re
 from collections.abc import Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, fields
 from typing import Any, TypeVar
 
 import numpy as np
@@ -42,6 +40,15 @@ from bionic_reflex.model.joint_friction import JointFriction
 from bionic_reflex.model.params import FingerParams
 from bionic_reflex.model.plant import GraspPlant
 from bionic_reflex.model.schedule import Schedule
+from bionic_reflex.scenario.config import (
+    MAX_NAME_CHARS,
+    SECTIONS,
+    ConfigError,
+    CouplingSection,
+    ScenarioConfig,
+    SimulationSection,
+    check_ranges,
+)
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import (
     MAX_CONTROL_PERIODS,
@@ -50,210 +57,6 @@ from bionic_reflex.sim.simulate import (
     SimulationOptions,
     simulate,
 )
-from bionic_reflex.study.config import (
-    MAX_NAME_CHARS,
-    SECTIONS,
-    CommandSection,
-    ConfigError,
-    ContactSection,
-    CouplingSection,
-    ObjectSection,
-    ReflexSection,
-    ScenarioConfig,
-    SimulationSection,
-    check_ranges,
-)
-
-_BASE = ScenarioConfig()
-
-REGISTRY: dict[str, ScenarioConfig] = {
-    "step-response": replace(
-        _BASE,
-        name="step-response",
-        description=(
-            "Fig. 3: free-space step of theta1 from 0 to 0.5 rad; B = 190, K = 9025, M = 1 "
-            "(critically damped, omega_n = 95 rad/s), desired acceleration dropped; no object."
-        ),
-        contact=replace(ContactSection(), enabled=False),
-        command=CommandSection(setpoint_times_s=(0.0,), setpoint_rad=(0.5,)),
-        simulation=replace(SimulationSection(), duration_s=0.4),
-    ),
-    "force-tracking": replace(
-        _BASE,
-        name="force-tracking",
-        description=(
-            "Figs. 4-5: the finger closes from 0 rad onto a fixed object at theta1e = 0.5 rad "
-            "(10 kN/m spring, unknown to the controller); desired force 0 N until 1 s, 2 N "
-            "until 6 s, then 5 N."
-        ),
-        command=CommandSection(
-            setpoint_times_s=(0.0,),
-            setpoint_rad=(0.5,),
-            force_times_s=(0.0, 1.0, 6.0),
-            force_n=(0.0, 2.0, 5.0),
-        ),
-        simulation=replace(SimulationSection(), duration_s=10.0),
-    ),
-    "slip-reflex": replace(
-        _BASE,
-        name="slip-reflex",
-        description=(
-            "Figs. 6-7: from a settled grasp at the initial estimate (50 g, enough to hold), "
-            "m/mu steps from 50 g to 70 g at 5 s and to 80 g at 10 s; reflex b = 20, alpha = 320, "
-            "measured slip velocity."
-        ),
-        object=replace(ObjectSection(), can_slip=True),
-        reflex=replace(ReflexSection(), enabled=True),
-        command=CommandSection(setpoint_times_s=(0.0,), setpoint_rad=(0.5,)),
-        simulation=replace(SimulationSection(), duration_s=15.0, settled_grasp=True),
-    ),
-    "grasp-and-lift": replace(
-        _BASE,
-        name="grasp-and-lift",
-        description=(
-            "Our scenario, the paper's reflex from the open finger: theta1 closes from 0 rad onto "
-            "the object at theta1e = 0.5 rad under position control; the grasp command at 0.2 s "
-            "makes the reflex demand the initial estimate's holding force (50 g); the object "
-            "rests on a support until the lift at 1 s, then hangs on the grasp; m/mu steps from "
-            "50 g to 70 g at 5 s and to 80 g at 10 s (b = 20, alpha = 320)."
-        ),
-        object=replace(ObjectSection(), can_slip=True, lift_time_s=1.0),
-        reflex=replace(ReflexSection(), enabled=True, grasp_time_s=0.2),
-        command=CommandSection(setpoint_times_s=(0.0,), setpoint_rad=(0.5,)),
-        simulation=replace(SimulationSection(), duration_s=15.0),
-    ),
-}
-
-PAPER_SCENARIOS: tuple[str, ...] = ("step-response", "force-tracking", "slip-reflex")
-
-# The paper's law under the real-hand conditions preset (conditions/presets.py).
-for _name in ("force-tracking", "slip-reflex"):
-    _paper = REGISTRY[_name]
-    REGISTRY[f"{_name}-real-hand"] = replace(
-        _paper.with_conditions("real-hand"),
-        name=f"{_name}-real-hand",
-        description=(
-            f"{_name} under the 'real-hand' conditions preset (1 kHz, noisy, delayed, quantised "
-            "sensors, joint friction, a 50 Hz motor), with the paper's law unchanged."
-        ),
-    )
-
-# A fragile object (issue 12): a soft object (3 kN/m, unknown to the controller) that a
-# contact force above 0.82 N crushes; the load steps need 0.69 and 0.78 N to hold.
-REGISTRY["fragile-object"] = replace(
-    REGISTRY["slip-reflex"],
-    name="fragile-object",
-    description=(
-        "A fragile object: the slip-reflex load steps (50 -> 70 g at 3 s, -> 80 g at 6 s) on a "
-        "soft object (3 kN/m, unknown to the controller) that a contact force above 0.82 N "
-        "crushes (object.crush_limit_n); holding 80 g needs 0.78 N."
-    ),
-    contact=replace(REGISTRY["slip-reflex"].contact, stiffness_n_per_m=3_000.0),
-    object=replace(
-        REGISTRY["slip-reflex"].object, mass_over_mu_times_s=(0.0, 3.0, 6.0), crush_limit_n=0.82
-    ),
-    simulation=replace(REGISTRY["slip-reflex"].simulation, duration_s=9.0),
-)
-# The same with a ceiling on the demanded force below the crush limit (reflex.force_ceiling_n),
-# which lets a fast reflex (b = 150) arrest the slip without crushing; values from a 30-trial
-# `tune` (README, "Tuning").
-REGISTRY["fragile-object-ceiling"] = replace(
-    REGISTRY["fragile-object"].with_overrides(
-        {
-            "reflex.slip_gain_per_s": 150.0,
-            "reflex.force_ceiling_n": 0.815,
-            "reflex.ceiling_lead_s": 0.0005,
-        }
-    ),
-    name="fragile-object-ceiling",
-    description=(
-        "fragile-object with b = 150 and the demanded force capped at 0.815 N, below the "
-        "0.82 N crush limit, less 0.5 ms of the measured force rate (reflex.force_ceiling_n, "
-        "reflex.ceiling_lead_s)."
-    ),
-)
-
-
-def robust_overrides(config: ScenarioConfig) -> dict[str, Any]:
-    """The overrides that run ``config`` under the robust laws, tuned for its sensors.
-
-    The laws' gains are fixed (docs/robust-laws.md says why each value); what the controller
-    takes from its sensors' data sheet is derived from the ``[sensors]`` section: the touch
-    thresholds (5 and 2.5 times the force noise, at least the paper's 20 and 10 mN), the slip
-    dead zone's noise level, and how much later the slip channel reports than the force channel
-    (the difference of their delays and first-order filter time constants). The plant is
-    integrated at 10 kHz (``integration_substeps`` at 1 kHz control), which resolves the contact
-    resonance (143-452 Hz for 3-30 kN/m).
-    """
-    s = config.sensors
-
-    def lag_s(delay_s: float, bandwidth_hz: float) -> float:
-        return delay_s + (0.0 if math.isinf(bandwidth_hz) else 1.0 / (2.0 * math.pi * bandwidth_hz))
-
-    slip_lag = lag_s(s.slip_velocity_delay_s, s.slip_velocity_bandwidth_hz) - lag_s(
-        s.contact_force_delay_s, s.contact_force_bandwidth_hz
-    )
-    substeps = max(1, math.ceil(10_000.0 / config.simulation.control_rate_hz - 1e-9))
-    out: dict[str, Any] = {
-        "simulation.integration_substeps": max(substeps, config.simulation.integration_substeps),
-        "impedance.law": "robust",
-        "impedance.contact_on_force_n": max(0.02, 5.0 * s.contact_force_noise_rms_n),
-        "impedance.contact_off_force_n": max(0.01, 2.5 * s.contact_force_noise_rms_n),
-        "impedance.integral_rate_per_s": 60.0,
-        "impedance.rate_damping_n_m_s_per_rad": 0.01,
-        "impedance.reference_filter_hz": 15.0,
-        "impedance.force_filter_hz": 50.0,
-        "impedance.reference_lag_s": 0.006,
-        "impedance.position_integral_gain_n_m_per_rad_s": 6.0,
-        "impedance.position_filter_hz": 3.0,
-    }
-    if config.reflex.enabled:
-        out.update(
-            {
-                # The reflex needs the force to follow its demand faster than a commanded step:
-                # 120 Hz (80 Hz before the force channel's delay rose to 2 ms) arrests the
-                # +40 % step within 60 ms in 58 of noise seeds 0-59, against 40 of 0-49 at 80 Hz.
-                "impedance.reference_filter_hz": 120.0,
-                "reflex.law": "robust",
-                "reflex.safety_margin": 0.10,
-                "reflex.slip_noise_rms_m_s": s.slip_velocity_noise_rms_m_s,
-                "reflex.detection_sigmas": 5.0,
-                "reflex.slip_feedforward_n_s_per_m": 60.0,
-                "reflex.feedforward_limit": 0.2,
-                "reflex.relaxation_rate_per_s": 0.5,
-                "reflex.min_window_s": 0.003,
-                "reflex.slip_lag_s": max(0.0, slip_lag),
-            }
-        )
-    return out
-
-
-# The robust laws under the same conditions, next to the paper's.
-ROBUST_LAW = "robust"
-for _name in ("force-tracking", "slip-reflex"):
-    _real = REGISTRY[f"{_name}-real-hand"]
-    REGISTRY[f"{_name}-real-hand-{ROBUST_LAW}"] = replace(
-        _real.with_overrides(robust_overrides(_real)),
-        name=f"{_name}-real-hand-{ROBUST_LAW}",
-        description=(
-            f"{_name} under the 'real-hand' conditions preset with the robust force loop"
-            + (
-                " and reflex (impedance.law = reflex.law = 'robust'"
-                if _real.reflex.enabled
-                else " (impedance.law = 'robust'"
-            )
-            + "; docs/robust-laws.md)."
-        ),
-    )
-
-
-def get_scenario(name_or_config: str | ScenarioConfig) -> ScenarioConfig:
-    """The registered scenario ``name`` (or ``config`` itself); ConfigError if unknown."""
-    if isinstance(name_or_config, ScenarioConfig):
-        return name_or_config
-    if name_or_config not in REGISTRY:
-        raise ConfigError(f"unknown scenario {name_or_config!r} (known: {', '.join(REGISTRY)})")
-    return REGISTRY[name_or_config]
 
 
 @dataclass(frozen=True)
@@ -549,7 +352,7 @@ def _controller_model(
 def _check_rates(sim: SimulationSection) -> float:
     """Check the record rate and the work of one run; return the control period (s).
 
-    The keys' ranges are checked already (:func:`~bionic_reflex.study.config.check_ranges`).
+    The keys' ranges are checked already (:func:`~bionic_reflex.scenario.config.check_ranges`).
     """
     ratio = sim.control_rate_hz / sim.record_rate_hz
     if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
@@ -628,10 +431,3 @@ def _initial_grasp(
         ) from None
 
 
-def resolve(name_or_config: str | ScenarioConfig, **overrides: Any) -> ScenarioConfig:
-    """The scenario with overrides applied, e.g. ``contact={"stiffness_n_per_m": 3e3}``.
-
-    Keys may also be dotted strings passed through a dict: ``**{"contact.stiffness_n_per_m": 3e3}``.
-    """
-    config = get_scenario(name_or_config)
-    return config.with_overrides(overrides) if overrides else config

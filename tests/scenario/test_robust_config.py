@@ -11,8 +11,9 @@ import pytest
 from bionic_reflex import cli
 from bionic_reflex.control.robust_force import RobustForceControl
 from bionic_reflex.control.robust_reflex import RobustReflex
-from bionic_reflex.study.config import from_dict, to_toml
-from bionic_reflex.study.scenarios import PAPER_SCENARIOS, REGISTRY, build
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.config import from_dict, to_toml
+from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY
 
 
 def _main(argv: list[str]) -> int:

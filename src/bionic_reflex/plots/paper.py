@@ -15,8 +15,8 @@ import matplotlib.pyplot as plt
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from bionic_reflex.scenario.config import ScenarioConfig
 from bionic_reflex.sim.result import SimulationResult, atomic_writer
-from bionic_reflex.study.config import ScenarioConfig
 
 _STYLE = {"linewidth": 1.4}
 

@@ -14,9 +14,9 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from bionic_reflex.analysis import real_hand_claims as claims
 from bionic_reflex.runner import run_scenario
-from bionic_reflex.study import real_hand_claims as claims
-from bionic_reflex.study.scenarios import REGISTRY, resolve
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 
 ROBUST = "slip-reflex-real-hand-robust"
 FORCE = "force-tracking-real-hand-robust"

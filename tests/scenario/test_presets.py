@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from bionic_reflex.model.constraints import CouplingConstraints
-from bionic_reflex.study.scenarios import REGISTRY, build
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.registry import REGISTRY
 
 
 def test_real_hand_meets_issue_11s_floor():

@@ -15,14 +15,15 @@ import numpy as np
 import pytest
 
 from bionic_reflex.runner import run_scenario
+from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.config import RANGES, ConfigError, check_ranges, numeric_keys
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.simulate import (
     MAX_CONTROL_PERIODS,
     MAX_INTEGRATION_STEPS,
     MAX_RECORDED_SAMPLES,
     SimulationOptions,
 )
-from bionic_reflex.study.config import RANGES, ConfigError, check_ranges, numeric_keys
-from bionic_reflex.study.scenarios import REGISTRY, build, resolve
 
 
 def test_every_numeric_key_has_a_range():

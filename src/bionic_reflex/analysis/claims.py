@@ -31,14 +31,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bionic_reflex.model.schedule import Schedule
-from bionic_reflex.sim.result import SimulationResult
-from bionic_reflex.study.metrics import (
+from bionic_reflex.analysis.metrics import (
     HELD_CREEP_RATE_M_S,
     force_metrics,
     reflex_metrics,
     step_metrics,
 )
+from bionic_reflex.model.schedule import Schedule
+from bionic_reflex.sim.result import SimulationResult
 
 # The paper's scenarios (Sec. IV), stated here and not read from a config.
 PAPER_OMEGA_RAD_S = 95.0  # sqrt(K/M) with K = 9025, M = 1 (Sec. IV-A); B = 190 gives zeta = 1
@@ -231,7 +231,7 @@ def fig6_slip_arrest(result: SimulationResult) -> ClaimCheck:
 
     Per load step: arrest time (back below 1 mm/s), slip distance until the arrest, peak slip
     velocity, and the creep rate over the last 0.5 s before the next step (held: below
-    :data:`~bionic_reflex.study.metrics.HELD_CREEP_RATE_M_S`); and the object held before the
+    :data:`~bionic_reflex.analysis.metrics.HELD_CREEP_RATE_M_S`); and the object held before the
     first step.
     """
     m = _reflex(result)

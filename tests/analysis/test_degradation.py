@@ -5,17 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bionic_reflex.conditions.presets import preset_overrides
-from bionic_reflex.model.schedule import Schedule
-from bionic_reflex.sim.result import COLUMNS, SimulationResult
-from bionic_reflex.study.degradation import (
+from bionic_reflex.analysis.degradation import (
     KINDS,
     RATE_KEY,
     SEED_KEY,
     SUBSTEPS_KEY,
     degradation_conditions,
 )
-from bionic_reflex.study.metrics import CRUSH_FACTOR, DROP_DISTANCE_M, grasp_outcome
+from bionic_reflex.analysis.metrics import CRUSH_FACTOR, DROP_DISTANCE_M, grasp_outcome
+from bionic_reflex.model.schedule import Schedule
+from bionic_reflex.scenario.presets import preset_overrides
+from bionic_reflex.sim.result import COLUMNS, SimulationResult
 
 
 def test_each_key_of_the_preset_is_in_exactly_one_row_of_its_own():
