@@ -6,14 +6,18 @@ The paper's law stays the default of every paper scenario; ``impedance.law`` and
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import numpy as np
 import pytest
 
 from bionic_reflex import cli
+from bionic_reflex.conditions.sensors import SensorChannel, SensorModel, sense
 from bionic_reflex.control.robust_force import RobustForceControl
 from bionic_reflex.control.robust_reflex import RobustReflex
-from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.build import build, sensor_model
 from bionic_reflex.scenario.config import from_dict, to_toml
-from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY
+from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, robust_overrides
 
 
 def _main(argv: list[str]) -> int:
@@ -62,3 +66,54 @@ def test_bad_law_input_exits_2_with_one_line(override, needles, tmp_path, capsys
     for needle in needles:
         assert needle in err[0], err[0]
     assert not out.exists()
+
+
+def _mean_lag_s(channel: SensorChannel, period_s: float) -> float:
+    """The mean lag of a channel's step response, ``T sum_k (1 - y_k)`` for a unit step.
+
+    Measured by driving the compiled sensor (:func:`bionic_reflex.conditions.sensors.sense`) with
+    a step on that channel alone; noise, bias and quantisation are off, so what remains is the
+    channel's own filter and delay line.
+    """
+    clean = replace(channel, noise_rms=0.0, bias=0.0, quantisation_step=0.0)
+    model = SensorModel(slip_velocity=clean)
+    params = model.packed(period_s)
+    filt, line = model.memory(period_s)
+    noise = np.zeros((4, 0))
+    measured = np.zeros(4)
+    truth = np.zeros(4)
+    lag = 0.0
+    for k in range(int(2.0 / period_s)):
+        truth[3] = 0.0 if k == 0 else 1.0
+        sense(params, noise, k, filt, line, truth, measured)
+        if k > 0:
+            lag += (1.0 - measured[3]) * period_s
+    return lag
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        {},
+        {"sensors.slip_velocity_bandwidth_hz": 20.0, "sensors.contact_force_bandwidth_hz": 50.0},
+        {"sensors.slip_velocity_delay_s": 0.005, "sensors.contact_force_delay_s": 0.0},
+    ],
+    ids=["real-hand", "slow-slip-filter", "short-delays"],
+)
+def test_slip_lag_is_the_difference_of_the_channels_step_response_lags(overrides):
+    """The robust reflex's ``slip_lag_s`` is how much later the slip channel reports than the
+    force channel: the difference of the two channels' mean step-response lags (delay plus the
+    filter's own lag), measured on the compiled sensor, to 0.1 ms (a tenth of a 1 ms period). The
+    discrete filter's lag is ``T / (exp(x) - 1) = tau - T/2 + T x/12`` with ``x = 2 pi f T``: the
+    ``T/2`` cancels in the difference, and ``T x/12`` is at most 0.05 ms for the filters here
+    (at most 100 Hz at 1 kHz).
+
+    Fails if the lag leaves out either channel's filter (1.6 ms off under real-hand) or delay.
+    """
+    config = REGISTRY["slip-reflex-real-hand"].with_overrides(overrides)
+    period = 1.0 / config.simulation.control_rate_hz
+    sensors = sensor_model(config)
+    expected = _mean_lag_s(sensors.slip_velocity, period) - _mean_lag_s(
+        sensors.contact_force, period
+    )
+    assert robust_overrides(config)["reflex.slip_lag_s"] == pytest.approx(expected, abs=1e-4)

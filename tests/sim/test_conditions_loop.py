@@ -152,6 +152,39 @@ def test_joint_friction_only_dissipates_energy(viscous):
         assert c_reduced * travel == pytest.approx(energy[0], rel=5e-3)
 
 
+@pytest.mark.parametrize("viscous", [(4e-5, 0.0, 0.0), (0.0, 4e-5, 0.0), (1e-5, 2e-5, 3e-5)])
+def test_viscous_joint_friction_dissipates_the_power_of_each_joint(viscous):
+    """Unactuated finger launched at 2 rad/s with viscous friction only: the energy it loses
+    equals the work of the joints' own viscous torques, ``int sum_j b_j dq_j^2 dt`` with
+    ``dq = L dtheta`` (the full model's joint rates), to 0.3 %; the reflected coefficient is
+    therefore ``sum_j L_j^2 b_j``, whatever the joints' share of it.
+
+    The oracle is the full model's power, computed from the recorded rate and ``L`` outside the
+    code under test. Fails if the reflection uses ``|L_j|`` (20 % off when joint 2, with
+    ``L_2 = 1.25``, carries the friction) or drops a joint.
+    """
+    config = resolve(
+        "step-response",
+        actuation={
+            "torque_limit_n_m": 1e-300,
+            "joint_viscous_friction_n_m_s_per_rad": viscous,
+        },
+        simulation={"duration_s": 0.3, "record_rate_hz": 10_000.0},
+    )
+    built = build(config)
+    res = simulate(built.plant, built.controller, replace(built.options, initial_rate_rad_s=2.0))
+    reduced = built.plant.reduced
+    ell = reduced.basis[:, 0]
+    d_red = np.array([reduced.inertia([th])[0, 0] for th in res.theta1_rad])
+    energy = 0.5 * d_red * res.theta1_rate_rad_s**2
+    joint_rates = res.theta1_rate_rad_s[:, None] * ell[None, :]
+    power = (joint_rates**2 * np.asarray(viscous)[None, :]).sum(axis=1)
+    dissipated = np.sum(0.5 * (power[1:] + power[:-1]) * np.diff(res.time_s))
+    lost = energy[0] - energy[-1]
+    assert lost > 0.05 * energy[0]  # the friction did take a measurable share
+    assert dissipated == pytest.approx(lost, rel=3e-3)
+
+
 def test_sensor_noise_reaches_the_controller_as_the_seeded_sequence():
     """With force noise only, measured - true force at each record is exactly the seeded noise
     of that control period; the true force is recorded beside it.
