@@ -92,3 +92,42 @@ def as_real_array(name: str, value: object) -> np.ndarray:
         return np.array(raw, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be numeric, got {value!r}") from None
+
+
+# Deepest nesting of tables and arrays a TOML input may have: a config or a spec needs four
+# levels (table, key, inline table, array); deeper input is hostile, and the parser and the
+# writers recurse once a level.
+MAX_TOML_DEPTH = 16
+
+
+def toml_loads(
+    text: str, source: str, error: type[Exception] = ValueError, max_depth: int = MAX_TOML_DEPTH
+) -> dict:
+    """``tomllib.loads(text)``, refusing nesting deeper than ``max_depth`` with ``error``.
+
+    The text's brackets are counted before it is parsed (outside strings and comments, a
+    conservative bound), so a deep input is refused before it can exhaust the recursion; the
+    parsed data's depth (dotted keys nest too) is then checked without recursion.
+    """
+    import re
+    import tomllib
+
+    bare = re.sub(r'"""[\s\S]*?"""|\'\'\'[\s\S]*?\'\'\'|"(?:[^"\\\n]|\\.)*"|\'[^\'\n]*\'', "", text)
+    bare = re.sub(r"#[^\n]*", "", bare)
+    depth = deepest = 0
+    for ch in re.findall(r"[\[\]{}]", bare):
+        depth = depth + 1 if ch in "[{" else max(depth - 1, 0)
+        deepest = max(deepest, depth)
+    if deepest <= max_depth:
+        data = tomllib.loads(text)
+        stack: list[tuple[object, int]] = [(data, 1)]
+        while stack and deepest <= max_depth:
+            value, level = stack.pop()
+            deepest = max(deepest, level)
+            if isinstance(value, dict):
+                stack.extend((v, level + 1) for v in value.values())
+            elif isinstance(value, list):
+                stack.extend((v, level + 1) for v in value)
+    if deepest > max_depth:
+        raise error(f"{source} nests tables or arrays deeper than {max_depth} levels")
+    return data

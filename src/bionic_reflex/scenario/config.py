@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from bionic_reflex._validation import toml_loads
 from bionic_reflex.control.grip import MeasurementLimits
 from bionic_reflex.control.impedance import ImpedanceGains
 from bionic_reflex.control.reflex import ReflexParams
@@ -650,7 +651,7 @@ def load_toml(
     except UnicodeDecodeError:
         raise ConfigError(f"config file {str(p)!r} is not UTF-8 text") from None
     try:
-        data = tomllib.loads(text)
+        data = toml_loads(text, f"config file {str(p)!r}", ConfigError)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
     registry = registry or {}
@@ -774,7 +775,7 @@ def parse_override(text: str) -> tuple[str, Any]:
     key, raw = text.split("=", 1)
     key = key.strip()
     try:
-        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+        value = toml_loads(f"v = {raw.strip()}", f"--set {key}", ConfigError)["v"]
     except tomllib.TOMLDecodeError:
         # A bare word is taken as a string, so gain_units=joint-si works without quotes.
         value = raw.strip()

@@ -27,10 +27,8 @@ settled); the held fraction of a set of runs is the share of status ``held``.
 
 from __future__ import annotations
 
-import math
 import os
-import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from importlib import metadata
 from pathlib import Path
@@ -44,34 +42,24 @@ from bionic_reflex.scenario.config import ConfigError, ScenarioConfig
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import SimulationError
 from bionic_reflex.study.executors import Executor, LocalExecutor
-from bionic_reflex.study.sweep_spec import (
-    SweepRun,
-    SweepSpec,
-    base_config,
-    expand,
-    run_config,
-    spec_fingerprint,
+from bionic_reflex.study.grid import base_config, expand, run_config, spec_fingerprint
+from bionic_reflex.study.record import (
+    FAILED,
+    HEADLINES,
+    HELD_FRACTION,
+    STATUSES,
+    flatten_metrics,
+    headline_metrics,
+    run_status,
 )
+from bionic_reflex.study.sweep_spec import SweepRun, SweepSpec
 from bionic_reflex.study.sweep_store import SweepStore, assemble_table, write_table
 
-STATUSES = ("ok", "held", "creeping", "dropped", "crushed", "diverged")
-FAILED = ("creeping", "dropped", "crushed", "diverged")
 TARGET_TASK_S = 1.0
 # Measured on the 2-core development machine (benchmarks/bench_sweep.py): seconds per
 # integration step of the built-in loop and of MuJoCo, and per run for build and metrics.
 SECONDS_PER_STEP = {"builtin": 0.65e-6, "mujoco": 50e-6}
 RUN_OVERHEAD_S = 3e-3
-
-# Headline metric -> (pattern of the flattened metric keys it summarises, reduction).
-HEADLINES: dict[str, tuple[re.Pattern[str], str]] = {
-    "worst_arrest_time_s": (re.compile(r"^reflex\.load_steps\.\d+\.slip_arrest_time_s$"), "max"),
-    "mean_slip_per_event_m": (re.compile(r"^reflex\.load_steps\.\d+\.slip_distance_m$"), "mean"),
-    "worst_force_settling_s": (
-        re.compile(r"^force\.force_steps\.\d+\.settling_time_2pct_s$"),
-        "max",
-    ),
-}
-HELD_FRACTION = "held_fraction"
 
 SimulateFn = Callable[[ScenarioConfig], SimulationResult]
 
@@ -110,102 +98,6 @@ _PREBUILT: dict[int, BuiltScenario] = {}
 def simulate_builtin(config: ScenarioConfig) -> SimulationResult:
     """Simulate a config on the built-in model, with the sensors the config describes."""
     return build(config).simulate()
-
-
-def flatten_metrics(metrics: Any, prefix: str = "") -> dict[str, Any]:
-    """Nested metrics as ``{"a.b.0.c": value}``; None becomes NaN, numpy scalars plain numbers."""
-    out: dict[str, Any] = {}
-    if isinstance(metrics, dict):
-        for key, value in metrics.items():
-            out.update(flatten_metrics(value, f"{prefix}{key}."))
-    elif isinstance(metrics, (list, tuple)):
-        for i, value in enumerate(metrics):
-            out.update(flatten_metrics(value, f"{prefix}{i}."))
-    else:
-        key = prefix[:-1]
-        if metrics is None:
-            out[key] = math.nan
-        elif isinstance(metrics, (bool, np.bool_)):
-            out[key] = bool(metrics)
-        elif isinstance(metrics, (int, np.integer)):
-            out[key] = int(metrics)
-        elif isinstance(metrics, (float, np.floating)):
-            out[key] = float(metrics)
-        else:
-            out[key] = str(metrics)
-    return out
-
-
-def run_status(flat: dict[str, Any]) -> tuple[str, str]:
-    """``(status, message)`` of a run that finished, from whatever its metrics report.
-
-    * A grasp outcome (a text metric named ``*.outcome``: ``held``, ``creeping``, ``dropped``,
-      ``crushed`` or ``dropped, crushed``) decides: ``dropped`` if it says so, else
-      ``crushed``, else ``creeping``, else ``held``;
-    * without one, the yes/no metrics named ``held*`` decide: ``held`` if all say yes, else
-      ``dropped``;
-    * without either, ``ok``.
-
-    The message names the intervals not held and, where an ``arrested`` metric beside says so,
-    whether the slip was never arrested or the object crept after the arrest; and it says
-    "crushed" when the outcome does.
-    """
-    held = {
-        k: v
-        for k, v in flat.items()
-        if k.rsplit(".", 1)[-1].startswith("held") and isinstance(v, bool)
-    }
-    outcomes = [v for k, v in flat.items() if k.endswith(".outcome") and isinstance(v, str)]
-    reasons = []
-    for key in (k for k, v in held.items() if not v):
-        where = key.rsplit(".", 1)[0] if "." in key else key
-        arrested = flat.get(f"{where}.arrested")
-        why = {False: "not arrested", True: "creeping after the arrest"}.get(arrested, "not held")
-        reasons.append(f"{where}: {why}")
-    if outcomes:
-        words = {w.strip() for o in outcomes for w in o.split(",")}
-        slid = [v for k, v in flat.items() if k.endswith(".slip_distance_total_m")]
-        if "dropped" in words and not reasons and slid and isinstance(slid[0], (int, float)):
-            reasons.append(f"slid {slid[0] * 1e3:.0f} mm in all")
-        if "crushed" in words:
-            reasons.append("crushed")
-        status = next((w for w in ("dropped", "crushed", "creeping") if w in words), "held")
-        return status, "; ".join(reasons) if status != "held" else ""
-    if not held:
-        return "ok", ""
-    return ("dropped", "; ".join(reasons)) if reasons else ("held", "")
-
-
-def headline_metrics(flat: dict[str, Any]) -> dict[str, float]:
-    """The headline metrics a run's flattened metrics support (absent ones are left out).
-
-    A failure is the worst value, never left out: a load step that slipped and was never
-    arrested, or a force step that never settled, counts as ``inf``. A load step that did not
-    slip has no arrest time and does not count for the worst arrest time.
-    """
-    out: dict[str, float] = {}
-    for name, (pattern, how) in HEADLINES.items():
-        values = []
-        for key, value in flat.items():
-            if not pattern.match(key) or isinstance(value, bool):
-                continue
-            if not isinstance(value, (int, float)):
-                continue
-            value = float(value)
-            if math.isnan(value):
-                where = key.rsplit(".", 1)[0]
-                failed = (
-                    flat.get(f"{where}.arrested") is False
-                    if name == "worst_arrest_time_s"
-                    else name == "worst_force_settling_s"
-                )
-                if not failed:
-                    continue
-                value = math.inf
-            values.append(value)
-        if values:
-            out[name] = max(values) if how == "max" else float(np.mean(values))
-    return out
 
 
 def run_batch(
@@ -313,6 +205,7 @@ def run_sweep(
     confirm_large: bool = False,
     progress: bool = True,
     simulate_fn: SimulateFn | None = None,
+    extra_targets: Sequence[str] = (),
 ) -> SweepOutcome:
     """Run a sweep into ``out_dir`` (resuming what it holds) and write its table.
 
@@ -330,6 +223,9 @@ def run_sweep(
     simulate_fn : callable, optional
         ``config -> SimulationResult``; default the built-in model. For ``backend = "mujoco"``
         use :func:`bionic_reflex.runner.run_sweep`, which passes the MuJoCo backend.
+    extra_targets : sequence of str
+        Names of more files the caller will write into ``out_dir`` (figures): checked with the
+        store's own before any run.
 
     Returns
     -------
@@ -338,7 +234,8 @@ def run_sweep(
     Raises
     ------
     ConfigError
-        On bad input, before anything is written.
+        On bad input or an output path that cannot be written, before anything is written; on
+        a directory that another process is writing, or whose store is foreign or corrupt.
     SweepInterrupted
         On Ctrl-C; the finished tasks are stored.
     """
@@ -353,24 +250,41 @@ def run_sweep(
         simulate_fn = simulate_builtin
     base = base_config(spec)
     store = SweepStore(out_dir, spec_fingerprint(spec), spec.text)
-    store.check_writable()
+    store.check_writable(extra_targets)
     executor = executor if executor is not None else LocalExecutor()
-    store.open()
-    done = store.done_ids()
-    missing = [r for r in runs if r.run_id not in done]
     rep_key = spec.replicate_key if spec.replicates > 1 else None
-    if missing:
-        if isinstance(executor, LocalExecutor):
-            _warm_up(base, simulate_fn)
-        estimates = [estimate_run_s(run_config(base, r), spec.backend) for r in missing]
-        batches = make_batches(missing, estimates, executor.n_workers, spec.batch_runs)
-        tasks = [(base, batch, simulate_fn, rep_key) for batch in batches]
-        # The validated builds serve this process and the workers it forks (not remote ones).
-        _PREBUILT.update(prebuilt if simulate_fn is simulate_builtin else {})
+    missing = runs
+    with store:
         try:
-            _execute(executor, tasks, store, len(missing), len(runs) - len(missing), progress)
-        finally:
-            _PREBUILT.clear()
+            store.open(runs)
+            done = store.done_ids()
+            missing = [r for r in runs if r.run_id not in done]
+            if missing:
+                if isinstance(executor, LocalExecutor):
+                    _warm_up(base, simulate_fn)
+                estimates = [estimate_run_s(run_config(base, r), spec.backend) for r in missing]
+                batches = make_batches(missing, estimates, executor.n_workers, spec.batch_runs)
+                tasks = [(base, batch, simulate_fn, rep_key) for batch in batches]
+                # The validated builds serve this process and the workers it forks (not remote).
+                _PREBUILT.update(prebuilt if simulate_fn is simulate_builtin else {})
+                try:
+                    _execute(
+                        executor, tasks, store, len(missing), len(runs) - len(missing), progress
+                    )
+                finally:
+                    _PREBUILT.clear()
+            table, summary, paths = _write_outputs(store, spec, runs, rep_key)
+        except SweepInterrupted:
+            raise
+        except KeyboardInterrupt:  # outside the tasks: what the store holds is kept
+            raise SweepInterrupted(store.n_stored(), len(runs), store.path) from None
+    return SweepOutcome(table, paths, len(missing), len(runs) - len(missing), summary)
+
+
+def _write_outputs(
+    store: SweepStore, spec: SweepSpec, runs: list[SweepRun], rep_key: str | None
+) -> tuple[Any, list[str], list[Path]]:
+    """Build the table from the store and write its files; ``(table, summary, paths)``."""
     records = store.records()
     leading = ["run_id", "replicate", *([rep_key] if rep_key else []), *spec.axis_keys]
     leading += ["status", "message"]
@@ -384,7 +298,7 @@ def run_sweep(
         package_version(),
         {"n_runs": len(runs), "status_counts": counts, "summary": summary},
     )
-    return SweepOutcome(table, paths, len(missing), len(runs) - len(missing), summary)
+    return table, summary, paths
 
 
 def _execute(

@@ -12,35 +12,23 @@ under ``NAME`` by one swept factor (e.g. all sensor-noise channels by one draw).
 
 from __future__ import annotations
 
-import functools
-import hashlib
 import math
 import re
 import tomllib
-import typing
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from bionic_reflex.scenario.build import BuiltScenario, build
-from bionic_reflex.scenario.config import (
-    MAX_CONFIG_BYTES,
-    SECTIONS,
-    ConfigError,
-    ScenarioConfig,
-    field_types,
-    load_toml,
-    read_text_file,
-    to_toml,
-)
-from bionic_reflex.scenario.presets import preset_overrides
-from bionic_reflex.scenario.registry import REGISTRY, get_scenario
+from bionic_reflex._validation import toml_loads
+from bionic_reflex.scenario.config import MAX_CONFIG_BYTES, ConfigError, read_text_file
+from bionic_reflex.scenario.registry import REGISTRY
 
 DEFAULT_MAX_RUNS = 10_000
-# Validated builds kept for the run (about 15 kB each): the first runs of a large sweep only.
-MAX_KEPT_BUILDS = 2048
+# No sweep, even confirmed with --yes, has more runs: its records would not fit in memory. The
+# count is computed from the spec before any axis is allocated.
+MAX_RUNS_CEILING = 1_000_000
 DEFAULT_REPLICATE_KEY = "sensors.seed"
 DISTRIBUTIONS = ("uniform", "normal", "loguniform")
 GRID_FORMS = ("linspace", "logspace")
@@ -149,6 +137,15 @@ def _integer(value: Any, where: str, low: int) -> int:
     return value
 
 
+def _grid_count(raw: Any) -> int:
+    """The number of values of a grid axis, read before any of them is made."""
+    if isinstance(raw, dict) and len(raw) == 1 and isinstance(next(iter(raw.values())), list):
+        args = next(iter(raw.values()))
+        if len(args) == 3 and isinstance(args[2], int) and not isinstance(args[2], bool):
+            return max(args[2], 1)
+    return max(len(raw), 1) if isinstance(raw, list) else 1
+
+
 def _grid_values(key: str, raw: Any) -> tuple[Any, ...]:
     """The values of grid axis ``key``: a list, ``{linspace = [a, b, n]}`` or logspace."""
     where = f"grid axis {key!r}"
@@ -196,7 +193,7 @@ def _random_axis(key: str, raw: Any) -> RandomAxis:
 def parse_spec(text: str, source: str = "spec") -> SweepSpec:
     """Read a sweep spec from TOML text; ConfigError names the bad entry."""
     try:
-        data = tomllib.loads(text)
+        data = toml_loads(text, source, ConfigError)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source} is not valid TOML: {exc}") from None
     unknown = sorted(set(data) - _TOP_KEYS)
@@ -220,15 +217,22 @@ def parse_spec(text: str, source: str = "spec") -> SweepSpec:
         batch_runs = _integer(batch_runs, "batch_runs", 1)
     fixed = _table(data, "set")
     scales = _scales(_table(data, "scale"))
-    grid = tuple((k, _grid_values(k, v)) for k, v in _table(data, "grid").items())
     rand = dict(_table(data, "random"))
     n_samples = _integer(rand.pop("n_samples", 1), "random.n_samples", 1)
+    reps = dict(_table(data, "replicates"))
+    n_reps = _integer(reps.pop("n", 1), "replicates.n", 1)
+    counts = [_grid_count(v) for v in _table(data, "grid").values()]
+    n_runs = math.prod(counts) * (n_samples if rand else 1) * n_reps
+    if n_runs > MAX_RUNS_CEILING:
+        raise ConfigError(
+            f"{source}: the sweep has {n_runs} runs, more than the {MAX_RUNS_CEILING} any sweep "
+            f"may have, even with --yes (max_runs = {max_runs})"
+        )
+    grid = tuple((k, _grid_values(k, v)) for k, v in _table(data, "grid").items())
     random_seed = _integer(rand.pop("seed", seed), "random.seed", 0)
     random = tuple(_random_axis(k, v) for k, v in rand.items())
     if not random and n_samples != 1:
         raise ConfigError("random.n_samples is set but [random] has no axis")
-    reps = dict(_table(data, "replicates"))
-    n_reps = _integer(reps.pop("n", 1), "replicates.n", 1)
     rep_key = reps.pop("key", DEFAULT_REPLICATE_KEY)
     if not isinstance(rep_key, str):
         raise ConfigError(f"replicates.key must be a dotted key, got {rep_key!r}")
@@ -306,251 +310,35 @@ def load_spec(path: str | Path) -> SweepSpec:
     except UnicodeDecodeError:
         raise ConfigError(f"sweep spec {str(p)!r} is not UTF-8 text") from None
     spec = parse_spec(text, f"sweep spec {str(p)!r}")
-    if spec.base not in REGISTRY and not Path(spec.base).is_absolute():
-        candidate = p.parent / spec.base
-        if candidate.exists():
-            spec = replace(spec, base=str(candidate))
-    return spec
+    return replace(spec, base=resolve_base(spec.base, p))
 
 
-# --- expanding -----------------------------------------------------------------------------
+def resolve_base(base: str, spec_path: Path) -> str:
+    """A spec's ``base``, resolved against the spec file's directory.
 
-
-def base_config(spec: SweepSpec) -> ScenarioConfig:
-    """The base scenario with the conditions preset and the fixed overrides applied."""
-    if spec.base in REGISTRY:
-        config = get_scenario(spec.base)
-    elif spec.base.endswith(".toml") or Path(spec.base).exists():
-        config = load_toml(spec.base, REGISTRY)
-    else:
-        raise ConfigError(
-            f"base {spec.base!r} is neither a registered scenario ({', '.join(REGISTRY)}) nor "
-            "a config file"
-        )
-    if spec.conditions is not None:
-        try:
-            config = config.with_overrides(preset_overrides(spec.conditions))
-        except KeyError as exc:
-            raise ConfigError(str(exc.args[0])) from None
-    return _with(config, spec.overrides)
-
-
-def _with(config: ScenarioConfig, overrides: dict[str, Any]) -> ScenarioConfig:
-    """Apply dotted overrides, where ``section.key[i]`` replaces element ``i`` of a list."""
-    plain: dict[str, Any] = {}
-    for key, value in overrides.items():
-        match = _INDEXED.fullmatch(key)
-        if match is None or match.group(1) not in SECTIONS:
-            raise ConfigError(
-                f"unknown key {key!r}: axis keys look like section.key or section.key[i] with "
-                f"section one of {', '.join(SECTIONS)}"
-            )
-        section, sub, index = match.groups()
-        if index is None:
-            plain[key] = value
-            continue
-        current = getattr(getattr(config, section), sub, None)
-        if not isinstance(current, tuple):
-            raise ConfigError(f"{section}.{sub} is not a list key, so {key!r} cannot index it")
-        i = int(index)
-        if i >= len(current):
-            raise ConfigError(f"{key!r}: {section}.{sub} has only {len(current)} elements")
-        base_list = plain.get(f"{section}.{sub}", list(current))
-        base_list = list(base_list)
-        base_list[i] = value
-        plain[f"{section}.{sub}"] = base_list
-    return config.with_overrides(plain) if plain else config
-
-
-def _key_type(config: ScenarioConfig, key: str) -> Any:
-    """The annotated type of a dotted key (the element type for an indexed key)."""
-    match = _INDEXED.fullmatch(key)
-    if match is None or match.group(1) not in SECTIONS:
-        return None
-    section, sub, index = match.groups()
-    obj = getattr(config, section)
-    if sub not in {f.name for f in fields(obj)}:
-        return None
-    tp = field_types(type(obj))[sub]
-    if index is not None and typing.get_origin(tp) is tuple:
-        return typing.get_args(tp)[0]
-    return tp
-
-
-def _as_key_type(config: ScenarioConfig, key: str, value: Any) -> Any:
-    """Turn a generated number into an int for an integer key (linspace of substeps)."""
-    if _key_type(config, key) is int and isinstance(value, float):
-        if value != round(value):
-            raise ConfigError(f"axis {key!r} is an integer key but gets {value!r}")
-        return round(value)
-    return value
-
-
-def random_draws(spec: SweepSpec) -> np.ndarray:
-    """The ``(n_samples, n_random_axes)`` draws, axis by axis from one generator."""
-    rng = np.random.default_rng(spec.seed)
-    columns = []
-    for axis in spec.random:
-        a, b = axis.parameters
-        if axis.distribution == "uniform":
-            columns.append(rng.uniform(a, b, spec.n_samples))
-        elif axis.distribution == "normal":
-            columns.append(rng.normal(a, b, spec.n_samples))
-        else:
-            columns.append(np.exp(rng.uniform(math.log(a), math.log(b), spec.n_samples)))
-    return np.column_stack(columns) if columns else np.zeros((1, 0))
-
-
-def expand(
-    spec: SweepSpec,
-    confirm_large: bool = False,
-    validate: bool = True,
-    keep_built: dict[int, BuiltScenario] | None = None,
-) -> list[SweepRun]:
-    """The sweep's runs, in a fixed order (grid, then sample, then replicate, last fastest).
-
-    Parameters
-    ----------
-    spec : SweepSpec
-    confirm_large : bool
-        Allow more than ``spec.max_runs`` runs.
-    validate : bool
-        Build every run's config, so a bad key or a non-physical value (for instance a normal
-        draw that makes a stiffness negative) is a ConfigError before anything runs.
-    keep_built : dict, optional
-        Filled with the validated builds, by run id, of the first :data:`MAX_KEPT_BUILDS` runs,
-        so that running them need not build them again.
-
-    Raises
-    ------
-    ConfigError
-        On an unknown key, a value the config rejects, or too many runs without confirmation.
+    A registered name or an absolute path stays as given; a relative path becomes the absolute
+    path of the file beside the spec, so it names one file from any working directory.
     """
-    if spec.n_runs > spec.max_runs and not confirm_large:
-        raise ConfigError(
-            f"the sweep has {spec.n_runs} runs, more than max_runs = {spec.max_runs}; "
-            "pass --yes (confirm_large=True) or raise max_runs in the spec"
-        )
-    base = base_config(spec)
-    scaled = _scale_bases(base, spec.scales)
-    for key in (*spec.axis_keys, *([spec.replicate_key] if spec.replicates > 1 else [])):
-        if key.startswith(SCALE_PREFIX):
-            continue
-        if _key_type(base, key) is None:
-            _with(base, {key: 0})  # raises naming the section's known keys
-            raise ConfigError(f"unknown key {key!r}")  # pragma: no cover - _with raised
-    if spec.replicates > 1 and _key_type(base, spec.replicate_key) is not int:
-        raise ConfigError(f"replicates.key {spec.replicate_key!r} must be an integer key")
-    grid = [[_as_key_type(base, k, v) for v in values] for k, values in spec.grid]
-    draws = random_draws(spec)
-    runs: list[SweepRun] = []
-    for point in _product(grid):
-        for sample in range(draws.shape[0]):
-            values = dict(zip((k for k, _ in spec.grid), point, strict=True))
-            values.update((axis.key, float(draws[sample, j])) for j, axis in enumerate(spec.random))
-            for rep in range(spec.replicates):
-                overrides = _scaled(values, scaled)
-                if spec.replicates > 1:
-                    overrides[spec.replicate_key] = spec.first_replicate_seed + rep
-                runs.append(SweepRun(len(runs), values, rep, overrides))
-    if validate:
-        for run in runs:
-            try:
-                built = build(_with(base, run.overrides))
-            except ConfigError as exc:
-                raise ConfigError(f"run {run.run_id} ({_describe(run.values)}): {exc}") from None
-            if keep_built is not None and len(keep_built) < MAX_KEPT_BUILDS:
-                keep_built[run.run_id] = built
-    return runs
+    if base in REGISTRY or Path(base).is_absolute():
+        return base
+    candidate = spec_path.absolute().parent / base
+    looks_like_path = base.endswith(".toml") or "/" in base or candidate.exists()
+    return str(candidate) if looks_like_path else base
 
 
-def _scale_bases(
-    base: ScenarioConfig, scales: tuple[tuple[str, tuple[str, ...]], ...]
-) -> dict[str, dict[str, Any]]:
-    """Factor name -> {key: base value} of the keys it scales (numbers or lists of numbers)."""
-    out: dict[str, dict[str, Any]] = {}
-    for name, members in scales:
-        values: dict[str, Any] = {}
-        for key in members:
-            if _key_type(base, key) is None:
-                _with(base, {key: 0})  # raises naming the section's known keys
-                raise ConfigError(f"unknown key {key!r}")  # pragma: no cover - _with raised
-            section, sub, index = _INDEXED.fullmatch(key).groups()  # type: ignore[union-attr]
-            value = getattr(getattr(base, section), sub)
-            if index is not None:
-                if not isinstance(value, tuple) or int(index) >= len(value):
-                    _with(base, {key: 0})  # raises: not a list, or too short
-                value = value[int(index)]
-            items = value if isinstance(value, tuple) else (value,)
-            if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in items):
-                raise ConfigError(f"[scale] {name}: {key!r} is not a number or list of numbers")
-            values[key] = value
-        out[name] = values
-    return out
+# The expansion lives in bionic_reflex.study.grid; its public names stay importable from here.
+_GRID_NAMES = frozenset(
+    "MAX_KEPT_BUILDS base_config check_random_ranges code_digest expand random_draws run_config "
+    "spec_fingerprint _key_type _with".split()
+)
 
 
-def _scaled(values: dict[str, Any], scaled: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """A run's overrides: plain axis values, and each scale factor times its keys' bases."""
-    overrides: dict[str, Any] = {}
-    for key, value in values.items():
-        if not key.startswith(SCALE_PREFIX):
-            overrides[key] = value
-            continue
-        for member, base_value in scaled[key[len(SCALE_PREFIX) :]].items():
-            if isinstance(base_value, tuple):
-                overrides[member] = [float(v) * value for v in base_value]
-            else:
-                overrides[member] = _scale_number(base_value, value)
-    return overrides
+def __getattr__(name: str) -> Any:
+    if name in _GRID_NAMES:
+        from bionic_reflex.study import grid
 
-
-def _scale_number(base_value: float | int, factor: float) -> float | int:
-    """``base_value * factor``; an integer key gets the product rounded to an integer."""
-    product = float(base_value) * factor
-    return round(product) if isinstance(base_value, int) else product
-
-
-def run_config(base: ScenarioConfig, run: SweepRun) -> ScenarioConfig:
-    """The config of one run: the base with the run's overrides."""
-    return _with(base, run.overrides)
-
-
-def _product(axes: list[list[Any]]) -> list[tuple[Any, ...]]:
-    points: list[tuple[Any, ...]] = [()]
-    for values in axes:
-        points = [(*p, v) for p in points for v in values]
-    return points
-
-
-def _describe(values: dict[str, Any]) -> str:
-    return ", ".join(f"{k} = {v!r}" for k, v in values.items()) or "the base"
-
-
-@functools.cache
-def code_digest() -> str:
-    """SHA-256 of the package's Python sources (paths and contents), computed once a process.
-
-    A sweep resumed by other code would mix the chunks of two programs in one table; the digest
-    in the fingerprint makes the store refuse that.
-    """
-    package = Path(__file__).resolve().parents[1]
-    digest = hashlib.sha256()
-    for path in sorted(package.rglob("*.py")):
-        digest.update(path.relative_to(package).as_posix().encode("utf-8") + b"\0")
-        digest.update(path.read_bytes() + b"\0")
-    return digest.hexdigest()
-
-
-def spec_fingerprint(spec: SweepSpec) -> str:
-    """What makes two sweeps the same: the spec's fields, the base config and the code, as text."""
-    fixed = (
-        f"base={spec.base!r} conditions={spec.conditions!r} set={sorted(spec.overrides.items())!r}"
-        f" grid={spec.grid!r} random={spec.random!r} n_samples={spec.n_samples}"
-        f" seed={spec.seed} replicates={spec.replicates} key={spec.replicate_key!r}"
-        f" first={spec.first_replicate_seed} backend={spec.backend!r}"
-        + (f" scale={spec.scales!r}" if spec.scales else "")
-    )
-    return f"{fixed}\ncode={code_digest()}\n{to_toml(base_config(spec))}"
+        return getattr(grid, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 EXAMPLE_SPEC = """\
@@ -595,15 +383,12 @@ __all__ = [
     "DEFAULT_MAX_RUNS",
     "DEFAULT_REPLICATE_KEY",
     "EXAMPLE_SPEC",
+    "MAX_RUNS_CEILING",
     "SCALE_PREFIX",
     "RandomAxis",
     "SweepRun",
     "SweepSpec",
-    "base_config",
-    "expand",
     "load_spec",
     "parse_spec",
-    "random_draws",
-    "run_config",
-    "spec_fingerprint",
+    "resolve_base",
 ]

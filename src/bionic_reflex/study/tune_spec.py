@@ -27,6 +27,7 @@ from typing import Any
 
 import tomli_w
 
+from bionic_reflex._validation import toml_loads
 from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.config import (
     MAX_CONFIG_BYTES,
@@ -34,7 +35,6 @@ from bionic_reflex.scenario.config import (
     ScenarioConfig,
     read_text_file,
 )
-from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.study.sweep_spec import (
     SweepSpec,
     _key_type,
@@ -42,6 +42,7 @@ from bionic_reflex.study.sweep_spec import (
     base_config,
     expand,
     parse_spec,
+    resolve_base,
 )
 
 SAMPLERS = ("tpe", "cmaes", "random")
@@ -227,7 +228,7 @@ def _criterion(raw: Any, where: str, objective: bool) -> Criterion:
 def parse_tune_spec(text: str, source: str = "tune spec") -> TuneSpec:
     """Read a tuning spec from TOML text; ConfigError names the bad entry."""
     try:
-        data = tomllib.loads(text)
+        data = toml_loads(text, source, ConfigError)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source} is not valid TOML: {exc}") from None
     sweep_part = {k: v for k, v in data.items() if k not in _TUNE_KEYS}
@@ -270,12 +271,7 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
     except UnicodeDecodeError:
         raise ConfigError(f"tune spec {str(p)!r} is not UTF-8 text") from None
     spec = parse_tune_spec(text, f"tune spec {str(p)!r}")
-    base = spec.sweep.base
-    if base not in REGISTRY and not Path(base).is_absolute():
-        candidate = p.parent / base
-        if candidate.exists():
-            spec = replace(spec, sweep=replace(spec.sweep, base=str(candidate)))
-    return spec
+    return replace(spec, sweep=replace(spec.sweep, base=resolve_base(spec.sweep.base, p)))
 
 
 def with_trials(spec: TuneSpec, n_trials: int) -> TuneSpec:
@@ -363,10 +359,39 @@ def validate(spec: TuneSpec, confirm_large: bool = False) -> ScenarioConfig:
             f"runs, more than max_runs = {spec.max_runs}; lower n_trials (--trials), raise "
             "max_runs or pass --yes"
         )
-    expand(spec.sweep, confirm_large=True)
+    runs = expand(spec.sweep, confirm_large=True)
     holding_force_check(spec)
     resolved_constraints(spec)
+    check_metrics(spec, _with(base, runs[0].overrides))
     return base
+
+
+def check_metrics(spec: TuneSpec, config: ScenarioConfig) -> None:
+    """ConfigError unless the objective and every constraint name a metric the scenario has.
+
+    A dry run of ``config`` (the first run of the set, with the base's gains) lists the
+    flattened metric keys; a quantity must match one of them, a metric key must be one. A run
+    that diverges lists nothing, and nothing is checked then.
+    """
+    from bionic_reflex.analysis.metrics import scenario_metrics
+    from bionic_reflex.sim.simulate import SimulationError
+    from bionic_reflex.study.record import flatten_metrics
+
+    try:
+        keys = set(flatten_metrics(scenario_metrics(config, build(config).simulate())))
+    except SimulationError:
+        return
+    for where, c in (("objective", spec.objective), *(("constraint", c) for c in spec.constraints)):
+        if c.metric in FRACTIONS:
+            continue
+        patterns = [re.compile(q) for q in QUANTITIES.get(c.metric, (re.escape(c.metric),))]
+        if not any(p.fullmatch(k) for p in patterns for k in keys):
+            like = sorted(k for k in keys if k.split(".")[0] == c.metric.split(".")[0])[:3]
+            hint = f"; it has e.g. {', '.join(like)}" if like else ""
+            raise ConfigError(
+                f"{where} metric {c.metric!r}: the scenario {config.name!r} has no such metric "
+                f"(a section it lacks, or a load step index it does not reach){hint}"
+            )
 
 
 def _value(p: Parameter, x: float) -> float | int:
