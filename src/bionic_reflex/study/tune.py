@@ -17,6 +17,7 @@ trial left running by a kill is marked failed when the study resumes, and its dr
 
 from __future__ import annotations
 
+import errno
 import math
 import os
 import re
@@ -87,7 +88,45 @@ def storage_url(out_dir: str | os.PathLike[str], storage: str | None) -> str:
                 f"postgresql://user@host/db, got {storage!r}"
             )
         return storage
-    return f"sqlite:///{Path(out_dir).resolve() / STUDY_FILE}"
+    from sqlalchemy.engine import URL
+
+    # --out is a path, never part of a URL: "?", "#" and "%" in it are quoted, not parsed.
+    return URL.create(
+        "sqlite", database=str(Path(out_dir).resolve() / STUDY_FILE)
+    ).render_as_string()
+
+
+def check_study_file(path: Path) -> None:
+    """ConfigError (one line) if ``path`` exists but is not a sound SQLite database."""
+    import sqlite3
+
+    if not path.exists():
+        return
+    try:
+        with sqlite3.connect(path, timeout=30) as db:
+            verdict = db.execute("PRAGMA quick_check").fetchone()[0]
+    except sqlite3.Error as exc:
+        verdict = str(exc)
+    if verdict != "ok":
+        raise ConfigError(
+            f"{str(path)!r} is not a sound study database ({verdict.splitlines()[0]}); delete it "
+            "or give another --out"
+        )
+
+
+def storage_failure(exc: BaseException, url: str) -> Exception:
+    """A storage error during a study as one line: a full disk (exit 1) or a corrupt store."""
+    from bionic_reflex.sim.result import OutputError
+
+    chain, cause = [], exc
+    while cause is not None:
+        chain.append(str(cause))
+        cause = cause.__cause__ or cause.__context__
+    text = " ".join(chain)
+    if "full" in text or "No space" in text:
+        return OutputError(_redact(url), "the disk is full", errno.ENOSPC)
+    reason = next((line for c in chain for line in c.splitlines() if line.strip()), "")
+    return ConfigError(f"the study storage {_redact(url)!r} failed: {reason}")
 
 
 def open_study(spec: TuneSpec, url: str) -> Any:
@@ -330,6 +369,7 @@ def run_tune(
     import sys
 
     import optuna
+    import sqlalchemy.exc
 
     validate(spec, confirm_large)
     constraints = resolved_constraints(spec)
@@ -347,6 +387,8 @@ def run_tune(
         except OSError as exc:
             raise ConfigError(f"cannot create {str(out)!r}: {exc.strerror}") from None
     url = storage_url(out, storage)
+    if storage is None:
+        check_study_file(out / STUDY_FILE)
     study = open_study(spec, url)
     _fail_stale(study)
     executor = executor if executor is not None else LocalExecutor()
@@ -397,6 +439,8 @@ def run_tune(
         executor.close()
         done = len(study.get_trials(deepcopy=False, states=(complete,)))
         raise TuneInterrupted(done, spec.n_trials, _redact(url)) from None
+    except (optuna.exceptions.StorageInternalError, sqlalchemy.exc.SQLAlchemyError) as exc:
+        raise storage_failure(exc, url) from None
     finally:
         if not isinstance(executor, LocalExecutor):
             executor.close()
