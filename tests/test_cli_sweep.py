@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -113,9 +114,20 @@ def _start(spec: Path, out: Path, workers: int) -> subprocess.Popen:
     )
 
 
+def _stored(out: Path) -> int:
+    """Runs committed to the sweep's store (0 before it exists)."""
+    if not (out / "sweep.db").exists():
+        return 0
+    with sqlite3.connect(out / "sweep.db", timeout=30) as db:
+        try:
+            return db.execute("SELECT count(*) FROM runs").fetchone()[0]
+        except sqlite3.OperationalError:  # the table is not made yet
+            return 0
+
+
 def _stop_after_chunks(proc: subprocess.Popen, out: Path, n: int, sig: int) -> int:
     deadline = time.monotonic() + 120.0
-    while len(list((out / "chunks").glob("chunk-*.json"))) < n:
+    while _stored(out) < 2 * n:
         assert proc.poll() is None, "the sweep ended before it could be interrupted"
         assert time.monotonic() < deadline
         time.sleep(0.01)
@@ -131,19 +143,157 @@ def test_interrupted_and_killed_sweep_resumes_to_the_same_table(tmp_path, capsys
     proc = _start(spec, out, workers=2)
     assert _stop_after_chunks(proc, out, 2, signal.SIGINT) == 130
     err = proc.stderr.read().decode()
-    stored = 2 * len(list((out / "chunks").glob("chunk-*.json")))
+    stored = _stored(out)
     assert f"interrupted: {stored} of 40 runs stored" in err and "Traceback" not in err
     assert stored < 40
-    # A kill at any moment leaves only complete chunks (one process: no pool to finish tasks).
+    # A kill at any moment leaves only committed tasks (one process: no pool to finish tasks).
     proc = _start(spec, out, workers=1)
     _stop_after_chunks(proc, out, 6, signal.SIGKILL)
-    chunks = list((out / "chunks").glob("chunk-*.json"))
-    assert 6 <= len(chunks) < 20
+    stored_before = _stored(out)
+    assert 12 <= stored_before < 40
     assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1"]) == 0
-    stored_before = 2 * len(chunks)
     expected = f"ran {40 - stored_before} runs, reused {stored_before} stored"
     assert expected in capsys.readouterr().out
     whole = tmp_path / "whole"
     assert cli.main(["sweep", str(spec), "--out", str(whole), "--workers", "2"]) == 0
     for name in ("sweep.parquet", "sweep.csv"):
         assert (out / name).read_bytes() == (whole / name).read_bytes()
+
+
+# Eight runs of 0.2 s of simulated time: long enough that two sweeps started together overlap.
+PAIR = """
+base = "step-response"
+[set]
+"simulation.duration_s" = 0.2
+[grid]
+"impedance.desired_damping" = { linspace = [150.0, 250.0, 8] }
+"""
+
+
+def test_two_sweeps_at_once_on_one_directory_store_each_run_once(tmp_path) -> None:
+    out = tmp_path / "shared"
+    procs = []
+    for batch in (1, 3):
+        spec = _write(tmp_path, f"batch_runs = {batch}\n" + PAIR, f"spec{batch}.toml")
+        procs.append(_start(spec, out, workers=1))
+    results = [(p.wait(timeout=300), p.stderr.read().decode()) for p in procs]
+    for code, err in results:
+        assert code == 0 or (
+            code == 2 and err.count("\n") == 1 and "being written by another sweep" in err
+        ), err
+    assert any(code == 0 for code, _ in results)
+    import pandas as pd
+
+    table = pd.read_parquet(out / "sweep.parquet")
+    assert sorted(table["run_id"]) == list(range(8))
+    assert _stored(out) == 8
+    # A rerun (with either batching) finds every run and adds none.
+    assert (
+        cli.main(["sweep", str(tmp_path / "spec3.toml"), "--out", str(out), "--workers", "1"]) == 0
+    )
+    assert sorted(pd.read_parquet(out / "sweep.parquet")["run_id"]) == list(range(8))
+
+
+@pytest.mark.parametrize(
+    ("setup", "message"),
+    [
+        (lambda out: None, "too long"),
+        (lambda out: (out / "sweep.parquet").mkdir(parents=True), "it is a directory"),
+        (lambda out: (out / "sweep.csv").mkdir(parents=True), "it is a directory"),
+        (lambda out: (out / "sweep.db").mkdir(parents=True), "it is a directory"),
+        (lambda out: (out / "sweep-spec.toml").mkdir(parents=True), "it is a directory"),
+    ],
+)
+def test_a_bad_output_path_exits_2_in_one_line_before_any_run(tmp_path, capsys, setup, message):
+    spec = _write(tmp_path, TINY)
+    out = tmp_path / ("x" * 300 if message == "too long" else "o")
+    setup(out)
+    assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not (out / "sweep.db").is_file()  # no run was stored: none ran
+
+
+def test_the_out_directory_read_only_exits_2(tmp_path, capsys) -> None:
+    if os.geteuid() == 0:
+        pytest.skip("root writes into a read-only directory")
+    spec = _write(tmp_path, TINY)
+    out = tmp_path / "o"
+    out.mkdir()
+    out.chmod(0o555)
+    try:
+        assert cli.main(["sweep", str(spec), "--out", str(out)]) == 2
+    finally:
+        out.chmod(0o755)
+    assert "not a writable directory" in capsys.readouterr().err
+
+
+def _deep(n: int) -> str:
+    return "[" * n + "]" * n
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        lambda d: ["sweep", str(_write(d, TINY + f"x = {_deep(500)}\n")), "--dry-run"],
+        lambda d: ["sweep", str(_write(d, f'base = "step-response"\n[set]\nx = {_deep(500)}\n'))],
+        lambda d: ["tune", str(_write(d, f'base = "step-response"\nx = {_deep(500)}\n'))],
+        lambda d: ["show-config", "--config", str(_write(d, f"x = {_deep(500)}\n", "c.toml"))],
+        lambda d: ["show-config", "step-response", "--set", f"contact.enabled={_deep(500)}"],
+        lambda d: ["show-config", "step-response", "--set", "x.y={a=" * 500 + "1" + "}" * 500],
+        lambda d: ["sweep", str(_write(d, "a." * 500 + "b = 1\n")), "--dry-run"],
+    ],
+)
+def test_toml_nested_500_deep_exits_2_in_one_line(tmp_path, capsys, argv) -> None:
+    assert cli.main(argv(tmp_path)) == 2
+    err = capsys.readouterr().err
+    assert "nests tables or arrays deeper than" in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    ("axis", "message"),
+    [
+        ('"impedance.desired_damping" = { uniform = [-1.7e308, 1.7e308] }', "spans more than"),
+        ('"impedance.desired_damping" = { normal = [100.0, 1e307] }', "spans more than"),
+        ('"simulation.duration_s" = { uniform = [-1.0, 0.1] }', "outside the key's range"),
+        ('"contact.stiffness_n_per_m" = { loguniform = [1e3, 1e300] }', "outside the key's range"),
+    ],
+)
+def test_a_random_range_beyond_a_float_or_the_key_exits_2(tmp_path, capsys, axis, message):
+    spec = _write(tmp_path, TINY + f"[random]\n{axis}\n")
+    assert cli.main(["sweep", str(spec), "--dry-run"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize(
+    "grid",
+    [
+        '"impedance.desired_damping" = { linspace = [150.0, 250.0, 1000000000] }',
+        '"impedance.desired_damping" = { logspace = [150.0, 250.0, 1000000000] }',
+        '"a.b" = { linspace = [0.0, 1.0, 2000] }\n"c.d" = { linspace = [0.0, 1.0, 2000] }',
+    ],
+)
+def test_a_huge_grid_is_counted_and_refused_before_it_is_built(tmp_path, capsys, grid) -> None:
+    spec = _write(tmp_path, f'base = "step-response"\n[grid]\n{grid}\n')
+    assert cli.main(["sweep", str(spec), "--dry-run", "--yes"]) == 2
+    err = capsys.readouterr().err
+    assert "more than the 1000000 any sweep may have" in err and err.count("\n") == 1
+
+
+def test_ctrl_c_after_the_runs_says_what_is_stored(tmp_path, capsys, monkeypatch) -> None:
+    from bionic_reflex.study import sweep
+
+    spec = _write(tmp_path, TINY)
+    out = str(tmp_path / "o")
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep, "write_table", interrupted)
+    assert cli.main(["sweep", str(spec), "--out", out, "--workers", "1"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted: 2 of 2 runs stored" in err and "nothing written" not in err
+    monkeypatch.undo()
+    assert cli.main(["sweep", str(spec), "--out", out, "--workers", "1"]) == 0
+    assert "ran 0 runs, reused 2 stored" in capsys.readouterr().out

@@ -159,10 +159,10 @@ def test_a_sweep_made_by_other_code_is_not_resumed(serial, monkeypatch) -> None:
     and the store refuses the directory.
     """
     from bionic_reflex.scenario.config import ConfigError
-    from bionic_reflex.study import sweep_spec
+    from bionic_reflex.study import grid
 
     _, out = serial
-    monkeypatch.setattr(sweep_spec, "code_digest", lambda: "0" * 64)
+    monkeypatch.setattr(grid, "code_digest", lambda: "0" * 64)
     with pytest.raises(ConfigError, match="version of the code"):
         run_sweep(parse_spec(SPEC), out, executor=LocalExecutor(1), progress=False)
 
