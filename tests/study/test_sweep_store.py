@@ -72,8 +72,8 @@ def test_a_row_no_run_produced_is_named_and_refused(done: Path) -> None:
 @pytest.mark.parametrize(
     ("record", "message"),
     [
-        ('{"run_id": 1, "replic', "not a JSON record"),
-        (b"\x00\xff\xfe binary", "not a JSON record"),
+        ('{"run_id": 1, "replic', "is not a JSON record"),
+        (b"\x00\xff\xfe binary", "is not a JSON record"),
         ('{"run_id": 1, "replicate": 0, "impedance.desired_damping": 999.0}', "does not match"),
         ('{"run_id": 2, "replicate": 0, "impedance.desired_damping": 190.0}', "does not match"),
         ("[1, 2, 3]", "does not match"),
@@ -132,10 +132,11 @@ def test_the_fingerprint_is_the_content_not_the_batching_or_the_paths(tmp_path, 
     monkeypatch.chdir(tmp_path / "b")
     there = load_spec("../a/spec.toml")
     assert here.base == there.base == str(tmp_path / "a" / "my.toml")
-    assert spec_fingerprint(here) == spec_fingerprint(there)
+    before = spec_fingerprint(here)
+    assert before == spec_fingerprint(there)
     # The base enters by its content: the same file with another value is another sweep.
-    (tmp_path / "a" / "my.toml").write_text('base = "step-response"\n[contact]\nenabled = false\n')
-    assert spec_fingerprint(load_spec("../a/spec.toml")) != spec_fingerprint(here)
+    (tmp_path / "a" / "my.toml").write_text('base = "step-response"\n[sensors]\nseed = 5\n')
+    assert spec_fingerprint(load_spec("../a/spec.toml")) != before
 
 
 def test_a_relative_base_resumes_from_another_directory(tmp_path, monkeypatch, capsys) -> None:

@@ -29,7 +29,7 @@ from bionic_reflex.scenario.config import (
 )
 from bionic_reflex.scenario.presets import preset_overrides
 from bionic_reflex.scenario.registry import REGISTRY, get_scenario
-from bionic_reflex.study.sweep_spec import (
+from bionic_reflex.study.sweep_types import (
     _INDEXED,
     SCALE_PREFIX,
     SweepRun,

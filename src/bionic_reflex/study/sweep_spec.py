@@ -13,9 +13,9 @@ under ``NAME`` by one swept factor (e.g. all sensor-noise channels by one draw).
 from __future__ import annotations
 
 import math
-import re
+import os
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -25,102 +25,31 @@ from bionic_reflex._validation import toml_loads
 from bionic_reflex.scenario.config import MAX_CONFIG_BYTES, ConfigError, read_text_file
 from bionic_reflex.scenario.registry import REGISTRY
 
-DEFAULT_MAX_RUNS = 10_000
-# No sweep, even confirmed with --yes, has more runs: its records would not fit in memory. The
-# count is computed from the spec before any axis is allocated.
-MAX_RUNS_CEILING = 1_000_000
-DEFAULT_REPLICATE_KEY = "sensors.seed"
-DISTRIBUTIONS = ("uniform", "normal", "loguniform")
-GRID_FORMS = ("linspace", "logspace")
-_INDEXED = re.compile(r"^([a-z_]+)\.([a-z0-9_]+)(?:\[(\d+)\])?$")
-_SCALE_NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-SCALE_PREFIX = "scale."
-_TOP_KEYS = frozenset(
-    "base conditions seed backend max_runs batch_runs set scale grid random replicates".split()
+# The expansion lives in study/grid.py; its names stay importable from here, as before.
+from bionic_reflex.study.grid import (
+    MAX_KEPT_BUILDS,
+    base_config,
+    check_random_ranges,
+    code_digest,
+    expand,
+    random_draws,
+    run_config,
+    spec_fingerprint,
 )
-
-
-@dataclass(frozen=True)
-class RandomAxis:
-    """One random axis: ``distribution`` in :data:`DISTRIBUTIONS` with its two parameters.
-
-    ``uniform`` and ``loguniform``: ``(low, high)`` with ``low < high`` (``low > 0`` for
-    log-uniform); ``normal``: ``(mean, standard deviation > 0)``.
-    """
-
-    key: str
-    distribution: str
-    parameters: tuple[float, float]
-
-
-@dataclass(frozen=True)
-class SweepSpec:
-    """A sweep, as read from its TOML file; :func:`expand` lists its runs.
-
-    Attributes
-    ----------
-    base : str
-        A registered scenario name, or the path of a scenario config (TOML).
-    conditions : str or None
-        A conditions preset applied to the base (``bionic_reflex.scenario.presets``).
-    overrides : dict
-        Fixed ``section.key`` overrides applied to every run (the spec's ``[set]`` table).
-    grid : tuple of (key, values)
-        Grid axes in spec order; the run order varies the last axis fastest.
-    random : tuple of RandomAxis
-        Random axes, drawn jointly ``n_samples`` times from ``numpy.random.default_rng(seed)``.
-    replicates, replicate_key, first_replicate_seed
-        Replicate ``r`` sets ``replicate_key`` to ``first_replicate_seed + r``.
-    scales : tuple of (name, keys)
-        Derived factors (the spec's ``[scale]`` table): an axis on ``scale.NAME`` sets every
-        key of ``NAME`` to its base value (after the preset and ``[set]``) times the axis
-        value, element by element for a list key. Dimensionless.
-    backend : {"builtin", "mujoco"}
-    max_runs : int
-        Larger sweeps need an explicit confirmation (``--yes``).
-    batch_runs : int or None
-        Runs per task; by default chosen so that a task lasts about a second.
-    text : str
-        The spec's TOML source, stored with the results.
-    """
-
-    base: str
-    conditions: str | None = None
-    overrides: dict[str, Any] = field(default_factory=dict)
-    grid: tuple[tuple[str, tuple[Any, ...]], ...] = ()
-    random: tuple[RandomAxis, ...] = ()
-    n_samples: int = 1
-    seed: int = 0
-    replicates: int = 1
-    replicate_key: str = DEFAULT_REPLICATE_KEY
-    first_replicate_seed: int = 0
-    backend: str = "builtin"
-    max_runs: int = DEFAULT_MAX_RUNS
-    batch_runs: int | None = None
-    scales: tuple[tuple[str, tuple[str, ...]], ...] = ()
-    text: str = ""
-
-    @property
-    def axis_keys(self) -> tuple[str, ...]:
-        """The swept keys: grid axes, then random axes (the table's leading columns)."""
-        return tuple(k for k, _ in self.grid) + tuple(a.key for a in self.random)
-
-    @property
-    def n_runs(self) -> int:
-        """Number of runs: grid points x samples x replicates."""
-        points = math.prod(len(v) for _, v in self.grid)
-        return points * (self.n_samples if self.random else 1) * self.replicates
-
-
-@dataclass(frozen=True)
-class SweepRun:
-    """One run of a sweep: its index, swept values, replicate and the overrides to apply."""
-
-    run_id: int
-    values: dict[str, Any]
-    replicate: int
-    overrides: dict[str, Any]
-
+from bionic_reflex.study.sweep_types import (
+    _INDEXED,
+    _SCALE_NAME,
+    _TOP_KEYS,
+    DEFAULT_MAX_RUNS,
+    DEFAULT_REPLICATE_KEY,
+    DISTRIBUTIONS,
+    GRID_FORMS,
+    MAX_RUNS_CEILING,
+    SCALE_PREFIX,
+    RandomAxis,
+    SweepRun,
+    SweepSpec,
+)
 
 # --- reading -------------------------------------------------------------------------------
 
@@ -321,24 +250,9 @@ def resolve_base(base: str, spec_path: Path) -> str:
     """
     if base in REGISTRY or Path(base).is_absolute():
         return base
-    candidate = spec_path.absolute().parent / base
+    candidate = Path(os.path.abspath(spec_path.parent / base))
     looks_like_path = base.endswith(".toml") or "/" in base or candidate.exists()
     return str(candidate) if looks_like_path else base
-
-
-# The expansion lives in bionic_reflex.study.grid; its public names stay importable from here.
-_GRID_NAMES = frozenset(
-    "MAX_KEPT_BUILDS base_config check_random_ranges code_digest expand random_draws run_config "
-    "spec_fingerprint _key_type _with".split()
-)
-
-
-def __getattr__(name: str) -> Any:
-    if name in _GRID_NAMES:
-        from bionic_reflex.study import grid
-
-        return getattr(grid, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 EXAMPLE_SPEC = """\
@@ -382,13 +296,23 @@ n = 1
 __all__ = [
     "DEFAULT_MAX_RUNS",
     "DEFAULT_REPLICATE_KEY",
+    "DISTRIBUTIONS",
     "EXAMPLE_SPEC",
+    "GRID_FORMS",
+    "MAX_KEPT_BUILDS",
     "MAX_RUNS_CEILING",
     "SCALE_PREFIX",
     "RandomAxis",
     "SweepRun",
     "SweepSpec",
+    "base_config",
+    "check_random_ranges",
+    "code_digest",
+    "expand",
     "load_spec",
     "parse_spec",
+    "random_draws",
     "resolve_base",
+    "run_config",
+    "spec_fingerprint",
 ]
