@@ -76,7 +76,7 @@ def test_out_is_a_path_never_a_url(tmp_path, name: str) -> None:
 def _corrupt(path: Path) -> None:
     run_tune(parse_tune_spec(SPEC), path.parent, score_fn=_score, progress=False, write=False)
     data = bytearray(path.read_bytes())
-    data[4096:] = b"\xff" * (len(data) - 4096)
+    data[4096:7096] = b"\xff" * 3000  # a damaged page: the header still reads as a database
     path.write_bytes(bytes(data))
 
 
