@@ -202,10 +202,15 @@ def test_two_sweeps_at_once_on_one_directory_store_each_run_once(tmp_path) -> No
         (lambda out: (out / "sweep.csv").mkdir(parents=True), "it is a directory"),
         (lambda out: (out / "sweep.db").mkdir(parents=True), "it is a directory"),
         (lambda out: (out / "sweep-spec.toml").mkdir(parents=True), "it is a directory"),
+        (
+            lambda out: (out / "ecdf-worst-force-settling-s.png").mkdir(parents=True),
+            "it is a directory",
+        ),
     ],
 )
 def test_a_bad_output_path_exits_2_in_one_line_before_any_run(tmp_path, capsys, setup, message):
-    spec = _write(tmp_path, TINY)
+    random = '[random]\n"finger.link_masses_kg[0]" = { uniform = [0.006, 0.008] }\n'
+    spec = _write(tmp_path, TINY + random)
     out = tmp_path / ("x" * 300 if message == "too long" else "o")
     setup(out)
     assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1"]) == 2

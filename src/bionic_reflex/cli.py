@@ -358,7 +358,12 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         outcome = run_sweep(
-            spec, out, executor=executor, confirm_large=args.yes, progress=not args.no_progress
+            spec,
+            out,
+            executor=executor,
+            confirm_large=args.yes,
+            progress=not args.no_progress,
+            extra_targets=[] if args.no_figures else _figure_names(spec),
         )
     except SweepInterrupted as exc:
         print(f"bionic-reflex: {exc}; run the same command again to resume", file=sys.stderr)
@@ -377,6 +382,14 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     shown = ", ".join(p.name for p in paths[:4]) + (", ..." if len(paths) > 4 else "")
     print(f"  wrote {len(paths)} files in {out}: {shown}")
     return 0
+
+
+def _figure_names(spec) -> list[str]:
+    """Every figure a sweep may write (checked with its table's files before any run)."""
+    from bionic_reflex.plots.sweep import figure_paths
+    from bionic_reflex.study.record import HEADLINES, HELD_FRACTION
+
+    return [p.name for p in figure_paths(spec, [*HEADLINES, HELD_FRACTION], ".")]
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:

@@ -103,29 +103,56 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-")
 
 
+def _figures(spec: SweepSpec, metrics: list[str], out_dir: str | Path) -> list[tuple]:
+    """``(path, kind, metric, x_key, y_key)`` of every figure of the sweep for ``metrics``."""
+    out = Path(out_dir)
+    numeric = [k for k, values in spec.grid if all(isinstance(v, (int, float)) for v in values)]
+    pairs = itertools.product(itertools.combinations(numeric, 2), metrics)
+    figures = [
+        (out / f"heatmap-{_slug(m)}--{_slug(x)}--{_slug(y)}.png", "heatmap", m, x, y)
+        for (y, x), m in pairs
+    ]
+    if spec.random or spec.replicates > 1:
+        group = None
+        if numeric and len(dict(spec.grid)[numeric[0]]) <= MAX_ECDF_GROUPS:
+            group = numeric[0]
+        figures += [
+            (out / f"ecdf-{_slug(m)}.png", "ecdf", m, group, None)
+            for m in metrics
+            if m != HELD_FRACTION
+        ]
+    return figures
+
+
+def figure_paths(spec: SweepSpec, metrics: list[str], out_dir: str | Path) -> list[Path]:
+    """The figures :func:`write_sweep_figures` writes for ``metrics``, in its order.
+
+    With every headline metric (``[*HEADLINES, HELD_FRACTION]``) it lists every figure the
+    sweep may write, so the targets can be checked before any run.
+    """
+    return [f[0] for f in _figures(spec, metrics, out_dir)]
+
+
 def write_sweep_figures(table: Any, spec: SweepSpec, out_dir: str | Path) -> list[Path]:
     """Write a heatmap per pair of numeric grid axes and headline metric, and ECDFs.
 
     ECDFs (one per headline metric) are drawn when the sweep has random axes or replicates,
     one line per value of the first grid axis when it has at most :data:`MAX_ECDF_GROUPS`.
     """
-    out = Path(out_dir)
-    numeric = [k for k, values in spec.grid if all(isinstance(v, (int, float)) for v in values)]
-    metrics = headline_columns(table)
     paths: list[Path] = []
-    for (y_key, x_key), metric in itertools.product(itertools.combinations(numeric, 2), metrics):
-        path = out / f"heatmap-{_slug(metric)}--{_slug(x_key)}--{_slug(y_key)}.png"
-        save_figure(heatmap_figure(table, x_key, y_key, metric), str(path))
+    for path, kind, metric, a, b in _figures(spec, headline_columns(table), out_dir):
+        if kind == "heatmap":
+            save_figure(heatmap_figure(table, a, b, metric), str(path))
+        else:
+            save_figure(ecdf_figure(table, metric, a), str(path))
         paths.append(path)
-    if spec.random or spec.replicates > 1:
-        group = None
-        if numeric and len(dict(spec.grid)[numeric[0]]) <= MAX_ECDF_GROUPS:
-            group = numeric[0]
-        for metric in (m for m in metrics if m != HELD_FRACTION):
-            path = out / f"ecdf-{_slug(metric)}.png"
-            save_figure(ecdf_figure(table, metric, group), str(path))
-            paths.append(path)
     return paths
 
 
-__all__ = ["ecdf_figure", "headline_columns", "heatmap_figure", "write_sweep_figures"]
+__all__ = [
+    "ecdf_figure",
+    "figure_paths",
+    "headline_columns",
+    "heatmap_figure",
+    "write_sweep_figures",
+]
