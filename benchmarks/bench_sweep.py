@@ -5,7 +5,7 @@ scenario, 10 kHz control and integration, 150 000 periods a run), timed wall-clo
 
 1. a serial loop over ``build`` + ``simulate`` (no metrics, no files): the baseline;
 2. ``run_sweep`` on one worker (in-process) and on all cores (process pool): the whole path,
-   expansion and validation, metrics, atomic chunks, the table and its files;
+   expansion and validation, metrics, the run store, the table and its files;
 3. a hand-written compiled batch loop of the same equations (``bench_slip.py``'s reference loop,
    called over the same parameter sets from one compiled function), one core.
 

@@ -163,3 +163,16 @@ def test_a_directory_of_the_earlier_layout_is_refused(tmp_path, capsys) -> None:
     assert cli.main(["sweep", str(spec), "--out", str(out), "--workers", "1"]) == 2
     assert "earlier version" in capsys.readouterr().err
     assert not (out / "sweep.db").exists()
+
+
+def test_a_full_disk_is_the_machine_s_fault_and_a_malformed_store_the_input_s(tmp_path) -> None:
+    import errno
+    import sqlite3 as sq
+
+    from bionic_reflex.sim.result import OutputError
+
+    store = SweepStore(tmp_path, "f", "")
+    full = store._error(sq.OperationalError("database or disk is full"))
+    assert isinstance(full, OutputError) and full.errno == errno.ENOSPC and not full.target_error
+    bad = store._error(sq.DatabaseError("database disk image is malformed"))
+    assert isinstance(bad, ConfigError) and "sweep.db" in str(bad)
