@@ -21,12 +21,13 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import tomli_w
 
+from bionic_reflex._validation import toml_loads
 from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.config import (
     MAX_CONFIG_BYTES,
@@ -34,114 +35,23 @@ from bionic_reflex.scenario.config import (
     ScenarioConfig,
     read_text_file,
 )
-from bionic_reflex.scenario.registry import REGISTRY
-from bionic_reflex.study.sweep_spec import (
-    SweepSpec,
-    _key_type,
-    _with,
-    base_config,
-    expand,
-    parse_spec,
+from bionic_reflex.study.grid import _key_type, _with, base_config, expand
+from bionic_reflex.study.sweep_spec import parse_spec, resolve_base
+from bionic_reflex.study.sweep_types import SweepSpec
+from bionic_reflex.study.tune_types import (
+    _STATISTIC,
+    _TUNE_KEYS,
+    CRUSH_LIMIT,
+    DEFAULT_MAX_RUNS,
+    DEFAULT_TRIALS,
+    DIRECTIONS,
+    FRACTIONS,
+    QUANTITIES,
+    SAMPLERS,
+    Criterion,
+    Parameter,
+    TuneSpec,
 )
-
-SAMPLERS = ("tpe", "cmaes", "random")
-DIRECTIONS = ("minimize", "maximize")
-DEFAULT_TRIALS = 50
-DEFAULT_MAX_RUNS = 100_000
-CRUSH_LIMIT = "crush_limit"
-_STATISTIC = re.compile(r"^(mean|median|max|min|p(\d{1,2}(?:\.\d+)?))$")
-_TUNE_KEYS = frozenset("params objective constraints n_trials sampler max_runs".split())
-
-# Named quantities: name -> the flattened-metric patterns it pools. Each run gives one value
-# per matching key (one per load step, say); a trial pools them over its runs.
-QUANTITIES: dict[str, tuple[str, ...]] = {
-    "slip_per_event_m": (r"reflex\.load_steps\.\d+\.slip_distance_m",),
-    "arrest_time_s": (r"reflex\.load_steps\.\d+\.slip_arrest_time_s",),
-    "peak_slip_velocity_m_s": (r"reflex\.load_steps\.\d+\.peak_slip_velocity_m_s",),
-    "peak_force_n": (r"grasp\.peak_contact_force_n",),
-    "grip_overshoot_pct": (
-        r"acquisition\.grip_overshoot_pct",
-        r"force\.force_steps\.\d+\.overshoot_pct",
-    ),
-    "force_over_holding": (r"reflex\.load_steps\.\d+\.peak_force_over_holding",),
-    "force_settling_s": (r"force\.force_steps\.\d+\.settling_time_2pct_s",),
-}
-# Fractions of the trial's runs with a given status (one 0/1 value per run).
-FRACTIONS = {
-    "held_fraction": "held",
-    "creeping_fraction": "creeping",
-    "crushed_fraction": "crushed",
-    "dropped_fraction": "dropped",
-}
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One tuned key: its range, log or linear, float or integer."""
-
-    key: str
-    low: float
-    high: float
-    log: bool = False
-    integer: bool = False
-
-
-@dataclass(frozen=True)
-class Criterion:
-    """A statistic of a quantity over a trial's runs, with its bounds (a constraint) or goal.
-
-    ``minimum`` and ``maximum`` bound it (constraints); ``direction`` and ``target`` make it an
-    objective.
-    """
-
-    metric: str
-    statistic: str = "mean"
-    minimum: float | None = None
-    maximum: float | None = None
-    direction: str = "minimize"
-    target: float | None = None
-
-    @property
-    def label(self) -> str:
-        """``statistic(metric)``, e.g. ``p95(slip_per_event_m)``; a fraction's mean by its name."""
-        if self.metric in FRACTIONS and self.statistic == "mean":
-            return self.metric
-        return f"{self.statistic}({self.metric})"
-
-
-@dataclass(frozen=True)
-class TuneSpec:
-    """A tuning study, as read from its TOML file.
-
-    Attributes
-    ----------
-    sweep : SweepSpec
-        The runs every trial is scored on (its ``overrides`` get the trial's parameters).
-    params : tuple of Parameter
-    objective : Criterion
-    constraints : tuple of Criterion
-    n_trials : int
-        The budget: completed trials the study ends with (a rerun resumes up to it).
-    sampler : {"tpe", "cmaes", "random"}
-    max_runs : int
-        Bound on ``n_trials`` x runs per trial; a larger study needs confirmation.
-    text : str
-        The spec's TOML source.
-    """
-
-    sweep: SweepSpec
-    params: tuple[Parameter, ...]
-    objective: Criterion
-    constraints: tuple[Criterion, ...] = ()
-    n_trials: int = DEFAULT_TRIALS
-    sampler: str = "tpe"
-    max_runs: int = DEFAULT_MAX_RUNS
-    text: str = ""
-
-    @property
-    def runs_per_trial(self) -> int:
-        """Runs of one trial: the sweep's grid points x samples x replicates."""
-        return self.sweep.n_runs
 
 
 def _number(value: Any, where: str) -> float:
@@ -227,7 +137,7 @@ def _criterion(raw: Any, where: str, objective: bool) -> Criterion:
 def parse_tune_spec(text: str, source: str = "tune spec") -> TuneSpec:
     """Read a tuning spec from TOML text; ConfigError names the bad entry."""
     try:
-        data = tomllib.loads(text)
+        data = toml_loads(text, source, ConfigError)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source} is not valid TOML: {exc}") from None
     sweep_part = {k: v for k, v in data.items() if k not in _TUNE_KEYS}
@@ -270,12 +180,7 @@ def load_tune_spec(path: str | Path) -> TuneSpec:
     except UnicodeDecodeError:
         raise ConfigError(f"tune spec {str(p)!r} is not UTF-8 text") from None
     spec = parse_tune_spec(text, f"tune spec {str(p)!r}")
-    base = spec.sweep.base
-    if base not in REGISTRY and not Path(base).is_absolute():
-        candidate = p.parent / base
-        if candidate.exists():
-            spec = replace(spec, sweep=replace(spec.sweep, base=str(candidate)))
-    return spec
+    return replace(spec, sweep=replace(spec.sweep, base=resolve_base(spec.sweep.base, p)))
 
 
 def with_trials(spec: TuneSpec, n_trials: int) -> TuneSpec:
@@ -363,10 +268,39 @@ def validate(spec: TuneSpec, confirm_large: bool = False) -> ScenarioConfig:
             f"runs, more than max_runs = {spec.max_runs}; lower n_trials (--trials), raise "
             "max_runs or pass --yes"
         )
-    expand(spec.sweep, confirm_large=True)
+    runs = expand(spec.sweep, confirm_large=True)
     holding_force_check(spec)
     resolved_constraints(spec)
+    check_metrics(spec, _with(base, runs[0].overrides))
     return base
+
+
+def check_metrics(spec: TuneSpec, config: ScenarioConfig) -> None:
+    """ConfigError unless the objective and every constraint name a metric the scenario has.
+
+    A dry run of ``config`` (the first run of the set, with the base's gains) lists the
+    flattened metric keys; a quantity must match one of them, a metric key must be one. A run
+    that diverges lists nothing, and nothing is checked then.
+    """
+    from bionic_reflex.analysis.metrics import scenario_metrics
+    from bionic_reflex.sim.simulate import SimulationError
+    from bionic_reflex.study.record import flatten_metrics
+
+    try:
+        keys = set(flatten_metrics(scenario_metrics(config, build(config).simulate())))
+    except SimulationError:
+        return
+    for where, c in (("objective", spec.objective), *(("constraint", c) for c in spec.constraints)):
+        if c.metric in FRACTIONS:
+            continue
+        patterns = [re.compile(q) for q in QUANTITIES.get(c.metric, (re.escape(c.metric),))]
+        if not any(p.fullmatch(k) for p in patterns for k in keys):
+            like = sorted(k for k in keys if k.split(".")[0] == c.metric.split(".")[0])[:3]
+            hint = f"; it has e.g. {', '.join(like)}" if like else ""
+            raise ConfigError(
+                f"{where} metric {c.metric!r}: the scenario {config.name!r} has no such metric "
+                f"(a section it lacks, or a load step index it does not reach){hint}"
+            )
 
 
 def _value(p: Parameter, x: float) -> float | int:
@@ -431,6 +365,8 @@ max = "crush_limit"           # the base's object.crush_limit_n, or a number (N)
 
 __all__ = [
     "CRUSH_LIMIT",
+    "DEFAULT_MAX_RUNS",
+    "DEFAULT_TRIALS",
     "DIRECTIONS",
     "EXAMPLE_SPEC",
     "FRACTIONS",
@@ -440,6 +376,7 @@ __all__ = [
     "Parameter",
     "TuneSpec",
     "best_config_toml",
+    "check_metrics",
     "crush_limit_n",
     "holding_force_check",
     "load_tune_spec",
