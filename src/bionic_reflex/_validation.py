@@ -1,15 +1,104 @@
-"""Small validators shared by the parameter dataclasses.
+"""Small validators shared by the parameter dataclasses, and the declaration of a parameter.
 
 Every check raises :class:`ValueError` whose message names the field and the offending value, so
 that a user who mistyped a config key or a number sees at once what to change.
+
+A parameter is declared once, on its dataclass, with :func:`param`: its default, its physical
+:class:`Range` and (where the class docstring does not say it) its doc. The class checks the
+range at construction (:func:`check_field_ranges`) and the scenario config derives its keys,
+defaults, ranges and notes from the same fields (:mod:`bionic_reflex.scenario.schema`).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """The physical range of a numeric key (each entry, for a list): ``low <= value <= high``.
+
+    ``low_open`` excludes ``low`` itself (a rate or a length must be > 0). Ranges are wide, to
+    admit any plausible finger, object or controller, and finite where a huge value would only
+    make the run diverge or exhaust the machine.
+    """
+
+    low: float
+    high: float
+    low_open: bool = False
+
+    def describe(self) -> str:
+        """The interval in mathematical notation, e.g. ``(0, 1]``."""
+        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}]"
+
+    def contains(self, value: float) -> bool:
+        """Whether ``value`` lies in the range (NaN never does)."""
+        above = value > self.low if self.low_open else value >= self.low
+        return bool(above and value <= self.high)
+
+
+# Ranges several parameters share (each written here once).
+REACH = Range(-math.pi, math.pi)  # an angle within a half turn (rad)
+TIME = Range(0.0, 1e6)  # a time within a run (s); the work bound of a run is the real limit
+OPEN_RATE = Range(0.0, math.inf, low_open=True)  # a bandwidth or cut-off (Hz); inf: none
+
+
+def param(
+    default: Any = dataclasses.MISSING,
+    *,
+    range: Range | None = None,
+    doc: str = "",
+    **kwargs: Any,
+) -> Any:
+    """A dataclass field with its physical ``range`` and ``doc`` in its metadata.
+
+    ``doc`` may be left empty where the class docstring's Parameters section describes the
+    field; ``kwargs`` go to :func:`dataclasses.field` (e.g. ``default_factory``).
+    """
+    metadata = {"doc": doc}
+    if range is not None:
+        metadata["range"] = range
+    return dataclasses.field(default=default, metadata=metadata, **kwargs)
+
+
+def _flatten(value: Any) -> list[Any]:
+    if isinstance(value, tuple | list):
+        return [v for item in value for v in _flatten(item)]
+    return [value]
+
+
+def range_error(key: str, value: Any, allowed: Range) -> str | None:
+    """The one-line message for the first entry of ``value`` outside ``allowed``, or None."""
+    entries = _flatten(value)
+    for i, v in enumerate(entries):
+        if not allowed.contains(v):
+            where = f"{key}[{i}]" if isinstance(value, tuple | list) else key
+            return f"{where} must be in {allowed.describe()}, got {v!r}"
+    return None
+
+
+def check_field_ranges(obj: Any, keys: dict[str, str] | None = None) -> None:
+    """Check every field of the dataclass ``obj`` that declares a range; None is not checked.
+
+    Raises
+    ------
+    ValueError
+        Naming the field (or its name in ``keys``), the entry, the value and the range.
+    """
+    for f in dataclasses.fields(obj):
+        allowed = f.metadata.get("range")
+        value = getattr(obj, f.name)
+        if allowed is None or value is None:
+            continue
+        name = keys.get(f.name, f.name) if keys else f.name
+        message = range_error(name, value, allowed)
+        if message is not None:
+            raise ValueError(message)
 
 
 def _is_complex(value: object) -> bool:

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 from numba import njit
 
+from bionic_reflex._validation import OPEN_RATE, TIME, Range, check_field_ranges, param, range_error
 from bionic_reflex.control.base import whole_periods
 
 # The noise is drawn before the run (four float64 channels: 32 bytes a control period), so a run
@@ -39,6 +40,13 @@ CHANNELS: tuple[tuple[str, str], ...] = (
     ("contact_force", "n"),
     ("slip_velocity", "m_s"),
 )
+# The largest plausible noise, bias or quantisation step of each channel, in its unit.
+CHANNEL_SPANS: dict[str, float] = {
+    "theta1": math.pi,
+    "theta1_rate": 1e3,
+    "contact_force": 1e3,
+    "slip_velocity": 10.0,
+}
 # Columns of the packed parameters.
 _NOISE, _BIAS, _STEP, _DELAY, _ALPHA, _ACTIVE = range(6)
 
@@ -68,6 +76,21 @@ class SensorChannel:
     quantisation_step: float = 0.0
     delay_s: float = 0.0
     bandwidth_hz: float = math.inf
+
+    @staticmethod
+    def ranges(span: float) -> dict[str, Range]:
+        """The range of each field of a channel whose noise, bias and step are within ``span``.
+
+        The bandwidth is also checked against the loop's Nyquist rate and the delay against the
+        run (:meth:`SensorModel.check`).
+        """
+        return {
+            "noise_rms": Range(0.0, span),
+            "bias": Range(-span, span),
+            "quantisation_step": Range(0.0, span),
+            "delay_s": TIME,
+            "bandwidth_hz": OPEN_RATE,  # inf: none
+        }
 
     def config_keys(self, channel: str, unit: str) -> dict[str, str]:
         """Field name -> the config key of this channel, e.g. ``contact_force_noise_rms_n``."""
@@ -107,7 +130,7 @@ class SensorModel:
     theta1_rate: SensorChannel = field(default_factory=SensorChannel)
     contact_force: SensorChannel = field(default_factory=SensorChannel)
     slip_velocity: SensorChannel = field(default_factory=SensorChannel)
-    seed: int = 0
+    seed: int = param(0, range=Range(0, 2**63 - 1))
 
     def __post_init__(self) -> None:
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -125,6 +148,12 @@ class SensorModel:
                     raise ValueError(f"{key} must be > 0 (inf for none), got {value!r}")
                 if f.name in ("noise_rms", "quantisation_step", "delay_s") and value < 0.0:
                     raise ValueError(f"{key} must be >= 0, got {value!r}")
+            ranges = SensorChannel.ranges(CHANNEL_SPANS[name])
+            for f in fields(channel):
+                message = range_error(keys[f.name], getattr(channel, f.name), ranges[f.name])
+                if message is not None:
+                    raise ValueError(message)
+        check_field_ranges(self)
 
     def channels(self) -> tuple[SensorChannel, ...]:
         """The channels in the packed order of :data:`CHANNELS`."""

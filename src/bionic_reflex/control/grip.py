@@ -34,7 +34,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bionic_reflex._validation import positive
+from bionic_reflex._validation import Range, check_field_ranges, param, positive
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.impedance import (
     N_IMPEDANCE_PARAMS,
@@ -107,11 +107,11 @@ class MeasurementLimits:
         Largest ``|v|`` of the slip sensor (m/s) (> 0).
     """
 
-    angle_limit_rad: float = math.pi
-    rate_limit_rad_s: float = 1.0e3
-    force_min_n: float = -1.0
-    force_max_n: float = 1.0e3
-    slip_velocity_limit_m_s: float = 10.0
+    angle_limit_rad: float = param(math.pi, range=Range(0.0, 2.0 * math.pi, low_open=True))
+    rate_limit_rad_s: float = param(1.0e3, range=Range(0.0, 1e5, low_open=True))
+    force_min_n: float = param(-1.0, range=Range(-1e4, 1e4))  # and below force_max_n
+    force_max_n: float = param(1.0e3, range=Range(0.0, 1e4, low_open=True))
+    slip_velocity_limit_m_s: float = param(10.0, range=Range(0.0, 100.0, low_open=True))
 
     def __post_init__(self) -> None:
         for name in ("angle_limit_rad", "rate_limit_rad_s", "slip_velocity_limit_m_s"):
@@ -124,6 +124,7 @@ class MeasurementLimits:
                 f"force_min_n ({lo!r}) and force_max_n ({hi!r}) must be finite with "
                 "force_min_n < force_max_n"
             )
+        check_field_ranges(self)
 
     def packed(self) -> np.ndarray:
         """Parameter vector for compiled code."""

@@ -50,7 +50,7 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numba import njit
 
-from bionic_reflex._validation import non_negative, positive
+from bionic_reflex._validation import Range, check_field_ranges, non_negative, param, positive
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.model.constraints import ReducedFinger
 from bionic_reflex.model.contact import ContactFace
@@ -84,12 +84,12 @@ class ImpedanceGains:
         Release threshold (N) that leaves it; must not exceed ``contact_on_force_n``.
     """
 
-    desired_inertia: float = 1.0
-    desired_damping: float = 190.0
-    desired_stiffness: float = 9025.0
+    desired_inertia: float = param(1.0, range=Range(0.0, 1e6, low_open=True))
+    desired_damping: float = param(190.0, range=Range(0.0, 1e8))
+    desired_stiffness: float = param(9025.0, range=Range(0.0, 1e10))
     gain_units: GainUnits = "contact-normal"
-    contact_on_force_n: float = 0.02
-    contact_off_force_n: float = 0.01
+    contact_on_force_n: float = param(0.02, range=Range(0.0, 1e3, low_open=True))
+    contact_off_force_n: float = param(0.01, range=Range(0.0, 1e3))
 
     def __post_init__(self) -> None:
         positive("desired_inertia", self.desired_inertia)
@@ -103,6 +103,7 @@ class ImpedanceGains:
             raise ValueError(
                 f"contact_off_force_n ({off!r}) must not exceed contact_on_force_n ({on!r})"
             )
+        check_field_ranges(self)
 
     @classmethod
     def paper(cls) -> ImpedanceGains:
@@ -110,7 +111,7 @@ class ImpedanceGains:
 
         ``gain_units = "contact-normal"``; see the module docstring for why.
         """
-        return cls(desired_inertia=1.0, desired_damping=190.0, desired_stiffness=9025.0)
+        return cls()  # the defaults are the paper's
 
     def joint_space(self, lever_arm_m_per_rad: float) -> tuple[float, float, float]:
         """Joint-space gains ``(M_j, B_j, K_j)`` in kg m^2, N m s/rad, N m/rad.

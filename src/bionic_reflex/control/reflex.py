@@ -44,8 +44,9 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bionic_reflex._validation import non_negative, positive
+from bionic_reflex._validation import TIME, Range, check_field_ranges, non_negative, param, positive
 from bionic_reflex.control.base import Measurement
+from bionic_reflex.model.friction import GRAVITY_RANGE, STANDARD_GRAVITY_M_S2
 
 _ALPHA, _B, _G, _M_MIN, _M_MAX, _V_TH, _TAU_F, _DT, _MARGIN, _T_GRASP, _F_CEIL, _T_LEAD = range(12)
 N_REFLEX_PARAMS = 12
@@ -91,18 +92,18 @@ class ReflexParams:
         ``force_ceiling_n - T_lead max(0, df/dt)`` with ``df/dt`` the filtered force's rate.
     """
 
-    adaptive_gain_per_n2_s: float = 320.0
-    slip_gain_per_s: float = 20.0
-    initial_estimate_kg: float = 0.05
-    estimate_min_kg: float = 1e-3
-    estimate_max_kg: float = 10.0
-    slip_threshold_m_s: float = 0.0
-    derivative_filter_time_s: float = 1e-3
-    gravity_m_s2: float = 9.81
-    safety_margin: float = 0.0
-    grasp_time_s: float = 0.0
-    force_ceiling_n: float = 0.0
-    ceiling_lead_s: float = 0.0
+    adaptive_gain_per_n2_s: float = param(320.0, range=Range(0.0, 1e8, low_open=True))
+    slip_gain_per_s: float = param(20.0, range=Range(0.0, 1e4, low_open=True))
+    initial_estimate_kg: float = param(0.05, range=Range(1e-4, 1e3))
+    estimate_min_kg: float = param(1e-3, range=Range(1e-4, 1e3))
+    estimate_max_kg: float = param(10.0, range=Range(1e-4, 1e3))
+    slip_threshold_m_s: float = param(0.0, range=Range(0.0, 10.0))
+    derivative_filter_time_s: float = param(1e-3, range=Range(0.0, 10.0))
+    gravity_m_s2: float = param(STANDARD_GRAVITY_M_S2, range=GRAVITY_RANGE)
+    safety_margin: float = param(0.0, range=Range(0.0, 10.0))
+    grasp_time_s: float = param(0.0, range=TIME)
+    force_ceiling_n: float = param(0.0, range=Range(0.0, 1e4))
+    ceiling_lead_s: float = param(0.0, range=Range(0.0, 1.0))
 
     def __post_init__(self) -> None:
         positive("adaptive_gain_per_n2_s", self.adaptive_gain_per_n2_s)
@@ -124,11 +125,12 @@ class ReflexParams:
         non_negative("grasp_time_s", self.grasp_time_s)
         non_negative("force_ceiling_n", self.force_ceiling_n)
         non_negative("ceiling_lead_s", self.ceiling_lead_s)
+        check_field_ranges(self)
 
     @classmethod
     def paper(cls) -> ReflexParams:
         """The paper's reflex (Sec. IV-C: alpha = 320, b = 20) starting from a 50 g estimate."""
-        return cls(adaptive_gain_per_n2_s=320.0, slip_gain_per_s=20.0, initial_estimate_kg=0.05)
+        return cls()  # the defaults are the paper's
 
     def packed(self, control_period_s: float) -> np.ndarray:
         """Parameter vector for compiled code."""

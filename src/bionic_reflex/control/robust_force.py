@@ -54,7 +54,14 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bionic_reflex._validation import non_negative, positive
+from bionic_reflex._validation import (
+    OPEN_RATE,
+    Range,
+    check_field_ranges,
+    non_negative,
+    param,
+    positive,
+)
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.impedance import (
     _ACT_GAIN,
@@ -119,18 +126,18 @@ class RobustForceGains:
         ``inf`` passes the set-point as the paper does.
     """
 
-    integral_rate_per_s: float = 40.0
-    rate_damping_n_m_s_per_rad: float = 0.0
-    reference_filter_hz: float = 12.0
-    force_filter_hz: float = 50.0
-    integral_dead_zone_n: float = 0.0
-    integral_limit_n: float = 2.0
-    position_integral_gain_n_m_per_rad_s: float = 0.0
-    position_dead_zone_rad: float = 0.0
-    friction_compensation_n_m: float = 0.0
-    friction_compensation_rate_n_s: float = 1.0
-    reference_lag_s: float = 0.0
-    position_filter_hz: float = math.inf
+    integral_rate_per_s: float = param(40.0, range=Range(0.0, 1e4, low_open=True))
+    rate_damping_n_m_s_per_rad: float = param(0.0, range=Range(0.0, 1e3))
+    reference_filter_hz: float = param(12.0, range=OPEN_RATE)
+    force_filter_hz: float = param(50.0, range=OPEN_RATE)
+    integral_dead_zone_n: float = param(0.0, range=Range(0.0, 1e3))
+    integral_limit_n: float = param(2.0, range=Range(0.0, 1e3, low_open=True))
+    position_integral_gain_n_m_per_rad_s: float = param(0.0, range=Range(0.0, 1e4))
+    position_dead_zone_rad: float = param(0.0, range=Range(0.0, math.pi))
+    friction_compensation_n_m: float = param(0.0, range=Range(0.0, 10.0))
+    friction_compensation_rate_n_s: float = param(1.0, range=Range(0.0, 1e6, low_open=True))
+    reference_lag_s: float = param(0.0, range=Range(0.0, 1.0))
+    position_filter_hz: float = param(math.inf, range=OPEN_RATE)
 
     def __post_init__(self) -> None:
         positive("integral_rate_per_s", self.integral_rate_per_s)
@@ -148,6 +155,7 @@ class RobustForceGains:
         non_negative("friction_compensation_n_m", self.friction_compensation_n_m)
         positive("friction_compensation_rate_n_s", self.friction_compensation_rate_n_s)
         non_negative("reference_lag_s", self.reference_lag_s)
+        check_field_ranges(self)
 
     def packed(self, control_period_s: float) -> np.ndarray:
         """The law's block of the packed parameters (after the law's id), for compiled code.

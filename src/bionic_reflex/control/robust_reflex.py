@@ -46,7 +46,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from bionic_reflex._validation import non_negative, positive
+from bionic_reflex._validation import Range, check_field_ranges, non_negative, param, positive
 from bionic_reflex.control.base import Measurement, whole_periods
 
 # The paper reflex's parameters this law reads, in their layout of ReflexParams.packed.
@@ -97,13 +97,13 @@ class RobustReflexParams:
         ``(1 + margin) m_hat g``, > 0: it caps the grip-force overshoot of an event.
     """
 
-    slip_noise_rms_m_s: float = 0.0
-    detection_sigmas: float = 5.0
-    slip_feedforward_n_s_per_m: float = 10.0
-    relaxation_rate_per_s: float = 0.5
-    min_window_s: float = 3e-3
-    slip_lag_s: float = 0.0
-    feedforward_limit: float = 0.25
+    slip_noise_rms_m_s: float = param(0.0, range=Range(0.0, 10.0))
+    detection_sigmas: float = param(5.0, range=Range(0.0, 100.0, low_open=True))
+    slip_feedforward_n_s_per_m: float = param(10.0, range=Range(0.0, 1e6))
+    relaxation_rate_per_s: float = param(0.5, range=Range(0.0, 1e3))
+    min_window_s: float = param(3e-3, range=Range(0.0, 10.0, low_open=True))
+    slip_lag_s: float = param(0.0, range=Range(0.0, 1.0))  # and at most 64 control periods
+    feedforward_limit: float = param(0.25, range=Range(0.0, 100.0, low_open=True))
 
     def __post_init__(self) -> None:
         non_negative("slip_noise_rms_m_s", self.slip_noise_rms_m_s)
@@ -113,6 +113,7 @@ class RobustReflexParams:
         positive("min_window_s", self.min_window_s)
         non_negative("slip_lag_s", self.slip_lag_s)
         positive("feedforward_limit", self.feedforward_limit)
+        check_field_ranges(self)
 
     def alignment_periods(self, control_period_s: float) -> int:
         """``slip_lag_s`` in whole control periods; ValueError above 64.

@@ -19,7 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from bionic_reflex._validation import as_float_tuple, finite, non_negative, positive
+from bionic_reflex._validation import (
+    Range,
+    as_float_tuple,
+    check_field_ranges,
+    finite,
+    non_negative,
+    param,
+    positive,
+)
 from bionic_reflex.model.constraints import ReducedFinger
 
 
@@ -82,8 +90,8 @@ class SpringContact:
         Contact damping ``c_e`` (N s/m), >= 0 (the paper: 0).
     """
 
-    stiffness_n_per_m: float = 10_000.0
-    damping_n_s_per_m: float = 0.0
+    stiffness_n_per_m: float = param(10_000.0, range=Range(1.0, 1e8))
+    damping_n_s_per_m: float = param(0.0, range=Range(0.0, 1e5))
 
     def __post_init__(self) -> None:
         object.__setattr__(
@@ -92,6 +100,7 @@ class SpringContact:
         object.__setattr__(
             self, "damping_n_s_per_m", non_negative("damping_n_s_per_m", self.damping_n_s_per_m)
         )
+        check_field_ranges(self)
 
     def normal_force_n(self, penetration_m: float, penetration_rate_m_s: float = 0.0) -> float:
         """Normal force (N) the finger exerts on the object; zero out of contact, never < 0."""

@@ -17,8 +17,12 @@ from dataclasses import dataclass
 
 from numba import njit
 
-from bionic_reflex._validation import non_negative, positive
+from bionic_reflex._validation import TIME, Range, check_field_ranges, non_negative, param, positive
 from bionic_reflex.model.schedule import Schedule
+
+# Standard gravity (m/s^2), and the range of any gravity a run may have.
+STANDARD_GRAVITY_M_S2 = 9.81
+GRAVITY_RANGE = Range(0.0, 100.0, low_open=True)
 
 
 @dataclass(frozen=True)
@@ -39,9 +43,9 @@ class SlippingObject:
     """
 
     mass_over_mu_kg: Schedule
-    gravity_m_s2: float = 9.81
+    gravity_m_s2: float = param(STANDARD_GRAVITY_M_S2, range=GRAVITY_RANGE)
     can_slip: bool = True
-    lift_time_s: float = 0.0
+    lift_time_s: float = param(0.0, range=TIME)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity_m_s2", positive("gravity_m_s2", self.gravity_m_s2))
@@ -49,6 +53,7 @@ class SlippingObject:
         for t, v in zip(self.mass_over_mu_kg.times_s, self.mass_over_mu_kg.values, strict=True):
             if v <= 0.0:
                 raise ValueError(f"object.mass_over_mu_kg must be > 0, got {v!r} at {t} s")
+        check_field_ranges(self)
 
 
 @njit(cache=True, inline="always")

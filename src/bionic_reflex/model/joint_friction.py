@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bionic_reflex._validation import as_float_tuple
+from bionic_reflex._validation import Range, as_float_tuple, check_field_ranges, param
 
 
 @dataclass(frozen=True)
@@ -42,9 +42,9 @@ class JointFriction:
     An empty tuple means zero at every joint.
     """
 
-    coulomb_n_m: tuple[float, ...] = ()
-    static_n_m: tuple[float, ...] = ()
-    viscous_n_m_s_per_rad: tuple[float, ...] = ()
+    coulomb_n_m: tuple[float, ...] = param((), range=Range(0.0, 10.0))
+    static_n_m: tuple[float, ...] = param((), range=Range(0.0, 10.0))
+    viscous_n_m_s_per_rad: tuple[float, ...] = param((), range=Range(0.0, 100.0))
 
     def __post_init__(self) -> None:
         for name in ("coulomb_n_m", "static_n_m", "viscous_n_m_s_per_rad"):
@@ -64,6 +64,7 @@ class JointFriction:
                 "static_n_m must be given with coulomb_n_m (one breakaway torque per joint), got "
                 f"{self.static_n_m!r}"
             )
+        check_field_ranges(self)
 
     def per_joint(self, n_joints: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(c, s, b)`` as arrays of ``n_joints`` entries (an empty tuple gives zeros).

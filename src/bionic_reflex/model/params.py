@@ -6,11 +6,11 @@ raises :class:`ValueError` naming the field and the value.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from bionic_reflex._validation import as_float_tuple
+from bionic_reflex._validation import Range, as_float_tuple, check_field_ranges, param
 
 # The paper's finger (Sec. IV-A): proximal, middle and distal phalanx.
 PAPER_LINK_LENGTHS_M = (0.040, 0.030, 0.020)
@@ -39,10 +39,10 @@ class FingerParams:
         Default: ``m l^2 / 12`` (uniform slender rods).
     """
 
-    link_lengths_m: tuple[float, ...]
-    link_masses_kg: tuple[float, ...]
-    com_distances_m: tuple[float, ...] | None = field(default=None)
-    link_inertias_kg_m2: tuple[float, ...] | None = field(default=None)
+    link_lengths_m: tuple[float, ...] = param(range=Range(1e-4, 1.0))
+    link_masses_kg: tuple[float, ...] = param(range=Range(0.0, 10.0))
+    com_distances_m: tuple[float, ...] | None = param(None, range=Range(0.0, 1.0))
+    link_inertias_kg_m2: tuple[float, ...] | None = param(None, range=Range(0.0, 1.0))
 
     def __post_init__(self) -> None:
         lengths = as_float_tuple("link_lengths_m", self.link_lengths_m)
@@ -98,6 +98,7 @@ class FingerParams:
         object.__setattr__(self, "link_masses_kg", masses)
         object.__setattr__(self, "com_distances_m", coms)
         object.__setattr__(self, "link_inertias_kg_m2", inertias)
+        check_field_ranges(self)
 
     @classmethod
     def paper(cls) -> FingerParams:

@@ -17,7 +17,13 @@ from functools import cached_property
 import numpy as np
 import scipy.optimize
 
-from bionic_reflex._validation import as_float_tuple
+from bionic_reflex._validation import (
+    OPEN_RATE,
+    Range,
+    as_float_tuple,
+    check_field_ranges,
+    param,
+)
 from bionic_reflex.model.constraints import CouplingConstraints, ReducedFinger
 from bionic_reflex.model.contact import ContactFace, SpringContact
 from bionic_reflex.model.finger import PlanarFinger
@@ -52,13 +58,13 @@ class GraspPlant:
 
     finger: FingerParams
     constraints: CouplingConstraints
-    actuation_vector: tuple[float, ...]
-    torque_limit_n_m: float
+    actuation_vector: tuple[float, ...] = param(range=Range(-1e3, 1e3))
+    torque_limit_n_m: float = param(range=OPEN_RATE)  # inf: no limit
     face: ContactFace | None
     contact: SpringContact
     grasped: SlippingObject
     joint_friction: JointFriction = field(default_factory=JointFriction)
-    motor_bandwidth_hz: float = math.inf
+    motor_bandwidth_hz: float = param(math.inf, range=OPEN_RATE)
 
     def __post_init__(self) -> None:
         r = as_float_tuple("actuation_vector", self.actuation_vector)
@@ -83,6 +89,7 @@ class GraspPlant:
                 "coupling must leave exactly one independent joint for the grasp plant, got "
                 f"{self.constraints.n_independent}"
             )
+        check_field_ranges(self)
 
     @cached_property
     def reduced(self) -> ReducedFinger:

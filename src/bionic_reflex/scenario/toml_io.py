@@ -1,0 +1,173 @@
+"""Reading and writing scenario configs as TOML, and command-line overrides.
+
+:func:`to_toml` writes a config that :func:`load_toml` (or :func:`from_dict` on the parsed
+text) reads back to an equal config. Reading rejects unknown keys, wrong types and non-physical
+values with a :class:`ConfigError` whose one-line message names the key and the value.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import stat
+import tomllib
+from dataclasses import fields
+from pathlib import Path
+from typing import Any
+
+from bionic_reflex.scenario.fields import ConfigError
+from bionic_reflex.scenario.schema import SECTIONS, ScenarioConfig, from_dict
+
+# A scenario config is a few kilobytes; a larger file is not one.
+MAX_CONFIG_BYTES = 1_000_000
+
+
+def read_text_file(path: Path, max_bytes: int, what: str = "config file") -> bytes:
+    """The bytes of the regular file ``path``, at most ``max_bytes`` of them.
+
+    The file is opened without blocking and checked before it is read, so that a FIFO, a
+    device (``/dev/zero``) or a directory is refused instead of hanging or filling the memory.
+
+    Raises
+    ------
+    ConfigError
+        If ``path`` cannot be opened, is not a regular file or is larger than ``max_bytes``;
+        the message calls it ``what`` (a config file, a sweep spec, a tune spec).
+    """
+    try:
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    except OSError as exc:
+        raise ConfigError(f"cannot read {what} {str(path)!r}: {exc.strerror}") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            raise ConfigError(f"{what} {str(path)!r} is not a regular file")
+        if info.st_size > max_bytes:
+            raise ConfigError(
+                f"{what} {str(path)!r} has {info.st_size} bytes, more than the "
+                f"{max_bytes} it may have"
+            )
+        chunks = []
+        size = 0
+        while size <= max_bytes:
+            chunk = os.read(fd, max_bytes + 1 - size)
+            if not chunk:
+                break
+            chunks.append(chunk)
+            size += len(chunk)
+    except OSError as exc:
+        raise ConfigError(f"cannot read {what} {str(path)!r}: {exc.strerror}") from None
+    finally:
+        os.close(fd)
+    if size > max_bytes:  # the file grew while it was read
+        raise ConfigError(f"{what} {str(path)!r} has more than {max_bytes} bytes")
+    return b"".join(chunks)
+
+
+def load_toml(
+    path: str | Path, registry: dict[str, ScenarioConfig] | None = None
+) -> ScenarioConfig:
+    """Read a scenario from a TOML file.
+
+    Keys the file omits take the values of the registered scenario named by its top-level
+    ``base`` key, or of its ``name`` if that is registered, else the paper defaults. A top-level
+    ``conditions = "PRESET"`` key applies that conditions preset to the base first; the file's
+    own keys override both.
+    """
+    p = Path(path)
+    try:
+        text = read_text_file(p, MAX_CONFIG_BYTES).decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {str(p)!r} is not UTF-8 text") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
+    registry = registry or {}
+    base_name = data.pop("base", None)
+    if base_name is not None:
+        if not isinstance(base_name, str) or base_name not in registry:
+            raise ConfigError(
+                f"base = {base_name!r} is not a registered scenario (known: {', '.join(registry)})"
+            )
+        base = registry[base_name]
+    else:
+        base = registry.get(data.get("name", ""), ScenarioConfig())
+    conditions = data.pop("conditions", None)
+    if conditions is not None:
+        if not isinstance(conditions, str):
+            raise ConfigError(f"conditions must be the name of a preset, got {conditions!r}")
+        base = base.with_conditions(conditions)
+    return from_dict(data, base)
+
+
+# --- writing -------------------------------------------------------------------------------
+
+_TOML_ESCAPES = {
+    "\\": "\\\\",
+    '"': '\\"',
+    "\b": "\\b",
+    "\t": "\\t",
+    "\n": "\\n",
+    "\f": "\\f",
+    "\r": "\\r",
+}
+
+
+def _toml_char(ch: str) -> str:
+    """One character of a TOML basic string: control characters escaped (TOML 1.0, 2.4)."""
+    if ch in _TOML_ESCAPES:
+        return _TOML_ESCAPES[ch]
+    if ord(ch) < 0x20 or ord(ch) == 0x7F:
+        return f"\\u{ord(ch):04X}"
+    return ch
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        if math.isinf(value):
+            return "inf" if value > 0 else "-inf"
+        if math.isnan(value):
+            return "nan"
+        return repr(value)
+    if isinstance(value, str):
+        return '"' + "".join(_toml_char(ch) for ch in value) + '"'
+    if isinstance(value, (tuple, list)):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    raise TypeError(f"cannot write {value!r} as TOML")  # pragma: no cover - schema bug
+
+
+def to_toml(config: ScenarioConfig) -> str:
+    """The full config as TOML text, with units in the keys; :func:`from_dict` reads it back."""
+    lines = [
+        f"# bionic-reflex scenario {config.name!r}. Every key's unit is in its name (SI).",
+        f"name = {_toml_value(config.name)}",
+        f"description = {_toml_value(config.description)}",
+    ]
+    for section in SECTIONS:
+        lines.append("")
+        lines.append(f"[{section}]")
+        if SECTIONS[section].note:  # the section's note, declared with its keys (schema.py)
+            lines.append(f"# {SECTIONS[section].note}")
+        obj = getattr(config, section)
+        for f in fields(obj):
+            lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}")
+    return "\n".join(lines) + "\n"
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse a command-line override ``section.key=value`` (the value in TOML syntax)."""
+    if "=" not in text:
+        raise ConfigError(f"override {text!r} must look like section.key=value")
+    key, raw = text.split("=", 1)
+    key = key.strip()
+    try:
+        value = tomllib.loads(f"v = {raw.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        # A bare word is taken as a string, so gain_units=joint-si works without quotes.
+        value = raw.strip()
+    return key, value
