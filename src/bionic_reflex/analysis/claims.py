@@ -37,6 +37,7 @@ from bionic_reflex.analysis.metrics import (
     reflex_metrics,
     step_metrics,
 )
+from bionic_reflex.model.friction import STANDARD_GRAVITY_M_S2
 from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.sim.result import SimulationResult
 
@@ -44,7 +45,7 @@ from bionic_reflex.sim.result import SimulationResult
 PAPER_OMEGA_RAD_S = 95.0  # sqrt(K/M) with K = 9025, M = 1 (Sec. IV-A); B = 190 gives zeta = 1
 PAPER_FORCE = Schedule((0.0, 1.0, 6.0), (0.0, 2.0, 5.0), "force_n")  # Figs. 4-5
 PAPER_MASS_OVER_MU = Schedule((0.0, 5.0, 10.0), (0.05, 0.07, 0.08), "m_over_mu_kg")  # Figs. 6-7
-GRAVITY_M_S2 = 9.81
+GRAVITY_M_S2 = STANDARD_GRAVITY_M_S2
 RECORD_PERIOD_S = 1e-3  # record resolution of the registered scenarios
 
 

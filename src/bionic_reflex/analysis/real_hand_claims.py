@@ -18,6 +18,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bionic_reflex.analysis.metrics import SLIP_ARRESTED_M_S
+from bionic_reflex.model.friction import STANDARD_GRAVITY_M_S2
 from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.scenario.config import ScenarioConfig
 from bionic_reflex.sim.result import SimulationResult
@@ -322,7 +323,7 @@ def minimum_slip_distance_m(
     detection_threshold_m_s: float,
     motor_bandwidth_hz: float,
     overshoot: float,
-    gravity_m_s2: float = 9.81,
+    gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
     step_s: float = 1e-5,
     slip_filter_bandwidth_hz: float = math.inf,
 ) -> tuple[float, float]:

@@ -49,6 +49,7 @@ from bionic_reflex.scenario.config import (
     SimulationSection,
     check_ranges,
 )
+from bionic_reflex.scenario.schema import JOINT_FRICTION_KEYS
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import (
     MAX_CONTROL_PERIODS,
@@ -141,12 +142,7 @@ def build(config: ScenarioConfig) -> BuiltScenario:
     sim = c.simulation
     period = _check_rates(sim)
     with _section("finger"):
-        finger = FingerParams(
-            link_lengths_m=c.finger.link_lengths_m,
-            link_masses_kg=c.finger.link_masses_kg,
-            com_distances_m=c.finger.com_distances_m,
-            link_inertias_kg_m2=c.finger.link_inertias_kg_m2,
-        )
+        finger = _params(FingerParams, c.finger)
     with _section("coupling"):
         try:
             constraints = _coupling(c.coupling)
@@ -161,7 +157,7 @@ def build(config: ScenarioConfig) -> BuiltScenario:
     _check_reach(c, constraints)
     with _section("contact"):
         face = ContactFace.at_angle(reduced, c.contact.object_angle_rad)
-        spring = SpringContact(c.contact.stiffness_n_per_m, c.contact.damping_n_s_per_m)
+        spring = _params(SpringContact, c.contact)
     with _section("object"):
         schedule = Schedule(
             c.object.mass_over_mu_times_s, c.object.mass_over_mu_kg, "mass_over_mu_kg"
@@ -171,11 +167,6 @@ def build(config: ScenarioConfig) -> BuiltScenario:
         )
     act = c.actuation
     with _section("actuation"):
-        names = {
-            "coulomb_n_m": "joint_coulomb_friction_n_m",
-            "static_n_m": "joint_static_friction_n_m",
-            "viscous_n_m_s_per_rad": "joint_viscous_friction_n_m_s_per_rad",
-        }
         try:
             joint_friction = JointFriction(
                 coulomb_n_m=act.joint_coulomb_friction_n_m,
@@ -184,7 +175,7 @@ def build(config: ScenarioConfig) -> BuiltScenario:
             )
             joint_friction.per_joint(finger.n_links)  # one entry per joint
         except ValueError as exc:
-            raise ValueError(_rename(str(exc), names)) from None
+            raise ValueError(_rename(str(exc), JOINT_FRICTION_KEYS)) from None
         plant = GraspPlant(
             finger=finger,
             constraints=constraints,
@@ -197,14 +188,7 @@ def build(config: ScenarioConfig) -> BuiltScenario:
             motor_bandwidth_hz=act.motor_bandwidth_hz,
         )
     with _section("impedance"):
-        gains = ImpedanceGains(
-            desired_inertia=c.impedance.desired_inertia,
-            desired_damping=c.impedance.desired_damping,
-            desired_stiffness=c.impedance.desired_stiffness,
-            gain_units=c.impedance.gain_units,  # type: ignore[arg-type]
-            contact_on_force_n=c.impedance.contact_on_force_n,
-            contact_off_force_n=c.impedance.contact_off_force_n,
-        )
+        gains = _params(ImpedanceGains, c.impedance)
     # The reflex's keys are checked even when it is off, so a bad value never passes silently.
     with _section("reflex"):
         params = _params(ReflexParams, c.reflex, gravity_m_s2=c.object.gravity_m_s2)

@@ -58,6 +58,12 @@ CouplingSection = make_section(
 )
 
 _NO_FRICTION = (0.0, 0.0, 0.0)
+# JointFriction's fields under their config keys (build() names its errors by them).
+JOINT_FRICTION_KEYS = {
+    "coulomb_n_m": "joint_coulomb_friction_n_m",
+    "static_n_m": "joint_static_friction_n_m",
+    "viscous_n_m_s_per_rad": "joint_viscous_friction_n_m_s_per_rad",
+}
 ActuationSection = make_section(
     "ActuationSection",
     "``tau = r tau_a`` (Eq. (8)); the paper gives no r: one motor on the proximal joint.",
@@ -69,14 +75,8 @@ ActuationSection = make_section(
         ),
         *taken(
             JointFriction,
-            defaults=dict.fromkeys(
-                ("coulomb_n_m", "static_n_m", "viscous_n_m_s_per_rad"), _NO_FRICTION
-            ),
-            keys={
-                "coulomb_n_m": "joint_coulomb_friction_n_m",
-                "static_n_m": "joint_static_friction_n_m",
-                "viscous_n_m_s_per_rad": "joint_viscous_friction_n_m_s_per_rad",
-            },
+            defaults=dict.fromkeys(JOINT_FRICTION_KEYS, _NO_FRICTION),
+            keys=JOINT_FRICTION_KEYS,
         ),
         *taken(GraspPlant, ["motor_bandwidth_hz"]),
     ],
