@@ -239,3 +239,28 @@ def test_the_parameter_class_refuses_the_same_value(key, value):
         changes["static_n_m"] = changes[name]  # keep the breakaway >= Coulomb
     with pytest.raises(ValueError, match=name):
         dataclasses.replace(base, **changes)
+
+
+@pytest.mark.parametrize("name", ["slip-reflex", "slip-reflex-real-hand"])
+def test_toml_with_key_docs_reads_back_and_documents_every_key(name):
+    """The annotated TOML holds the same values, and each key's doc and range above it."""
+    config = get_scenario(name)
+    text = to_toml(config, key_docs=True)
+    assert from_dict(tomllib.loads(text)) == config
+    assert to_toml(config) != text
+    lines = text.splitlines()
+    for section, cls in SECTIONS.items():
+        start = lines.index(f"[{section}]")
+        for f in dataclasses.fields(cls):
+            at = next(i for i in range(start, len(lines)) if lines[i].startswith(f"{f.name} = "))
+            comment = []
+            i = at - 1
+            while lines[i].startswith("# "):
+                comment.insert(0, lines[i][2:])
+                i -= 1
+            joined = " ".join(comment)
+            assert " ".join(f.metadata["doc"].split()[:3]) in joined, f"{section}.{f.name}"
+            if "range" in f.metadata:
+                assert f"Range: {f.metadata['range'].describe()}." in joined, f"{section}.{f.name}"
+    notes = {f"# {cls.note}" for cls in SECTIONS.values()}
+    assert all(len(line) <= 100 for line in lines if line.startswith("# ") and line not in notes)

@@ -10,8 +10,9 @@ from __future__ import annotations
 import math
 import os
 import stat
+import textwrap
 import tomllib
-from dataclasses import fields
+from dataclasses import Field, fields
 from pathlib import Path
 from typing import Any
 
@@ -141,8 +142,13 @@ def _toml_value(value: Any) -> str:
     raise TypeError(f"cannot write {value!r} as TOML")  # pragma: no cover - schema bug
 
 
-def to_toml(config: ScenarioConfig) -> str:
-    """The full config as TOML text, with units in the keys; :func:`from_dict` reads it back."""
+def to_toml(config: ScenarioConfig, *, key_docs: bool = False) -> str:
+    """The full config as TOML text, with units in the keys; :func:`from_dict` reads it back.
+
+    Each section carries its note. With ``key_docs`` each key is preceded by its doc and its
+    physical range as comments (the fields' own, :mod:`.scenario.schema`); the values are the
+    same either way.
+    """
     lines = [
         f"# bionic-reflex scenario {config.name!r}. Every key's unit is in its name (SI).",
         f"name = {_toml_value(config.name)}",
@@ -155,8 +161,18 @@ def to_toml(config: ScenarioConfig) -> str:
             lines.append(f"# {SECTIONS[section].note}")
         obj = getattr(config, section)
         for f in fields(obj):
+            if key_docs:
+                lines.extend(_key_comment(f))
             lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}")
     return "\n".join(lines) + "\n"
+
+
+def _key_comment(f: Field[Any]) -> list[str]:
+    """A key's doc and range as comment lines of at most 100 characters."""
+    text = f.metadata.get("doc", "")
+    if "range" in f.metadata:
+        text = f"{text} Range: {f.metadata['range'].describe()}."
+    return [f"# {line}" for line in textwrap.wrap(text, 98)]
 
 
 def parse_override(text: str) -> tuple[str, Any]:
