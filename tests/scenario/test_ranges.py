@@ -1,6 +1,6 @@
 """Physical ranges of the config keys and the bound on the work of one run.
 
-The contract (study/config.py RANGES, study/scenarios.py build): every numeric key has a range;
+The contract (scenario/ranges.py RANGES, scenario/build.py build): every numeric key has a range;
 a value outside it, in any section whether enabled or not, is a ConfigError naming the key and
 the value; angles stay within the finger's reach; a run whose control periods, integration steps
 or recorded samples exceed the stated bounds is refused before anything is compiled or
