@@ -4,7 +4,7 @@ Each function takes the :class:`~bionic_reflex.sim.result.SimulationResult` of t
 figure shows and returns a :class:`ClaimCheck`: the quantities the claim rests on, each measured
 from the recorded arrays and bounded on both sides. It never reads the config, so a bug in what is
 built from a config that still reads the paper's values is noticed. What each figure claims
-(``../shared/PAPER-NOTES.md``):
+(docs/guide/interpretations.md):
 
 * Fig. 3 (:func:`fig3_step_response`): "position tracking is in near real time";
 * Figs. 4-5 (:func:`fig4_5_force_tracking`): the force "almost follows the input", the error
@@ -21,7 +21,7 @@ per period, 1 kHz record). The margin is what the numerics justify, from the con
 halved and the difference to the MuJoCo backend (full 3-joint finger, soft contact and soft
 coupling), and at least the record resolution (1 ms for times). Where the claim itself is a limit
 (an error near zero, a creep rate below the "held" threshold) the bound is ``[0, limit]`` or
-``[-limit, limit]``. The study's numbers are in the README.
+``[-limit, limit]``. The study's numbers are in docs/guide/paper.md.
 """
 
 from __future__ import annotations
@@ -113,7 +113,7 @@ def _around(quantity: str, measured: float | None, reference: float, margin: flo
     return Bound(quantity, measured, reference - margin, reference + margin)
 
 
-# --- reference values and margins (benchmarks/claim_margins.py; README "Paper claims") --------
+# --- reference values and margins (benchmarks/claim_margins.py; docs/guide/paper.md) ---------
 
 # Fig. 3: (reference, margin). The halved step and MuJoCo agree to the record resolution.
 FIG3 = {

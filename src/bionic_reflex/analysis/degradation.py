@@ -8,8 +8,8 @@ on the built-in model and reports the force settling, the steady force error, th
 and distance per load step, ``m_hat`` at the end and the grasp's outcome
 (:func:`~bionic_reflex.analysis.metrics.grasp_outcome`).
 
-Run ``python -m bionic_reflex.analysis.degradation`` to print the table (Markdown) that the README
-quotes; it takes about half a minute.
+Run ``python -m bionic_reflex.analysis.degradation`` to print the table (Markdown) that the docs
+show (they compute it when they are built); it takes a few seconds once the kernels are compiled.
 """
 
 from __future__ import annotations

@@ -14,16 +14,16 @@ from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.scenario.config import ScenarioConfig
 from bionic_reflex.sim.result import SimulationResult
 
-SLIP_ARRESTED_M_S = 1e-3  # "slip arrested": v back below 1 mm/s (issue 3)
+SLIP_ARRESTED_M_S = 1e-3  # "slip arrested": v back below 1 mm/s
 # "Held": the object creeps slower than 1 um/s over the last CREEP_WINDOW_S before the next step.
 # At that rate it slides 0.06 mm a minute, 3.6 mm an hour: a grasp that stays put for the length
 # of a task. It is 1/1000 of the arrest threshold, so arrested-but-creeping is not called held:
 # the old dead band's creep (1.2e-5 to 3.2e-5 m/s) and a 1 % low estimate (0.7 mm/s) are not.
 # A sticking object reads exactly 0 on the built-in model; MuJoCo's noslip solver leaves a creep
-# far below it (README, "Validation on MuJoCo").
+# far below it (docs/guide/mujoco.md).
 HELD_CREEP_RATE_M_S = 1e-6
 CREEP_WINDOW_S = 0.5  # the creep rate is measured over this last stretch before the next step
-# Grasp outcome limits (issue 9): crushed when the grip force, or the force m_hat g the reflex
+# Grasp outcome limits: crushed when the grip force, or the force m_hat g the reflex
 # would hold with, exceeds CRUSH_FACTOR times the largest holding force m g of the run; dropped
 # when the object slid more than DROP_DISTANCE_M in all (the half-height of the MuJoCo
 # backend's object: beyond it the fingertip has left the object) or is still slipping at the end.

@@ -69,7 +69,7 @@ OBJECT_GEOM = "object"
 OBJECT_JOINT = "slip"
 CONTACT_PAIR = "pad_object"
 ACTUATOR = "tau_a"
-MAX_TIMESTEP_S = 5e-4  # at 1e-3 s the fingertip passed through the object (PAPER-NOTES.md)
+MAX_TIMESTEP_S = 5e-4  # at 1e-3 s the fingertip passed through the object
 # MuJoCo rejects a moving body whose mass or inertia is below mjMINVAL (1e-15).
 _MIN_MASS_KG = 1e-12
 _MIN_INERTIA_KG_M2 = 1e-14

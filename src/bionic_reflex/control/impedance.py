@@ -26,9 +26,9 @@ and no force is demanded. The two thresholds form a hysteresis band, and in free
 set-point of a force task is the face itself, so leaving contact at zero demanded force does not
 bring the finger back into contact.
 
-**Units of M, B, K** (``../shared/PAPER-NOTES.md``): the paper prints bare numbers. Three named
-readings convert them to the joint-space gains the law uses (``h = H(theta1e)``, the fingertip's
-path length per radian at the object, m/rad):
+**Units of M, B, K** (docs/guide/interpretations.md): the paper prints bare numbers. Three
+named readings convert them to the joint-space gains the law uses (``h = H(theta1e)``, the
+fingertip's path length per radian at the object, m/rad):
 
 * ``"contact-normal"`` (default, and :meth:`ImpedanceGains.paper`): an impedance along the
   contact normal in SI (kg, N s/m, N/m), ``M_j = M h^2``, ``B_j = B h^2``, ``K_j = K h^2``.

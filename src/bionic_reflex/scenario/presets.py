@@ -2,8 +2,8 @@
 
 A preset applies to any scenario (``ScenarioConfig.with_overrides``), so "the slip reflex on my
 hand" is a scenario plus a preset. ``ideal`` is the paper's world and changes nothing.
-``real-hand`` is a hand as the literature describes it; the README cites the source of each
-value and says which are assumptions.
+``real-hand`` is a hand as the literature describes it; docs/guide/real-hand.md cites the
+source of each value and says which are assumptions.
 """
 
 from __future__ import annotations

@@ -96,7 +96,7 @@ for _name in ("force-tracking", "slip-reflex"):
         ),
     )
 
-# A fragile object (issue 12): a soft object (3 kN/m, unknown to the controller) that a
+# A fragile object: a soft object (3 kN/m, unknown to the controller) that a
 # contact force above 0.82 N crushes; the load steps need 0.69 and 0.78 N to hold.
 REGISTRY["fragile-object"] = replace(
     REGISTRY["slip-reflex"],
@@ -114,7 +114,7 @@ REGISTRY["fragile-object"] = replace(
 )
 # The same with a ceiling on the demanded force below the crush limit (reflex.force_ceiling_n),
 # which lets a fast reflex (b = 150) arrest the slip without crushing; values from a 30-trial
-# `tune` (README, "Tuning").
+# `tune` (docs/guide/tuning.md).
 REGISTRY["fragile-object-ceiling"] = replace(
     REGISTRY["fragile-object"].with_overrides(
         {

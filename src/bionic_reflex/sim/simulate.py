@@ -193,7 +193,7 @@ def _plant_terms(lengths, masses, coms, inertias, basis, offset, face, contact, 
 # Compiled without numba's reference-counted runtime (``_nrt=False``): every array is the
 # caller's, so nothing needs counting, and with the runtime on, each array handed to the
 # inlined controller step cost an atomic increment and decrement every control period, which
-# took half the loop's time (numba issues #2345 and #2350; benchmarks/bench_slip.py). The loop
+# took half the loop's time (numba's atomic reference counts; benchmarks/bench_slip.py). The loop
 # therefore allocates nothing: its scratch arrays are arguments.
 _LOOP_OPTIONS = {"nogil": True, "_nrt": False}
 
