@@ -75,9 +75,13 @@ def _newest_source_mtime() -> float:
 @pytest.fixture(scope="module")
 def site(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The built html directory: the CI build when it is up to date, else a fresh build."""
+    # An incremental build rewrites only the pages it changed: the build is as new as its
+    # newest output file.
     index = BUILT / "index.html"
-    if index.exists() and index.stat().st_mtime >= _newest_source_mtime():
-        return BUILT
+    if index.exists():
+        built = max(p.stat().st_mtime for p in BUILT.rglob("*") if p.is_file())
+        if built >= _newest_source_mtime():
+            return BUILT
     try:
         import sphinx  # noqa: F401
     except ImportError:
@@ -161,11 +165,23 @@ class _Page(HTMLParser):
             self.h1[-1] += data
 
 
+_DOMS: dict[Path, _Page] = {}
+
+
 def _dom(chromium: list[str], page: Path) -> _Page:
-    done = _run_chromium([*chromium, "--dump-dom", page.as_uri()])
-    parsed = _Page()
-    parsed.feed(done.stdout)
-    return parsed
+    """The page's DOM after its scripts ran (each page is loaded once per session)."""
+    if page not in _DOMS:
+        done = _run_chromium([*chromium, "--dump-dom", page.as_uri()])
+        parsed = _Page()
+        parsed.feed(done.stdout)
+        _DOMS[page] = parsed
+    return _DOMS[page]
+
+
+def _clean(heading: str) -> str:
+    """A heading's text without its permalink sign, with plain quotes and spaces."""
+    text = heading.replace("#", "").replace("\u2019", "'").replace("\u00b6", "")
+    return re.sub(r"\s+", " ", text).strip()
 
 
 def _image_file(page: Path, src: str) -> Path:
@@ -186,7 +202,7 @@ def test_page_renders_with_its_heading_and_images(site: Path, chromium: list[str
     page = site / name
     assert page.is_file(), f"{name} was not built"
     dom = _dom(chromium, page)
-    headings = [re.sub(r"\s+", " ", h).replace("#", "").strip() for h in dom.h1]
+    headings = [_clean(h) for h in dom.h1]
     assert PAGES[name] in headings, f"{name}: h1 {headings}"
     for src in dom.images:
         path = _image_file(page, src)
@@ -222,5 +238,6 @@ def test_api_page_lists_the_public_namespace():
     import bionic_reflex
 
     text = (DOCS / "api" / "index.rst").read_text(encoding="utf-8")
+    text = text.split(".. toctree::")[0]  # the autosummary lists, not the page's own toctree
     listed = set(re.findall(r"^   ([A-Za-z_]\w*)$", text, flags=re.MULTILINE))
     assert listed == set(bionic_reflex.__all__) - {"__version__"}
