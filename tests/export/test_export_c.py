@@ -84,14 +84,13 @@ def test_compiles_strictly_and_needs_only_libm(exported):
             assert c.lib is not None
 
 
-def test_readme_firmware_snippet_compiles(exported, tmp_path):
-    """The README's firmware loop compiles strictly against a generated header (both builds).
+def test_docs_firmware_snippet_compiles(exported, tmp_path):
+    """The C export guide's firmware loop compiles strictly against a generated header (both).
 
-    Fails if the README shows names the export does not provide.
+    Fails if docs/guide/c-export.md shows names the export does not provide.
     """
-    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
-    section = readme.split("## The controller on a hand: C99 export", 1)[1]
-    snippet = section.split("```c\n", 1)[1].split("```", 1)[0]
+    page = Path(__file__).resolve().parents[2] / "docs" / "guide" / "c-export.md"
+    snippet = page.read_text().split("```c\n", 1)[1].split("```", 1)[0]
     (tmp_path / "firmware.c").write_text(snippet)
     directory = exported["slip-reflex"][3]
     for define in ([], ["-DBIONIC_REFLEX_FLOAT"]):
