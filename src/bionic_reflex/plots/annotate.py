@@ -157,17 +157,19 @@ def is_paper_run(config: ScenarioConfig) -> bool:
 def scenario_title(config: ScenarioConfig) -> str:
     """``"slip-reflex — real-hand, robust laws"``; a paper run adds its figure number.
 
-    A registered scenario run with changed keys names them (up to two, then a count).
+    A registered scenario run with changed keys that neither the conditions preset nor the laws
+    named in the title explain names them (up to two, then a count).
     """
-    title = f"{config.name} — {conditions_name(config)}, {law_name(config)}"
+    conditions = conditions_name(config)
+    title = f"{config.name} — {conditions}, {law_name(config)}"
     if is_paper_run(config):
         return f"{PAPER_FIGURES[config.name]}: {title}"
-    changed = changed_keys(config)
+    explained = set(PRESETS[conditions][1]) if conditions in PRESETS else set()
+    explained |= {"impedance.law", "reflex.law"}
+    changed = [k for k in changed_keys(config) if k not in explained]
     if changed:
-        shown = ", ".join(changed[:2]) + (
-            f" and {len(changed) - 2} more" if len(changed) > 2 else ""
-        )
-        title += f" (changed: {shown})"
+        more = f" and {len(changed) - 2} more" if len(changed) > 2 else ""
+        title += f" (changed: {', '.join(changed[:2])}{more})"
     return title
 
 

@@ -12,24 +12,16 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from matplotlib.colors import ListedColormap
+
+from bionic_reflex.plots.annotate import metric_label
 
 # matplotlib comes through plots.paper, which sets the file-only backend.
 from bionic_reflex.plots.paper import Axes, Figure, plt, save_figure
 from bionic_reflex.study.sweep import HEADLINES, HELD_FRACTION
 from bionic_reflex.study.sweep_spec import SweepSpec
 
-_SCALE = {"_s": (1e3, "ms"), "_m": (1e3, "mm")}
 MAX_ECDF_GROUPS = 8
-
-
-def _scaled(metric: str) -> tuple[float, str]:
-    """Display factor and unit of a metric, from its name's suffix."""
-    if metric == HELD_FRACTION:
-        return 1.0, "1"
-    for suffix, (factor, unit) in _SCALE.items():
-        if metric.endswith(suffix):
-            return factor, unit
-    return 1.0, ""
 
 
 def _values(table: Any, metric: str) -> np.ndarray:
@@ -57,30 +49,42 @@ def heatmap_figure(
     never settled (``inf``) is blank and marked "never".
     """
     fig, ax = (ax.get_figure(), ax) if ax is not None else plt.subplots(layout="constrained")
-    factor, unit = _scaled(metric)
+    label, factor = metric_label(metric)
     frame = table[[x_key, y_key]].copy()
     frame["v"] = _values(table, metric) * factor
     how = "mean" if metric == HELD_FRACTION else "median"
     grid = frame.groupby([y_key, x_key], sort=True)["v"].agg(how).unstack(x_key)
-    image = ax.imshow(grid.to_numpy(dtype=float), origin="lower", aspect="auto", cmap="viridis")
-    ax.set_xticks(range(grid.shape[1]), [f"{v:.4g}" for v in grid.columns], rotation=45)
-    ax.set_yticks(range(grid.shape[0]), [f"{v:.4g}" for v in grid.index])
-    ax.set_xlabel(x_key)
-    ax.set_ylabel(y_key)
-    for (i, j), v in np.ndenumerate(grid.to_numpy(dtype=float)):
+    cells = grid.to_numpy(dtype=float)
+    finite = cells[np.isfinite(cells)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    constant = finite.size > 0 and lo == hi
+    # A constant field gets one colour and its value on the bar, not a made-up range about it.
+    cmap = ListedColormap([plt.get_cmap("viridis")(0.55)]) if constant else "viridis"
+    norm_lo, norm_hi = (lo - 0.5, hi + 0.5) if constant else (lo, hi)
+    image = ax.imshow(cells, origin="lower", aspect="auto", cmap=cmap, vmin=norm_lo, vmax=norm_hi)
+    x_label, x_factor = metric_label(x_key)
+    y_label, y_factor = metric_label(y_key)
+    ax.set_xticks(range(grid.shape[1]), [f"{v * x_factor:.4g}" for v in grid.columns], rotation=45)
+    ax.set_yticks(range(grid.shape[0]), [f"{v * y_factor:.4g}" for v in grid.index])
+    ax.set_xlabel(x_label)
+    ax.set_ylabel(y_label)
+    for (i, j), v in np.ndenumerate(cells):
         if np.isfinite(v):
             ax.text(j, i, f"{v:.3g}", ha="center", va="center", color="w", fontsize=7)
         elif v == np.inf:  # the median run never arrested the slip or never settled
             ax.text(j, i, "never", ha="center", va="center", color="tab:red", fontsize=7)
-    fig.colorbar(image, ax=ax, label=f"{metric} ({unit})" if unit else metric)
-    ax.set_title(f"{how} {metric}", fontsize=9)
+    bar = fig.colorbar(image, ax=ax, label=label)
+    if constant:
+        bar.set_ticks([lo], labels=[f"{lo:.4g}\n(every cell)"])
+    ax.set_title(f"{how} {label}", fontsize=9)
     return fig
 
 
 def ecdf_figure(table: Any, metric: str, group_key: str | None = None) -> Figure:
     """Empirical CDF of ``metric`` over the runs, one line per value of ``group_key``."""
     fig, ax = plt.subplots(layout="constrained")
-    factor, unit = _scaled(metric)
+    label, factor = metric_label(metric)
+    group_label, group_factor = metric_label(group_key) if group_key is not None else ("", 1.0)
     groups = [(None, table)] if group_key is None else list(table.groupby(group_key, sort=True))
     for value, part in groups:
         v = np.sort(_values(part, metric) * factor)
@@ -88,9 +92,9 @@ def ecdf_figure(table: Any, metric: str, group_key: str | None = None) -> Figure
         v = v[np.isfinite(v)]
         if v.size == 0:
             continue
-        label = None if value is None else f"{group_key} = {value:.4g}"
-        ax.step(v, np.arange(1, v.size + 1) / n, where="post", label=label)
-    ax.set_xlabel(f"{metric} ({unit})" if unit else metric)
+        name = None if value is None else f"{group_label} = {value * group_factor:.4g}"
+        ax.step(v, np.arange(1, v.size + 1) / n, where="post", label=name)
+    ax.set_xlabel(label)
     ax.set_ylabel("fraction of runs")
     ax.set_ylim(0.0, 1.02)
     ax.grid(alpha=0.3)
