@@ -48,9 +48,11 @@ def main() -> None:
             runs["slip-reflex-real-hand-robust"],
         ),
     ]
-    save_figure(law_comparison_figure(columns), str(out / "real-hand-laws.png"))
+    title = "force-tracking and slip-reflex — real-hand, paper's law and robust laws"
+    save_figure(law_comparison_figure(columns, title=title), str(out / "real-hand-laws.png"))
     save_figure(
-        law_comparison_figure(columns, window_s=(4.95, 5.35)), str(out / "real-hand-laws-event.png")
+        law_comparison_figure(columns, window_s=(4.95, 5.35), title=f"{title}, the +40 % step"),
+        str(out / "real-hand-laws-event.png"),
     )
 
 

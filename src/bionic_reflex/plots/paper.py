@@ -79,7 +79,7 @@ def _finish(main: list[Axes], zooms: list[list[Axes]], marks: list[tuple[float, 
     for ax in main:
         ax.grid(True, alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize="small", loc="lower right")
+            ax.legend(fontsize="small", loc="best")
     main[-1].set_xlabel("time (s)")
 
 
@@ -362,7 +362,8 @@ def law_comparison_figure(
         ax_m.plot(t, slip.m_over_mu_estimate_kg[w] * 1e3, color="C1", label="estimate", **_SIGNAL)
         ax_m.set_title(f"{label}: m/mu estimate")
         ax_m.set_xlabel("time (s)")
-        mark_events([ax_f], steps_in(force.time_s, force.desired_force_n, "N", 1.0), [ax_f])
+        force_steps = steps_in(force.time_s, force.desired_force_n, "N", 1.0)
+        mark_events([ax_f], [(s, f"f_d {lab}") for s, lab in force_steps], [ax_f])
         load = steps_in(slip.time_s, slip.m_over_mu_kg, "g", 1e3)
         mark_events([ax_v, ax_g, ax_m], [(s, f"m/mu {lab}") for s, lab in load], [ax_v])
         for ax in (ax_f, ax_v, ax_g, ax_m):

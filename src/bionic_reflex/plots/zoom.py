@@ -59,6 +59,11 @@ def _ms(value_s: float) -> str:
     return f"{value_s * 1e3:.0f} ms"
 
 
+def _length(value_m: float) -> str:
+    """A slip distance in mm, or in m from a metre on (an object that fell)."""
+    return f"{value_m:.3g} m" if abs(value_m) >= 1.0 else f"{value_m * 1e3:.3g} mm"
+
+
 def force_windows(config: ScenarioConfig | None, result: SimulationResult) -> list[Window]:
     """One window per step of the force demand: the step and its 2 % settling."""
     if config is not None:
@@ -98,11 +103,11 @@ def slip_windows(config: ScenarioConfig | None, result: SimulationResult) -> lis
     out = []
     if "lift" in metrics:
         lift = metrics["lift"]
-        title = f"lift at {lift_s:g} s: slid {lift['slip_distance_m'] * 1e3:.2g} mm"
+        title = f"lift at {lift_s:g} s: slid {_length(lift['slip_distance_m'])}"
         out.append(_around(lift_s, lift["slip_arrest_time_s"] or NO_SLIP_S, title))
     for event in metrics["load_steps"]:
         arrest = event["slip_arrest_time_s"]
-        slid = f"slid {event['slip_distance_m'] * 1e3:.3g} mm"
+        slid = f"slid {_length(event['slip_distance_m'])}"
         if not event["slipped"]:
             head, duration = "no slip", NO_SLIP_S
         elif event["arrested"]:
