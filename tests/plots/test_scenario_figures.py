@@ -167,3 +167,39 @@ def test_law_comparison_marks_the_steps_and_keeps_the_estimate_on_top(runs) -> N
             assert _mark_times(axes[i, j]) == pytest.approx([0.3, 0.75], abs=dt)
         lines = {line.get_label(): line for line in axes[3, j].get_lines()}
         assert lines["estimate"].get_zorder() > lines["true m/mu"].get_zorder()
+
+
+def test_a_fragile_objects_crush_limit_is_drawn_on_every_grip_force_panel(runs) -> None:
+    config, result = runs["slip-reflex"]
+    fragile = config.with_overrides({"object.crush_limit_n": 0.75})
+    fig = scenario_figure(fragile, [result])
+    grip = [
+        ax
+        for ax in fig.axes
+        if ax.get_lines() and "contact f_e (builtin)" in {ln.get_label() for ln in ax.get_lines()}
+    ]
+    assert len(grip) == 3  # the whole run and the two events
+    for ax in grip:
+        limits = [ln for ln in ax.get_lines() if ln.get_gid() == "crush-limit"]
+        assert len(limits) == 1 and limits[0].get_ydata()[0] == 0.75
+        lo, hi = ax.get_ylim()
+        assert lo < 0.75 < hi
+    assert not any(
+        ln.get_gid() == "crush-limit"
+        for ax in scenario_figure(config, [result]).axes
+        for ln in ax.get_lines()
+    )
+
+
+def test_the_callers_axes_get_the_whole_run_and_marks_read_from_the_result(runs) -> None:
+    from bionic_reflex.plots.paper import slip_reflex_figure
+
+    _, result = runs["slip-reflex"]
+    fig, axes = plt.subplots(3, 1)
+    assert slip_reflex_figure([result], axes=list(axes)) is fig
+    assert len(fig.axes) == 3  # no zoom panels added to someone else's figure
+    dt = float(result.time_s[1] - result.time_s[0])
+    for ax in axes:
+        assert _mark_times(ax) == pytest.approx([0.3, 0.75], abs=dt)
+    with pytest.raises(ValueError, match="3 Axes"):
+        slip_reflex_figure([result], axes=list(axes[:2]))

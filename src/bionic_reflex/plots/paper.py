@@ -83,6 +83,23 @@ def _finish(main: list[Axes], zooms: list[list[Axes]], marks: list[tuple[float, 
     main[-1].set_xlabel("time (s)")
 
 
+def _crush_line(axes: Sequence[Axes], limit_n: float) -> None:
+    """The fragile object's crush limit on the grip-force panels, in view on each."""
+    for ax in axes:
+        lo, hi = ax.get_ylim()
+        ax.axhline(limit_n, color="tab:red", linestyle="--", linewidth=1.0, gid="crush-limit")
+        ax.set_ylim(min(lo, limit_n - 0.02 * (hi - lo)), max(hi, limit_n + 0.05 * (hi - lo)))
+    axes[0].text(
+        0.01,
+        limit_n,
+        f"crush limit {limit_n:g} N",
+        transform=axes[0].get_yaxis_transform(),
+        va="bottom",
+        fontsize=7,
+        color="tab:red",
+    )
+
+
 def step_response_figure(
     results: Sequence[SimulationResult],
     axes: Sequence[Axes] | None = None,
@@ -171,6 +188,8 @@ def slip_reflex_figure(
     zoom_rows([ax6, ax7, axf], zooms, windows)
     marks = schedule_marks(config) if config else steps_in(ref.time_s, ref.m_over_mu_kg, "g", 1e3)
     _finish([ax6, ax7, axf], zooms, marks)
+    if config is not None and config.object.crush_limit_n > 0.0:
+        _crush_line([axf, *zooms[2]], config.object.crush_limit_n)
     _title(fig, ax6, axes is None, scenario_title(config) if config else "slip reflex")
     return fig
 

@@ -189,7 +189,12 @@ def fit_ylim(ax: Axes, values: np.ndarray, pad_fraction: float = 0.08) -> None:
 
 
 def zoom_rows(main: list[Axes], zooms: list[list[Axes]], windows: list[Window]) -> None:
-    """Fill each row's zoom panels from its whole-run panel; shade the windows on the latter."""
+    """Fill each row's zoom panels from its whole-run panel; shade the windows on the latter.
+
+    Rows without zoom panels (the caller's own axes) are left as they are.
+    """
+    if not any(zooms):
+        return
     for ax, row in zip(main, zooms, strict=True):
         for zax, window in zip(row, windows, strict=True):
             copy_into(ax, zax, window)
@@ -200,7 +205,7 @@ def zoom_rows(main: list[Axes], zooms: list[list[Axes]], windows: list[Window]) 
                 zax.axvline(
                     window.done_s, color="tab:green", linestyle=":", linewidth=1.2, gid="done"
                 )
-    if zooms and zooms[0]:
+    if zooms[0]:
         for zax, window in zip(zooms[0], windows, strict=True):
             zax.set_title(window.title, fontsize=8)
             if window.done_s is not None:
