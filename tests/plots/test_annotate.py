@@ -36,6 +36,11 @@ from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, resolve
         ("actuation.torque_limit_n_m", "actuation torque limit (mN m)", 1e3),
         ("object.mass_kg", "object mass (g)", 1e3),
         ("command.setpoint_rad", "command setpoint (rad)", 1.0),
+        (
+            "metrics.reflex.load_steps.0.peak_force_over_holding",
+            "reflex load steps 0 peak force over holding",
+            1.0,
+        ),
     ],
 )
 def test_metric_label_gives_the_unit_once_and_its_factor(key, label, factor) -> None:

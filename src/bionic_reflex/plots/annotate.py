@@ -75,7 +75,11 @@ def metric_label(key: str) -> tuple[str, float]:
         if name.endswith(suffix) and len(name) > len(suffix):
             name, factor, unit = name[: -len(suffix)], f, u
             break
-    words = " ".join(p for p in (section.replace(".", " "), name.replace("_", " ")) if p)
+    # A flattened metric column ("metrics.reflex.load_steps.0.x") reads without its prefix.
+    section = section.removeprefix("metrics.").removeprefix("metrics")
+    words = " ".join(
+        p for p in (section.replace(".", " ").replace("_", " "), name.replace("_", " ")) if p
+    )
     if index:
         words += f" [{index.group(1)}]"
     return (f"{words} ({unit})" if unit else words), factor

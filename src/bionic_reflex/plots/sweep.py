@@ -24,6 +24,13 @@ from bionic_reflex.study.sweep_spec import SweepSpec
 MAX_ECDF_GROUPS = 8
 
 
+def _tick(value: float) -> str:
+    """A grid value as a tick label: whole numbers in full (20000, not 2e+04)."""
+    if float(value).is_integer() and abs(value) < 1e7:
+        return str(int(value))
+    return f"{value:.4g}"
+
+
 def _values(table: Any, metric: str) -> np.ndarray:
     if metric == HELD_FRACTION:
         return (table["status"] == "held").to_numpy(dtype=float)
@@ -64,13 +71,14 @@ def heatmap_figure(
     image = ax.imshow(cells, origin="lower", aspect="auto", cmap=cmap, vmin=norm_lo, vmax=norm_hi)
     x_label, x_factor = metric_label(x_key)
     y_label, y_factor = metric_label(y_key)
-    ax.set_xticks(range(grid.shape[1]), [f"{v * x_factor:.4g}" for v in grid.columns], rotation=45)
-    ax.set_yticks(range(grid.shape[0]), [f"{v * y_factor:.4g}" for v in grid.index])
+    ax.set_xticks(range(grid.shape[1]), [_tick(v * x_factor) for v in grid.columns], rotation=45)
+    ax.set_yticks(range(grid.shape[0]), [_tick(v * y_factor) for v in grid.index])
     ax.set_xlabel(x_label)
     ax.set_ylabel(y_label)
     for (i, j), v in np.ndenumerate(cells):
-        if np.isfinite(v):
-            ax.text(j, i, f"{v:.3g}", ha="center", va="center", color="w", fontsize=7)
+        if np.isfinite(v):  # dark text on the bright end of the map, light on the dark
+            colour = "k" if constant or (v - lo) > 0.6 * (hi - lo) else "w"
+            ax.text(j, i, f"{v:.3g}", ha="center", va="center", color=colour, fontsize=7)
         elif v == np.inf:  # the median run never arrested the slip or never settled
             ax.text(j, i, "never", ha="center", va="center", color="tab:red", fontsize=7)
     bar = fig.colorbar(image, ax=ax, label=label)
