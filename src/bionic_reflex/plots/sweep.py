@@ -28,7 +28,7 @@ def _tick(value: float) -> str:
     """A grid value as a tick label: whole numbers in full (20000, not 2e+04)."""
     if float(value).is_integer() and abs(value) < 1e7:
         return str(int(value))
-    return f"{value:.4g}"
+    return f"{value:.3g}"
 
 
 def _values(table: Any, metric: str) -> np.ndarray:
