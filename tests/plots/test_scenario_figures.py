@@ -203,3 +203,15 @@ def test_the_callers_axes_get_the_whole_run_and_marks_read_from_the_result(runs)
         assert _mark_times(ax) == pytest.approx([0.3, 0.75], abs=dt)
     with pytest.raises(ValueError, match="3 Axes"):
         slip_reflex_figure([result], axes=list(axes[:2]))
+
+
+def test_an_overlay_of_two_runs_that_agree_shows_both(runs) -> None:
+    config, result = runs["slip-reflex"]
+    fig = scenario_figure(config, [result, result])
+    velocity = fig.axes[0]
+    first, second = [ln for ln in velocity.get_lines() if ln.get_gid() != "mark"]
+    assert np.array_equal(first.get_ydata(), second.get_ydata())
+    assert second.get_zorder() > first.get_zorder()  # the dashed second run on top
+    assert first.get_linestyle() == "-" and second.get_linestyle() == "--"
+    assert second.get_linewidth() < first.get_linewidth()
+    assert first.get_color() != second.get_color()

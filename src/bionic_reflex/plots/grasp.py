@@ -10,7 +10,6 @@ from bionic_reflex.analysis.metrics import acquisition_metrics
 from bionic_reflex.plots.annotate import mark_events, scenario_title, schedule_marks
 from bionic_reflex.plots.style import (
     DEMAND,
-    SIGNAL,
     TRUTH,
     Axes,
     Figure,
@@ -19,6 +18,7 @@ from bionic_reflex.plots.style import (
     plt,
     put_title,
     run_label,
+    signal,
 )
 from bionic_reflex.plots.zoom import Window, fit_ylim, slip_windows, zoom_grid, zoom_rows
 from bionic_reflex.scenario.config import ScenarioConfig
@@ -63,17 +63,16 @@ def grasp_and_lift_figure(
     ax_a.plot(ref.time_s[acq], ref.theta1_desired_rad[acq], label="set-point", **TRUTH)
     ax_c.plot(ref.time_s[acq], f_d[acq], label="desired f_d", **DEMAND)
     for i, res in enumerate(results):
-        lab, c, w = run_label(res, "sim"), f"C{i}", res.time_s <= acq_end
-        ax_a.plot(res.time_s[w], res.theta1_rad[w], color=c, label=f"theta1 ({lab})", **SIGNAL)
-        ax_c.plot(res.time_s[w], res.contact_force_n[w], color=c, label=f"f_e ({lab})", **SIGNAL)
-        ax_f.plot(res.time_s, res.contact_force_n, color=c, label=f"contact f_e ({lab})", **SIGNAL)
-        ax_v.plot(res.time_s, res.slip_velocity_m_s * 1e3, color=c, label=lab, **SIGNAL)
+        lab, w = run_label(res, "sim"), res.time_s <= acq_end
+        ax_a.plot(res.time_s[w], res.theta1_rad[w], label=f"theta1 ({lab})", **signal(i))
+        ax_c.plot(res.time_s[w], res.contact_force_n[w], label=f"f_e ({lab})", **signal(i))
+        ax_f.plot(res.time_s, res.contact_force_n, label=f"contact f_e ({lab})", **signal(i))
+        ax_v.plot(res.time_s, res.slip_velocity_m_s * 1e3, label=lab, **signal(i))
         ax_m.plot(
             res.time_s,
             res.m_over_mu_estimate_kg * 1e3,
-            color=c,
             label=f"estimate ({lab})",
-            **SIGNAL,
+            **signal(i),
         )
     ax_f.plot(ref.time_s, f_d, label="desired f_d", **DEMAND)
     ax_m.plot(ref.time_s, ref.m_over_mu_kg * 1e3, label="true m/mu", **TRUTH)

@@ -28,6 +28,7 @@ from bionic_reflex.plots.style import (
     put_title,
     run_label,
     save_figure,
+    signal,
     zoomed,
 )
 from bionic_reflex.plots.zoom import force_windows, slip_windows, zoom_rows
@@ -43,9 +44,9 @@ def step_response_figure(
     """Fig. 3: theta1 and its set-point against time (one panel; or draw into ``axes``)."""
     fig, (ax,) = panels(1, 4.0, axes)
     ax.plot(results[0].time_s * 1e3, results[0].theta1_desired_rad, label="set-point", **TRUTH)
-    for res in results:
+    for i, res in enumerate(results):
         ax.plot(
-            res.time_s * 1e3, res.theta1_rad, label=f"theta1 ({run_label(res, 'sim')})", **SIGNAL
+            res.time_s * 1e3, res.theta1_rad, label=f"theta1 ({run_label(res, 'sim')})", **signal(i)
         )
     ax.set_xlabel("time (ms)")
     ax.set_ylabel("theta1 (rad)")
@@ -72,11 +73,9 @@ def force_tracking_figure(
     ax4.plot(ref.time_s, ref.desired_force_n, label="desired f_d", **TRUTH)
     for i, res in enumerate(results):
         lab = run_label(res, "sim")
-        ax4.plot(
-            res.time_s, res.contact_force_n, color=f"C{i}", label=f"contact f_e ({lab})", **SIGNAL
-        )
+        ax4.plot(res.time_s, res.contact_force_n, label=f"contact f_e ({lab})", **signal(i))
         err = res.desired_force_n - res.contact_force_n
-        ax5.plot(res.time_s, err, color=f"C{i}", label=lab, **SIGNAL)
+        ax5.plot(res.time_s, err, label=lab, **signal(i))
     ax4.set_ylabel("force (N)")
     ax4.set_title("desired and contact force", fontsize=9)
     ax5.set_ylabel("f_d - f_e (N)")
@@ -106,16 +105,15 @@ def slip_reflex_figure(
     ax7.plot(ref.time_s, ref.m_over_mu_kg * 1e3, label="true m/mu", **TRUTH)
     axf.plot(ref.time_s, ref.desired_force_n, label="desired f_d", **DEMAND)
     for i, res in enumerate(results):
-        lab, c = run_label(res, "sim"), f"C{i}"
-        ax6.plot(res.time_s, res.slip_velocity_m_s * 1e3, color=c, label=lab, **SIGNAL)
+        lab = run_label(res, "sim")
+        ax6.plot(res.time_s, res.slip_velocity_m_s * 1e3, label=lab, **signal(i))
         ax7.plot(
             res.time_s,
             res.m_over_mu_estimate_kg * 1e3,
-            color=c,
             label=f"estimate ({lab})",
-            **SIGNAL,
+            **signal(i),
         )
-        axf.plot(res.time_s, res.contact_force_n, color=c, label=f"contact f_e ({lab})", **SIGNAL)
+        axf.plot(res.time_s, res.contact_force_n, label=f"contact f_e ({lab})", **signal(i))
     ax6.set_ylabel("slip velocity (mm/s)")
     ax6.set_title("slip velocity of the object", fontsize=9)
     ax7.set_ylabel("m/mu (g)")

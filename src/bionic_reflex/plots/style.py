@@ -27,6 +27,16 @@ DEMAND = {"color": "0.35", "linestyle": ":", "linewidth": 1.2, "zorder": 2}
 SIGNAL = {"linewidth": 1.7, "zorder": 3}
 
 
+def signal(i: int) -> dict[str, object]:
+    """The style of run ``i`` of an overlay: the first solid, the others dashed and on top.
+
+    Two backends that agree draw the same curve; dashes on a solid line show both.
+    """
+    if i == 0:
+        return {**SIGNAL, "color": "C0"}
+    return {"linewidth": 1.3, "linestyle": (0, (4, 2)), "zorder": 3 + i, "color": f"C{i}"}
+
+
 def run_label(result: SimulationResult, default: str) -> str:
     """The name a run goes by in a legend: its backend, or ``default``."""
     return str(result.info.get("backend", default))
@@ -113,5 +123,6 @@ __all__ = [
     "put_title",
     "run_label",
     "save_figure",
+    "signal",
     "zoomed",
 ]
