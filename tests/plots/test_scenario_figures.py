@@ -215,3 +215,15 @@ def test_an_overlay_of_two_runs_that_agree_shows_both(runs) -> None:
     assert first.get_linestyle() == "-" and second.get_linestyle() == "--"
     assert second.get_linewidth() < first.get_linewidth()
     assert first.get_color() != second.get_color()
+
+
+def test_the_difference_figure_marks_the_load_steps(runs) -> None:
+    from bionic_reflex.plots.paper import difference_figure
+
+    _, result = runs["slip-reflex"]
+    fig = difference_figure(result, result)
+    dt = float(result.time_s[1] - result.time_s[0])
+    for ax in fig.axes:
+        assert _mark_times(ax) == pytest.approx([0.3, 0.75], abs=dt)
+        data = [ln for ln in ax.get_lines() if ln.get_gid() != "mark"]
+        assert len(data) == 1 and not np.any(data[0].get_ydata())  # a run minus itself is 0

@@ -135,7 +135,7 @@ def difference_figure(
     """``other - reference`` of theta1, contact force and slip velocity against time.
 
     Overlaid curves of two backends that agree hide their differences; this shows them. The
-    other run is interpolated onto the reference's samples.
+    other run is interpolated onto the reference's samples; the load steps are marked.
     """
     fig, axes = panels(3, 7.0, axes)
     t = reference.time_s
@@ -151,6 +151,10 @@ def difference_figure(
         ax.grid(True, alpha=0.3)
     axes[0].set_title(f"{run_label(other, 'other')} minus {run_label(reference, 'reference')}")
     axes[-1].set_xlabel("time (s)")
+    load = reference.m_over_mu_kg
+    if np.isfinite(load).all():  # the load steps, where the backends part most
+        steps = steps_in(t, load, "g", 1e3)
+        mark_events(axes, [(s, f"m/mu {lab}") for s, lab in steps], labelled=axes[:1])
     return fig
 
 
