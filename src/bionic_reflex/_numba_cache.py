@@ -103,4 +103,43 @@ def configure() -> None:
     )
 
 
+def uncached_kernels(prefix: str = "bionic_reflex.sim.") -> list[str]:
+    """The cached kernels of the imported ``prefix`` modules with no machine code on disk yet.
+
+    A kernel here is a numba dispatcher with ``cache=True`` that is not inlined (inlined ones are
+    compiled into their callers). Its first call compiles it (seconds each; about 30 s for the
+    simulation) unless numba's cache index holds an entry for the current source. Kernels whose
+    cache cannot be inspected count as cached, so the worst case is a missing notice.
+
+    Returns
+    -------
+    list of str
+        ``module.function`` names, empty when all are cached (or numba is not imported).
+    """
+    if "numba" not in sys.modules:
+        return []
+    from numba.core.caching import FunctionCache
+    from numba.core.dispatcher import Dispatcher
+
+    missing = []
+    for name, module in list(sys.modules.items()):
+        if not name.startswith(prefix) or module is None:
+            continue
+        for attr, obj in list(vars(module).items()):
+            if not isinstance(obj, Dispatcher) or obj.py_func.__module__ != name:
+                continue
+            if obj.targetoptions.get("inline", "never") != "never":
+                continue
+            cache = getattr(obj, "_cache", None)
+            if not isinstance(cache, FunctionCache) or obj.overloads:
+                continue  # not cached to disk, or already compiled in this process
+            try:
+                cached = bool(cache._cache_file._load_index())
+            except Exception:  # numba's private layout changed: say nothing rather than fail
+                cached = True
+            if not cached:
+                missing.append(f"{name}.{attr}")
+    return missing
+
+
 configure()

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 import errno
 import functools
+import hashlib
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,7 +16,8 @@ from typing import Any
 from bionic_reflex.analysis.metrics import scenario_metrics
 from bionic_reflex.scenario.build import build, sensor_model
 from bionic_reflex.scenario.config import ConfigError, ScenarioConfig, to_toml
-from bionic_reflex.scenario.registry import resolve
+from bionic_reflex.scenario.presets import preset_names
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.result import (
     OutputError,
     SimulationResult,
@@ -43,7 +46,11 @@ class ScenarioRun:
 
 
 def run_scenario(
-    name_or_config: str | ScenarioConfig, backend: str = "builtin", **overrides: Any
+    name_or_config: str | ScenarioConfig,
+    backend: str = "builtin",
+    *,
+    progress: Callable[[float, float], None] | None = None,
+    **overrides: Any,
 ) -> ScenarioRun:
     """Simulate a registered scenario (or a config) and measure it.
 
@@ -53,6 +60,9 @@ def run_scenario(
         A registered scenario name (``bionic-reflex list``) or a full config.
     backend : {"builtin", "mujoco"}
         The built-in reduced model or the MuJoCo model of the full finger.
+    progress : callable, optional
+        ``progress(simulated_s, duration_s)``, called during a MuJoCo run (the built-in loop
+        runs in compiled code, in well under a second once compiled, and does not call it).
     **overrides
         Section overrides, e.g. ``contact={"stiffness_n_per_m": 3000.0}``.
 
@@ -74,6 +84,7 @@ def run_scenario(
             built.options,
             object_angle_rad=config.contact.object_angle_rad,
             sensors=built.sensors,
+            progress=progress,
         )
     return ScenarioRun(config=config, result=result, metrics=scenario_metrics(config, result))
 
@@ -211,6 +222,49 @@ def check_output_dir(out_dir: str | os.PathLike[str], option: str = "--out") -> 
             reason = f"{str(existing)!r} does not accept new directories or files"
         raise ConfigError(f"{option} {str(path)!r} is not a writable directory: {reason}") from None
     return path
+
+
+TAG_SEPARATOR = "--"  # between a scenario's name and the tags of its file names
+
+
+def result_stem(config: ScenarioConfig, backend: str = "builtin") -> str:
+    """The stem of a run's file names: the scenario's name, then a tag per way it is not default.
+
+    ``NAME[--PRESET][--LAW-force][--LAW-reflex][--custom-HASH][--BACKEND]``, e.g.
+    ``force-tracking--real-hand``, ``slip-reflex--robust-reflex``, ``slip-reflex--mujoco``:
+
+    * ``PRESET``: a conditions preset (``bionic-reflex list``) whose every key the config
+      carries and its registered scenario does not;
+    * ``LAW-force``, ``LAW-reflex``: the contact-phase or reflex law, when not the registered
+      scenario's;
+    * ``custom-HASH``: any other difference from the registered scenario (``--set``, a config
+      file); ``HASH`` is the first 8 hex digits of the SHA-256 of the config's TOML, so the same
+      config gets the same name;
+    * ``BACKEND``: when not ``builtin``.
+
+    A scenario not in the registry (a config file with its own name) gets its name and the
+    backend only. So a run replaces the files of the same kind of run and no other.
+    """
+    tags: list[str] = []
+    base = REGISTRY.get(config.name)
+    if base is not None and config != base:
+        reference = base
+        for preset in preset_names():
+            applied = reference.with_conditions(preset)
+            if applied != reference and config.with_conditions(preset) == config:
+                tags.append(preset)
+                reference = applied
+        for section, role in (("impedance", "force"), ("reflex", "reflex")):
+            law = getattr(config, section).law
+            if law != getattr(reference, section).law:
+                tags.append(f"{law}-{role}")
+                reference = reference.with_overrides({f"{section}.law": law})
+        if config != reference:
+            digest = hashlib.sha256(to_toml(config).encode("utf-8")).hexdigest()[:8]
+            tags.append(f"custom-{digest}")
+    if backend != "builtin":
+        tags.append(backend)
+    return TAG_SEPARATOR.join([config.name, *tags])
 
 
 RESULT_EXTENSIONS = ("csv", "png", "json")

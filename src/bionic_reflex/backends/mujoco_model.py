@@ -54,12 +54,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
-import mujoco
 import numpy as np
 import scipy.optimize
 
+from bionic_reflex._extras import require
 from bionic_reflex.model.plant import GraspPlant
 from bionic_reflex.sim.result import atomic_writer
+
+mujoco = require("mujoco", "mujoco")
 
 # Names of the generated elements, shared with the simulation loop and the tests.
 FINGERTIP_SITE = "fingertip"

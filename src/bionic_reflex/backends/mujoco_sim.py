@@ -24,11 +24,12 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict
 
-import mujoco
 import numpy as np
 
+from bionic_reflex._extras import require
 from bionic_reflex.backends.mujoco_model import (
     ACTUATOR,
     CONTACT_PAIR,
@@ -56,6 +57,8 @@ from bionic_reflex.sim.simulate import (
     SimulationInterrupted,
     SimulationOptions,
 )
+
+mujoco = require("mujoco", "mujoco")
 
 # Order of the recorded rows: the columns of SimulationResult.
 _ROWS = tuple(COLUMNS)
@@ -254,6 +257,7 @@ def simulate_mujoco(
     object_angle_rad: float | None = None,
     settings: MujocoSettings | None = None,
     sensors: SensorModel | None = None,
+    progress: Callable[[float, float], None] | None = None,
 ) -> SimulationResult:
     """Simulate ``plant`` in MuJoCo under ``controller``; same columns as the built-in run.
 
@@ -271,6 +275,9 @@ def simulate_mujoco(
     sensors : SensorModel, optional
         What the controller measures, as in the built-in loop (same compiled sensor code, same
         noise for the same seed); default: ideal.
+    progress : callable, optional
+        Called as ``progress(simulated_s, duration_s)`` about 200 times during the run and at
+        its end (e.g. a :class:`bionic_reflex.progress.Progress`).
 
     Returns
     -------
@@ -300,7 +307,7 @@ def simulate_mujoco(
     reached = [0.0]  # the simulated time (s), for the message of an interrupt
     try:  # Ctrl-C stops the run between two MuJoCo calls, at most one control period late
         return _simulate_mujoco(
-            plant, controller, options, object_angle_rad, settings, sensors, reached
+            plant, controller, options, object_angle_rad, settings, sensors, reached, progress
         )
     except KeyboardInterrupt:
         raise SimulationInterrupted(reached[0]) from None
@@ -314,6 +321,7 @@ def _simulate_mujoco(
     settings: MujocoSettings | None,
     sensors: SensorModel | None,
     reached: list[float],
+    progress: Callable[[float, float], None] | None = None,
 ) -> SimulationResult:
     """The loop of :func:`simulate_mujoco`; ``reached[0]`` follows the simulated time (s)."""
     period = float(controller.control_period_s)
@@ -381,9 +389,12 @@ def _simulate_mujoco(
     qpos, qvel = data.qpos, data.qvel
     isfinite = math.isfinite
     col = 0
+    report_every = max(1, n_periods // 200) if progress is not None else 0
     wall = time.perf_counter()
     for k in range(n_periods):
         t = reached[0] = k * period
+        if report_every and k % report_every == 0:
+            progress(t, n_periods * period)
         while next_switch < len(switch_times) and t >= switch_times[next_switch] - 0.5 * dt:
             grasp.set_mass_over_mu(float(schedule(switch_times[next_switch])))
             next_switch += 1
@@ -449,6 +460,8 @@ def _simulate_mujoco(
             if warning.number > 0:
                 _fail(t, name, "was reported unstable (non-finite or huge) by MuJoCo")
     wall = time.perf_counter() - wall
+    if progress is not None:
+        progress(n_periods * period, n_periods * period)
     cal = grasp.calibration
     info = {
         "backend": "mujoco",

@@ -16,6 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from bionic_reflex._extras import require
+
 # Column name -> unit. The names carry their SI unit; this table is for labels and docs.
 COLUMNS: dict[str, str] = {
     "time_s": "s",
@@ -92,7 +94,7 @@ class SimulationResult:
 
     def to_pandas(self):  # -> pandas.DataFrame (imported lazily: pandas is slow to import)
         """The run as a :class:`pandas.DataFrame`, one column per quantity (SI)."""
-        import pandas as pd
+        pd = require("sweep", "pandas")
 
         return pd.DataFrame(self.columns())
 

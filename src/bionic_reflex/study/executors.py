@@ -15,6 +15,7 @@ from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from typing import Any, Protocol
 
+from bionic_reflex._extras import require
 from bionic_reflex.scenario.config import ConfigError
 
 CONNECT_TIMEOUT_S = 5.0
@@ -137,7 +138,7 @@ class DaskExecutor:
     """
 
     def __init__(self, scheduler: Any) -> None:
-        from distributed import Client
+        Client = require("sweep", "distributed").Client
 
         if isinstance(scheduler, Client):
             self._client, self._own = scheduler, False
@@ -158,7 +159,7 @@ class DaskExecutor:
 
     def map_unordered(self, fn: Callable[..., Any], tasks: Sequence[Task]) -> Iterator[tuple]:
         """Yield ``(i, fn(*tasks[i]))`` as tasks finish; on Ctrl-C cancel the rest and re-raise."""
-        from distributed import as_completed
+        as_completed = require("sweep", "distributed").as_completed
 
         futures = [self._client.submit(fn, *args, pure=False) for args in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
@@ -189,7 +190,8 @@ def _probe_scheduler(address: str) -> None:
     """
     import asyncio
 
-    from distributed.comm import connect, parse_address
+    comm = require("sweep", "distributed.comm")
+    connect, parse_address = comm.connect, comm.parse_address
 
     try:
         scheme, location = parse_address(address)

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from bionic_reflex._extras import require
 from bionic_reflex.scenario.config import ConfigError
 
 CHUNK_DIR = "chunks"
@@ -131,7 +132,7 @@ def assemble_table(records: list[dict[str, Any]], leading: list[str]):  # -> pan
     Columns appear in the order they are first met in run-id order. Missing entries (a metric a
     diverged run lacks) are NaN for numbers and ``<NA>`` for yes/no columns.
     """
-    import pandas as pd
+    pd = require("sweep", "pandas")
 
     rows = sorted(records, key=lambda r: int(r["run_id"]))
     columns: dict[str, None] = dict.fromkeys(leading)
@@ -158,8 +159,8 @@ def write_table(table, out_dir: Path, spec_text: str, version: str, extra: dict)
     """Write ``sweep.parquet``, ``sweep.csv`` and ``sweep.json`` atomically; return the paths."""
     import io
 
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+    pa = require("sweep", "pyarrow")
+    pq = require("sweep", "pyarrow.parquet")
 
     arrow = pa.Table.from_pandas(table, preserve_index=False)
     meta = dict(arrow.schema.metadata or {})
@@ -180,7 +181,7 @@ def write_table(table, out_dir: Path, spec_text: str, version: str, extra: dict)
 
 def read_table(path: str | os.PathLike[str]):  # -> pandas.DataFrame
     """Read a sweep table (``sweep.parquet``) back."""
-    import pandas as pd
+    pd = require("sweep", "pandas")
 
     return pd.read_parquet(path)
 

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from bionic_reflex._extras import require
 from bionic_reflex.scenario.config import ConfigError
 from bionic_reflex.study.executors import Executor, LocalExecutor
 from bionic_reflex.study.sweep import (
@@ -329,7 +330,7 @@ def run_tune(
     """
     import sys
 
-    import optuna
+    optuna = require("tune", "optuna")
 
     validate(spec, confirm_large)
     constraints = resolved_constraints(spec)
@@ -444,8 +445,8 @@ def best_trial(study: Any) -> Any:
 def trials_table(study: Any, spec: TuneSpec) -> Any:
     """One row per completed trial: number, parameters, objective, feasibility, attributes."""
     import optuna
-    import pandas as pd
 
+    pd = require("tune", "pandas")
     rows = []
     for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
         row: dict[str, Any] = {"trial": t.number, **t.params, "objective": t.value}
