@@ -4,8 +4,17 @@ Exit status: 0 success; 1 a diverging simulation (naming the time, the quantity 
 or a fault of the machine (disk full, I/O error, out of memory); 2 bad input (unknown scenario
 or key, wrong type, value out of its physical range, work beyond the bound of one run, a target
 that cannot be written), reported before anything is computed or written wherever it can be
-known then; 130 interrupted (Ctrl-C). Every failure prints one line and no traceback, and leaves
-no partial result set.
+known then, or an optional dependency that is not installed (the message names the extra that
+installs it); 130 interrupted (Ctrl-C); 141 the reader of the output went away (a closed pipe,
+``run | head``: quietly, as a shell reports a process ended by SIGPIPE). Every failure prints one
+line and no traceback, and leaves no partial result set.
+
+``run`` prints a few headline figures per scenario with the paper's claim beside each
+(:mod:`bionic_reflex.report`); ``--verbose`` adds every metric. Its files are named by
+:func:`bionic_reflex.runner.result_stem`: ``NAME[--PRESET][--LAW-force][--LAW-reflex]
+[--custom-HASH][--BACKEND].{csv,png,json}``, so that a run replaces only the files of the same
+kind of run. Slow work reports on stderr: a notice before the kernels' first compilation, and
+progress on a MuJoCo run.
 A sweep stopped by Ctrl-C or SIGTERM keeps its finished runs, says so in one line and exits
 with status 130; running it again resumes.
 """
@@ -13,21 +22,24 @@ with status 130; running it again resumes.
 from __future__ import annotations
 
 import argparse
-import signal
+import os
 import sys
 import time
 from collections.abc import Sequence
-from pathlib import Path
 
 import numpy as np
 
 from bionic_reflex import __version__
-from bionic_reflex.analysis.metrics import metric_rows
+from bionic_reflex._extras import MissingExtraError
+from bionic_reflex.cli_study import EXIT_INTERRUPTED, add_parsers, cmd_export_c, cmd_sweep, cmd_tune
+from bionic_reflex.progress import Progress, compile_notice
+from bionic_reflex.report import detail_rows, headline_table, headlines
 from bionic_reflex.runner import (
     check_backend,
     check_file_target,
     check_output_dir,
     check_result_targets,
+    result_stem,
     result_targets,
     run_scenario,
     write_outputs,
@@ -47,7 +59,8 @@ from bionic_reflex.sim.simulate import SimulationError, SimulationInterrupted
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
-EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a process stopped by Ctrl-C
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a shell reports a process ended by a closed pipe
+__all__ = ["EXIT_BROKEN_PIPE", "EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_USAGE", "main"]
 
 
 class _Parser(argparse.ArgumentParser):
@@ -66,105 +79,60 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action="version", version=f"bionic-reflex {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
 
-    sub.add_parser("list", help="list the registered scenarios")
+    sub.add_parser("list", help="list the registered scenarios and conditions presets")
 
     show = sub.add_parser("show-config", help="print a scenario's full config as TOML")
-    show.add_argument("name", metavar="NAME", nargs="?")
+    show.add_argument("name", metavar="NAME", nargs="?", help="a registered scenario")
     _add_config_options(show)
 
     model = sub.add_parser("model", help="print the reduced model of a scenario's finger")
-    model.add_argument("name", metavar="NAME", nargs="?")
+    model.add_argument(
+        "name", metavar="NAME", nargs="?", help="a registered scenario (default: slip-reflex)"
+    )
     _add_config_options(model)
 
-    run = sub.add_parser("run", help="run scenarios and write NAME.csv, NAME.png, NAME.json")
+    run = sub.add_parser(
+        "run", help="run scenarios; write NAME.csv, .png, .json and print headline figures"
+    )
     run.add_argument(
         "names", metavar="NAME", nargs="*", help="scenarios to run (default: the paper's)"
     )
-    run.add_argument("--out", default="results", metavar="DIR", help="output directory")
-    run.add_argument("--backend", default="builtin", choices=("builtin", "mujoco"))
+    run.add_argument(
+        "--out", default="results", metavar="DIR", help="output directory (default: %(default)s)"
+    )
+    run.add_argument(
+        "--backend",
+        default="builtin",
+        choices=("builtin", "mujoco"),
+        help="the built-in reduced model, or MuJoCo's full finger (needs the mujoco extra) "
+        "(default: %(default)s)",
+    )
+    run.add_argument(
+        "--verbose", action="store_true", help="print every metric, not only the headline ones"
+    )
     _add_config_options(run)
 
     compare = sub.add_parser("compare", help="run both backends; write a table and an overlay")
-    compare.add_argument("name", metavar="NAME", nargs="?")
-    compare.add_argument("--out", default="results", metavar="DIR")
+    compare.add_argument("name", metavar="NAME", nargs="?", help="a registered scenario")
+    compare.add_argument(
+        "--out", default="results", metavar="DIR", help="output directory (default: %(default)s)"
+    )
     _add_config_options(compare)
 
     export = sub.add_parser("export-mjcf", help="write a scenario's MuJoCo model (MJCF)")
-    export.add_argument("name", metavar="SCENARIO", nargs="?")
-    export.add_argument("file", metavar="FILE")
+    export.add_argument("name", metavar="SCENARIO", nargs="?", help="a registered scenario")
+    export.add_argument("file", metavar="FILE", help="the MJCF file to write")
     _add_config_options(export)
 
-    export_c = sub.add_parser(
-        "export-c",
-        help="write the grip controller as C99 (bionic_reflex_controller.h and .c)",
-    )
-    export_c.add_argument(
-        "source", metavar="SCENARIO_OR_CONFIG", help="a registered scenario or a TOML config file"
-    )
-    export_c.add_argument("out_dir", metavar="DIR", help="directory for the two files")
-    export_c.add_argument(
-        "--precision",
-        default="double",
-        metavar="{double,float}",
-        help="default real type of the header (either can be chosen at compile time)",
-    )
-    export_c.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override one key (repeatable)",
-    )
-    sweep = sub.add_parser(
-        "sweep", help="run a sweep or Monte Carlo spec; write a table, figures and a summary"
-    )
-    sweep.add_argument(
-        "spec", metavar="SPEC.toml", nargs="?", help="sweep spec (see --example for its keys)"
-    )
-    sweep.add_argument("--example", action="store_true", help="print a commented spec and exit")
-    sweep.add_argument("--dry-run", action="store_true", help="print the run count and time")
-    sweep.add_argument("--out", metavar="DIR", help="sweep directory (default: sweeps/SPEC)")
-    _add_executor_options(sweep)
-    sweep.add_argument("--no-progress", action="store_true", help="no progress bar")
-    sweep.add_argument("--no-figures", action="store_true", help="write the table only")
-    tune = sub.add_parser(
-        "tune", help="tune gains with Optuna; write the best config, trade-offs and a summary"
-    )
-    tune.add_argument(
-        "spec", metavar="SPEC.toml", nargs="?", help="tune spec (see --example for its keys)"
-    )
-    tune.add_argument("--example", action="store_true", help="print a commented spec and exit")
-    tune.add_argument("--out", metavar="DIR", help="output directory (default: tunes/SPEC)")
-    tune.add_argument("--trials", type=int, metavar="N", help="budget: completed trials")
-    tune.add_argument(
-        "--storage",
-        metavar="URL",
-        help="Optuna storage URL (default: sqlite:///DIR/study.db; postgresql://... for many "
-        "workers)",
-    )
-    _add_executor_options(tune)
-    tune.add_argument("--quiet", action="store_true", help="no line per trial")
-    tune.add_argument("--no-figures", action="store_true", help="write the tables only")
+    add_parsers(sub)
     return p
-
-
-def _add_executor_options(p: argparse.ArgumentParser) -> None:
-    """Where a sweep's or a tuning study's runs go, and how many a spec may ask for."""
-    p.add_argument(
-        "--executor",
-        default="local",
-        choices=("local", "dask"),
-        help="local processes (default) or an existing Dask cluster (--scheduler)",
-    )
-    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="Dask scheduler address")
-    p.add_argument("--workers", type=int, metavar="N", help="local processes (default: cores)")
-    p.add_argument("--yes", action="store_true", help="allow more runs than max_runs")
 
 
 def _add_config_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
-        "--config", metavar="FILE", help="TOML scenario file (keys it omits: its base scenario)"
+        "--config",
+        metavar="FILE",
+        help="TOML scenario file; keys it omits come from its base scenario (default: none)",
     )
     p.add_argument(
         "--set",
@@ -172,12 +140,14 @@ def _add_config_options(p: argparse.ArgumentParser) -> None:
         action="append",
         default=[],
         metavar="SECTION.KEY=VALUE",
-        help="override one key, e.g. --set contact.stiffness_n_per_m=3000 (repeatable)",
+        help="override one key, e.g. --set contact.stiffness_n_per_m=3000 (repeatable; "
+        "default: none)",
     )
     p.add_argument(
         "--conditions",
         metavar="PRESET",
-        help=f"apply a conditions preset before --set ({', '.join(preset_names())})",
+        help=f"apply a conditions preset before --set ({', '.join(preset_names())}; "
+        "default: the scenario's own)",
     )
 
 
@@ -195,6 +165,8 @@ def _configs(names: Sequence[str], args: argparse.Namespace) -> list[ScenarioCon
         overrides = dict(parse_override(o) for o in args.overrides)
         configs = [c.with_overrides(overrides) for c in configs]
     backend = getattr(args, "backend", "builtin")
+    if args.command in ("run", "compare"):
+        compile_notice()  # building and running compile the kernels in a fresh install
     for c in configs:
         build(c)  # every error surfaces before any simulation runs or any file is written
         check_backend(c, "mujoco" if args.command in ("compare", "export-mjcf") else backend)
@@ -217,13 +189,6 @@ def _single_config(args: argparse.Namespace, default: str | None = None) -> Scen
             raise ConfigError("give a scenario NAME or --config FILE (see 'bionic-reflex list')")
         args.name = default
     return _configs([args.name] if args.name else [], args)[0]
-
-
-def _print_table(title: str, rows: list[tuple[str, str]]) -> None:
-    width = max([len(k) for k, _ in rows] + [6])
-    print(title)
-    for key, value in rows:
-        print(f"  {key:<{width}}  {value}")
 
 
 def _cmd_list() -> None:
@@ -264,21 +229,31 @@ def _cmd_model(config: ScenarioConfig) -> None:
 def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
     configs = _configs(args.names, args)
     out = check_output_dir(args.out)
-
-    def stem(config: ScenarioConfig) -> str:
-        return config.name if args.backend == "builtin" else f"{config.name}-{args.backend}"
-
-    for config in configs:
-        check_result_targets(result_targets(out, stem(config)))
-    for config in configs:
+    stems = [result_stem(c, args.backend) for c in configs]
+    if len(set(stems)) < len(stems):
+        raise ConfigError("two of the scenarios would write the same files; run them apart")
+    for stem in stems:
+        check_result_targets(result_targets(out, stem))
+    for config, stem in zip(configs, stems, strict=True):
         start = time.perf_counter()
-        print(f"running {config.name} ({args.backend}) ...", flush=True)
-        run = run_scenario(config, backend=args.backend)
-        paths = write_outputs(run, out, stem(config))
+        label = f"{config.name} ({args.backend})"
+        print(f"running {label} ...", flush=True)
+        progress = Progress(label, config.simulation.duration_s)
+        try:
+            run = run_scenario(config, backend=args.backend, progress=progress)
+        finally:
+            progress.close()
+        paths = write_outputs(run, out, stem)
         completed.append(config.name)
-        _print_table(
-            f"{config.name}: done in {time.perf_counter() - start:.2f} s", metric_rows(run.metrics)
-        )
+        title = f"{label}: done in {time.perf_counter() - start:.2f} s"
+        for line in headline_table(title, headlines(run.config, run.metrics, run.result)):
+            print(line)
+        if args.verbose:
+            rows = detail_rows(run.metrics)
+            width = max([len(k) for k, _ in rows] + [6])
+            print("  all metrics:")
+            for key, value in rows:
+                print(f"    {key:<{width}}  {value}")
         print("  wrote " + ", ".join(str(p) for p in paths))
 
 
@@ -287,9 +262,14 @@ def _cmd_compare(args: argparse.Namespace) -> None:
 
     config = _single_config(args)
     out = check_output_dir(args.out)
-    check_result_targets(compare_paths(out, config.name))
+    stem = result_stem(config)
+    check_result_targets(compare_paths(out, stem))
     print(f"comparing {config.name}: builtin and mujoco ...", flush=True)
-    rows, paths = compare_backends(config, out)
+    progress = Progress(f"{config.name} (mujoco)", config.simulation.duration_s)
+    try:
+        rows, paths = compare_backends(config, out, stem=stem, progress=progress)
+    finally:
+        progress.close()
     width = max(len(r[0]) for r in rows)
     print(f"  {'metric':<{width}}  {'builtin':>12}  {'mujoco':>12}")
     for name, a, b in rows:
@@ -305,143 +285,6 @@ def _cmd_export(args: argparse.Namespace) -> None:
     built = build(config)
     export_mjcf(built.plant, config.contact.object_angle_rad, target)
     print(f"wrote {args.file}")
-
-
-def _cmd_export_c(args: argparse.Namespace) -> None:
-    from bionic_reflex.export.c_export import (
-        HEADER_NAME,
-        SOURCE_NAME,
-        ExportError,
-        export_controller,
-    )
-
-    source = args.source
-    if source in REGISTRY:
-        config = REGISTRY[source]
-    elif source.endswith(".toml") or Path(source).is_file():
-        config = load_toml(source, REGISTRY)
-    else:
-        raise ConfigError(
-            f"{source!r} is neither a registered scenario ({', '.join(REGISTRY)}) nor a TOML file"
-        )
-    if args.overrides:
-        config = config.with_overrides(dict(parse_override(o) for o in args.overrides))
-    built = build(config)
-    try:
-        exported = export_controller(built.controller, config.name, __version__, args.precision)
-    except ExportError as exc:
-        raise ConfigError(str(exc)) from None
-    out = check_output_dir(args.out_dir, "DIR")
-    check_result_targets([out / HEADER_NAME, out / SOURCE_NAME])
-    header, c_source = exported.write(out)
-    print(f"wrote {header}, {c_source} ({config.name}, {args.precision} by default)")
-
-
-def _cmd_sweep(args: argparse.Namespace) -> int:
-    from bionic_reflex.runner import run_sweep
-    from bionic_reflex.study.executors import make_executor
-    from bionic_reflex.study.sweep import SweepInterrupted, plan
-    from bionic_reflex.study.sweep_spec import EXAMPLE_SPEC, load_spec
-
-    if args.example:
-        sys.stdout.write(EXAMPLE_SPEC)
-        return 0
-    if not args.spec:
-        raise ConfigError("give a sweep spec SPEC.toml (see 'bionic-reflex sweep --example')")
-    spec = load_spec(args.spec)
-    if args.dry_run:
-        print(plan(spec, confirm_large=args.yes, n_workers=args.workers))
-        return 0
-    out = Path(args.out) if args.out else Path("sweeps") / Path(args.spec).stem
-    executor = make_executor(args.executor, args.workers, args.scheduler)
-    print(f"sweep {args.spec} -> {out} ({args.executor}, {executor.n_workers} workers)", flush=True)
-    previous = signal.signal(signal.SIGTERM, _terminate)
-    try:
-        outcome = run_sweep(
-            spec, out, executor=executor, confirm_large=args.yes, progress=not args.no_progress
-        )
-    except SweepInterrupted as exc:
-        print(f"bionic-reflex: {exc}; run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        executor.close()
-    paths = list(outcome.paths)
-    if not args.no_figures:
-        from bionic_reflex.plots.sweep import write_sweep_figures
-
-        paths += write_sweep_figures(outcome.table, spec, out)
-    print(f"  ran {outcome.n_run_now} runs, reused {outcome.n_reused} stored")
-    for line in outcome.summary:
-        print(f"  {line}")
-    shown = ", ".join(p.name for p in paths[:4]) + (", ..." if len(paths) > 4 else "")
-    print(f"  wrote {len(paths)} files in {out}: {shown}")
-    return 0
-
-
-def _cmd_tune(args: argparse.Namespace) -> int:
-    from bionic_reflex.runner import run_tune
-    from bionic_reflex.study.executors import make_executor
-    from bionic_reflex.study.tune import (
-        TuneInterrupted,
-        importances,
-        open_study,
-        storage_url,
-        trials_table,
-    )
-    from bionic_reflex.study.tune_spec import EXAMPLE_SPEC, load_tune_spec, validate, with_trials
-
-    if args.example:
-        sys.stdout.write(EXAMPLE_SPEC)
-        return 0
-    if not args.spec:
-        raise ConfigError("give a tune spec SPEC.toml (see 'bionic-reflex tune --example')")
-    spec = load_tune_spec(args.spec)
-    if args.trials is not None:
-        spec = with_trials(spec, args.trials)
-    validate(spec, confirm_large=args.yes)
-    out = Path(args.out) if args.out else Path("tunes") / Path(args.spec).stem
-    if args.storage is not None:  # an unreachable database fails before anything is written
-        open_study(spec, storage_url(out, args.storage))
-    out = check_output_dir(str(out), "--out")
-    executor = make_executor(args.executor, args.workers, args.scheduler)
-    print(
-        f"tune {args.spec} -> {out} ({spec.n_trials} trials x {spec.runs_per_trial} runs, "
-        f"{spec.sampler}, {args.executor}, {executor.n_workers} workers)",
-        flush=True,
-    )
-    previous = signal.signal(signal.SIGTERM, _terminate)
-    try:
-        outcome = run_tune(
-            spec,
-            out,
-            storage=args.storage,
-            executor=executor,
-            confirm_large=args.yes,
-            progress=not args.quiet,
-        )
-    except TuneInterrupted as exc:
-        print(f"bionic-reflex: {exc}; run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        executor.close()
-    paths = list(outcome.paths)
-    if not args.no_figures:
-        from bionic_reflex.plots.tune import write_tune_figures
-
-        table = trials_table(outcome.study, spec)
-        paths += write_tune_figures(table, importances(outcome.study), spec, out)
-    print(f"  ran {outcome.n_run_now} trials now")
-    for line in outcome.summary:
-        print(f"  {line}")
-    print(f"  wrote {len(paths)} files in {out}: " + ", ".join(p.name for p in paths))
-    return 0
-
-
-def _terminate(signum: int, frame: object) -> None:
-    """SIGTERM stops a sweep like Ctrl-C: finished tasks stay stored."""
-    raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -468,11 +311,17 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "export-mjcf":
             _cmd_export(args)
         elif args.command == "export-c":
-            _cmd_export_c(args)
+            return cmd_export_c(args)
         elif args.command == "sweep":
-            return _cmd_sweep(args)
+            return cmd_sweep(args)
         elif args.command == "tune":
-            return _cmd_tune(args)
+            return cmd_tune(args)
+        sys.stdout.flush()  # a closed pipe is reported here, not at the interpreter's exit
+    except BrokenPipeError:
+        return _broken_pipe()
+    except MissingExtraError as exc:
+        print(f"bionic-reflex: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
     except ConfigError as exc:
         print(f"bionic-reflex: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
@@ -495,6 +344,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"bionic-reflex: system error: {exc.strerror or exc}{where}", file=sys.stderr)
         return EXIT_FAILED
     return 0
+
+
+def _broken_pipe() -> int:
+    """The reader of stdout went away (``run | head``): stop quietly, as on SIGPIPE.
+
+    Python's advice for a closed pipe: point stdout at the null device, so that the flush at
+    the interpreter's exit does not raise again, and leave without a message.
+    """
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):  # stdout has no file descriptor (replaced in a test)
+        pass
+    return EXIT_BROKEN_PIPE
 
 
 def _kept(completed: list[str]) -> str:

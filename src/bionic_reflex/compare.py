@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 from bionic_reflex.analysis.metrics import metric_rows
@@ -11,14 +12,19 @@ from bionic_reflex.sim.result import atomic_writer, write_file_set, write_json
 
 
 def compare_backends(
-    config: ScenarioConfig, out_dir: str | Path
+    config: ScenarioConfig,
+    out_dir: str | Path,
+    stem: str | None = None,
+    progress: Callable[[float, float], None] | None = None,
 ) -> tuple[list[tuple[str, str, str]], list[Path]]:
     """Run ``config`` on the built-in model and on MuJoCo; write a table and an overlay figure.
 
     Writes ``NAME-compare.csv`` (metric, builtin, mujoco), ``NAME-compare.json``,
     ``NAME-compare.png`` (the scenario's figure with both runs overlaid) and
     ``NAME-compare-diff.png`` (MuJoCo minus built-in against time) in ``out_dir``, all four
-    or none (:func:`~bionic_reflex.sim.result.write_file_set`).
+    or none (:func:`~bionic_reflex.sim.result.write_file_set`). ``NAME`` is ``stem`` if given
+    (the CLI passes :func:`~bionic_reflex.runner.result_stem`), else the scenario's name.
+    ``progress(simulated_s, duration_s)`` follows the MuJoCo run.
 
     Returns
     -------
@@ -29,12 +35,13 @@ def compare_backends(
     from bionic_reflex.plots.paper import difference_figure, save_figure, scenario_figure
 
     runs: dict[str, ScenarioRun] = {
-        backend: run_scenario(config, backend=backend) for backend in ("builtin", "mujoco")
+        "builtin": run_scenario(config, backend="builtin"),
+        "mujoco": run_scenario(config, backend="mujoco", progress=progress),
     }
     left = dict(metric_rows(runs["builtin"].metrics))
     right = dict(metric_rows(runs["mujoco"].metrics))
     rows = [(k, left.get(k, ""), right.get(k, "")) for k in dict.fromkeys([*left, *right])]
-    stem = f"{config.name}-compare"
+    stem = f"{stem or config.name}-compare"
 
     def write_table(path: Path) -> None:
         with atomic_writer(path) as handle:
@@ -61,6 +68,6 @@ def compare_backends(
 
 
 def compare_paths(out_dir: str | Path, name: str) -> list[Path]:
-    """The files :func:`compare_backends` writes for scenario ``name``."""
+    """The files :func:`compare_backends` writes for stem (or scenario name) ``name``."""
     stem = f"{name}-compare"
     return [Path(out_dir) / f"{stem}{end}" for end in (".csv", ".json", ".png", "-diff.png")]

@@ -41,6 +41,13 @@ from bionic_reflex.study.sweep import (
 )
 from bionic_reflex.study.sweep_spec import base_config, expand, run_config
 from bionic_reflex.study.sweep_store import _atomic_write
+from bionic_reflex.study.tune_plan import (
+    BASE_TRIAL,
+    FAILED,
+    base_values,
+    failed_constraints,
+    failure_summary,
+)
 from bionic_reflex.study.tune_spec import (
     FRACTIONS,
     QUANTITIES,
@@ -296,6 +303,7 @@ def run_tune(
     score_fn: ScoreFn | None = None,
     progress: bool = True,
     write: bool = True,
+    base_trial: bool = True,
 ) -> TuneOutcome:
     """Run (or resume) a study until it holds ``spec.n_trials`` completed trials.
 
@@ -320,6 +328,9 @@ def run_tune(
         Print one line per trial on stderr.
     write : bool
         Write the output files (:func:`write_outputs`).
+    base_trial : bool
+        Make the study's first trial the spec's own config (the tuned keys' values in the base
+        with its ``[set]``, clipped to the ranges: :func:`~.tune_plan.base_values`).
 
     Raises
     ------
@@ -350,6 +361,8 @@ def run_tune(
     url = storage_url(out, storage)
     study = open_study(spec, url)
     _fail_stale(study)
+    if base_trial:
+        _enqueue_base(study, spec, progress)
     executor = executor if executor is not None else LocalExecutor()
     if score_fn is None and isinstance(executor, LocalExecutor):
         _warm_up(base_config(spec.sweep), simulate_fn)
@@ -380,6 +393,8 @@ def run_tune(
             for k, v in attrs.items():
                 trial.set_user_attr(k, v if math.isfinite(v) else None)
             trial.set_user_attr("constraint_values", cvals)
+            failed = failed_constraints(constraints, attrs, cvals)
+            trial.set_user_attr(FAILED, failed)
             for i, (c, v) in enumerate(zip(constraints, cvals, strict=True)):
                 trial.set_constraint(f"{i}:{c.label}", v)  # TPE samples toward feasibility
             if not math.isfinite(objective):
@@ -388,7 +403,9 @@ def run_tune(
             study.tell(trial, objective)
             n_now += 1
             if progress:
-                feasible = "feasible" if all(c <= 0 for c in cvals) else "infeasible"
+                feasible = "feasible" if not failed else "infeasible: " + "; ".join(failed)
+                if trial.user_attrs.get(BASE_TRIAL):
+                    feasible += ", the spec's own config"
                 print(
                     f"trial {trial.number}: {spec.objective.label} = {objective:.4g} ({feasible}); "
                     + ", ".join(f"{k} = {v:.4g}" for k, v in values.items()),
@@ -413,6 +430,24 @@ def run_tune(
         paths,
         summarize(study, spec),
     )
+
+
+def _enqueue_base(study: Any, spec: TuneSpec, progress: bool) -> None:
+    """Queue the spec's own config as the next trial, unless the study has evaluated it."""
+    import sys
+
+    import optuna
+
+    state = optuna.trial.TrialState
+    for t in study.get_trials(deepcopy=False):
+        if t.user_attrs.get(BASE_TRIAL) and not t.user_attrs.get(STALE, False):
+            if t.state in (state.COMPLETE, state.FAIL, state.WAITING):
+                return
+    values, notes = base_values(spec)
+    study.enqueue_trial(values, user_attrs={BASE_TRIAL: True})
+    if progress:
+        for note in notes:
+            print(f"note: {note}", file=sys.stderr)
 
 
 def _status_counts(records: list[dict[str, Any]]) -> dict[str, int]:
@@ -539,6 +574,7 @@ def summarize(study: Any, spec: TuneSpec) -> list[str]:
     best = best_trial(study)
     if best is None:
         lines.append("no trial met every constraint: no best config")
+        lines += ["  " + line for line in failure_summary(complete)]
         return lines
     value = best.user_attrs.get(spec.objective.label, best.value)
     target = spec.objective.target
