@@ -14,7 +14,7 @@ from bionic_reflex.runner import run_scenario
 
 
 def test_run_with_mujoco_backend_writes_its_own_files(tmp_path, capsys):
-    """`run step-response --backend mujoco` writes NAME-mujoco.csv/.png/.json with the backend
+    """`run step-response --backend mujoco` writes NAME--mujoco.csv/.png/.json with the backend
     recorded, and the step response meets Fig. 3's critically damped settling (about 61 ms).
 
     Fails if the backend option is ignored (files named as the builtin run, backend "builtin")
@@ -23,11 +23,11 @@ def test_run_with_mujoco_backend_writes_its_own_files(tmp_path, capsys):
     assert main(["run", "step-response", "--backend", "mujoco", "--out", str(tmp_path)]) == 0
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == [
-        "step-response-mujoco.csv",
-        "step-response-mujoco.json",
-        "step-response-mujoco.png",
+        "step-response--mujoco.csv",
+        "step-response--mujoco.json",
+        "step-response--mujoco.png",
     ]
-    record = json.loads((tmp_path / "step-response-mujoco.json").read_text())
+    record = json.loads((tmp_path / "step-response--mujoco.json").read_text())
     assert record["run"]["backend"] == "mujoco"
     settling = record["metrics"]["step"]["settling_time_2pct_s"]
     assert abs(settling - 0.0614) < 0.005
@@ -119,14 +119,14 @@ def test_cli_run_slip_reflex_on_mujoco_meets_figs_6_7(tmp_path):
     written.
     """
     assert main(["run", "slip-reflex", "--backend", "mujoco", "--out", str(tmp_path)]) == 0
-    record = json.loads((tmp_path / "slip-reflex-mujoco.json").read_text())
+    record = json.loads((tmp_path / "slip-reflex--mujoco.json").read_text())
     reflex = record["metrics"]["reflex"]
     assert reflex["initial_interval"]["peak_slip_velocity_m_s"] < 1e-3
     for event in reflex["load_steps"]:
         assert event["slip_arrest_time_s"] <= 0.3
         assert event["held"]
         assert abs(event["estimate_error_pct"]) < 3.0
-    with open(tmp_path / "slip-reflex-mujoco.csv", newline="") as handle:
+    with open(tmp_path / "slip-reflex--mujoco.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
     t = np.array([float(r["time_s"]) for r in rows])
     v = np.array([float(r["slip_velocity_m_s"]) for r in rows])

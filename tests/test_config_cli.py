@@ -231,7 +231,7 @@ def test_cli_run_honours_set_override(tmp_path):
 
 def test_cli_run_grasp_and_lift_writes_its_figure_and_null_metrics(tmp_path, capsys):
     """`bionic-reflex run grasp-and-lift` writes its three files; in the JSON an arrest time that
-    does not apply (nothing slipped at the lift) is null, and blank in the printed table.
+    does not apply (nothing slipped at the lift) is null, and "no slip" in the printed table.
 
     Fails if a metric that does not apply is reported as 0, or the figure of the scenario kind
     cannot be drawn.
@@ -246,8 +246,8 @@ def test_cli_run_grasp_and_lift_writes_its_figure_and_null_metrics(tmp_path, cap
     record = json.loads((tmp_path / "grasp-and-lift.json").read_text())
     lift = record["metrics"]["reflex"]["lift"]
     assert lift["slip_arrest_time_s"] is None and lift["held"] is True
-    line = next(ln for ln in out.splitlines() if "reflex.lift.slip_arrest_time_s" in ln)
-    assert line.split() == ["reflex.lift.slip_arrest_time_s"]
+    line = next(ln for ln in out.splitlines() if "lift: arrest time" in ln)
+    assert line.split()[-2:] == ["no", "slip"]
     assert record["metrics"]["acquisition"]["touch_time_s"] >= 0.2
 
 

@@ -22,10 +22,12 @@ with status 130; running it again resumes.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -229,7 +231,7 @@ def _cmd_model(config: ScenarioConfig) -> None:
 def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
     configs = _configs(args.names, args)
     out = check_output_dir(args.out)
-    stems = [result_stem(c, args.backend) for c in configs]
+    stems = [result_stem(c, args.backend, args.conditions) for c in configs]
     if len(set(stems)) < len(stems):
         raise ConfigError("two of the scenarios would write the same files; run them apart")
     for stem in stems:
@@ -243,6 +245,7 @@ def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
             run = run_scenario(config, backend=args.backend, progress=progress)
         finally:
             progress.close()
+        replaced = _earlier_settings(out, stem, config)
         paths = write_outputs(run, out, stem)
         completed.append(config.name)
         title = f"{label}: done in {time.perf_counter() - start:.2f} s"
@@ -255,6 +258,17 @@ def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
             for key, value in rows:
                 print(f"    {key:<{width}}  {value}")
         print("  wrote " + ", ".join(str(p) for p in paths))
+        if replaced:
+            print(f"  (replaced the files of an earlier {stem} run with other settings)")
+
+
+def _earlier_settings(out: Path, stem: str, config: ScenarioConfig) -> bool:
+    """Whether ``stem``'s files in ``out`` hold a run of another config (so a rerun says so)."""
+    try:
+        earlier = json.loads((out / f"{stem}.json").read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(earlier, dict) and earlier.get("config_toml") not in (None, to_toml(config))
 
 
 def _cmd_compare(args: argparse.Namespace) -> None:
@@ -262,7 +276,7 @@ def _cmd_compare(args: argparse.Namespace) -> None:
 
     config = _single_config(args)
     out = check_output_dir(args.out)
-    stem = result_stem(config)
+    stem = result_stem(config, conditions=args.conditions)
     check_result_targets(compare_paths(out, stem))
     print(f"comparing {config.name}: builtin and mujoco ...", flush=True)
     progress = Progress(f"{config.name} (mujoco)", config.simulation.duration_s)

@@ -74,7 +74,11 @@ def _claims(config: ScenarioConfig, result: SimulationResult) -> dict[str, tuple
     """The paper's bounds on this run, by quantity name (none for a scenario the paper lacks)."""
     if config.name not in CLAIMS:
         return {}
-    return {b.quantity: (c.figure, b) for c in check_claims(config.name, result) for b in c.bounds}
+    try:
+        checks = check_claims(config.name, result)
+    except (ValueError, KeyError, IndexError):  # changed past what the claim measures (no step)
+        return {}
+    return {b.quantity: (c.figure, b) for c in checks for b in c.bounds}
 
 
 def _slip_value(entry: dict[str, Any], key: str) -> str:

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import errno
 import functools
-import hashlib
 import math
 import os
 import tempfile
@@ -227,41 +226,40 @@ def check_output_dir(out_dir: str | os.PathLike[str], option: str = "--out") -> 
 TAG_SEPARATOR = "--"  # between a scenario's name and the tags of its file names
 
 
-def result_stem(config: ScenarioConfig, backend: str = "builtin") -> str:
+def result_stem(
+    config: ScenarioConfig, backend: str = "builtin", conditions: str | None = None
+) -> str:
     """The stem of a run's file names: the scenario's name, then a tag per way it is not default.
 
-    ``NAME[--PRESET][--LAW-force][--LAW-reflex][--custom-HASH][--BACKEND]``, e.g.
-    ``force-tracking--real-hand``, ``slip-reflex--robust-reflex``, ``slip-reflex--mujoco``:
+    ``NAME[--PRESET][--LAW-force][--LAW-reflex][--BACKEND]``, e.g. ``force-tracking--real-hand``,
+    ``slip-reflex--robust-reflex``, ``slip-reflex--mujoco``, ``slip-reflex--real-hand--mujoco``:
 
-    * ``PRESET``: a conditions preset (``bionic-reflex list``) whose every key the config
-      carries and its registered scenario does not;
-    * ``LAW-force``, ``LAW-reflex``: the contact-phase or reflex law, when not the registered
-      scenario's;
-    * ``custom-HASH``: any other difference from the registered scenario (``--set``, a config
-      file); ``HASH`` is the first 8 hex digits of the SHA-256 of the config's TOML, so the same
-      config gets the same name;
+    * ``PRESET``: the conditions preset applied (``conditions``, as ``--conditions`` gives it),
+      or one whose every key the config carries; not when the registered scenario of that name
+      already carries it, nor ``ideal``;
+    * ``LAW-force``, ``LAW-reflex``: the contact-phase or the reflex law, when it is not the
+      registered scenario's;
     * ``BACKEND``: when not ``builtin``.
 
-    A scenario not in the registry (a config file with its own name) gets its name and the
-    backend only. So a run replaces the files of the same kind of run and no other.
+    Other changes (``--set``, a config file that keeps a registered name) keep the stem, and
+    such a run replaces the files of the same kind of run. A scenario not in the registry (a
+    config file with its own name) gets its name and the backend only.
     """
     tags: list[str] = []
     base = REGISTRY.get(config.name)
-    if base is not None and config != base:
+    if base is not None:
         reference = base
         for preset in preset_names():
             applied = reference.with_conditions(preset)
-            if applied != reference and config.with_conditions(preset) == config:
+            if applied == reference:  # "ideal", or the scenario carries the preset already
+                continue
+            if preset == conditions or config.with_conditions(preset) == config:
                 tags.append(preset)
                 reference = applied
         for section, role in (("impedance", "force"), ("reflex", "reflex")):
             law = getattr(config, section).law
             if law != getattr(reference, section).law:
                 tags.append(f"{law}-{role}")
-                reference = reference.with_overrides({f"{section}.law": law})
-        if config != reference:
-            digest = hashlib.sha256(to_toml(config).encode("utf-8")).hexdigest()[:8]
-            tags.append(f"custom-{digest}")
     if backend != "builtin":
         tags.append(backend)
     return TAG_SEPARATOR.join([config.name, *tags])

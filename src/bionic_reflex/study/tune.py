@@ -387,6 +387,8 @@ def run_tune(
                 except ConfigError as exc:
                     trial.set_user_attr("message", str(exc))
                     study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                    if progress:
+                        print(f"trial {trial.number} failed: {exc}", file=sys.stderr)
                     continue
                 objective, attrs, cvals = trial_scores(records, spec, constraints)
                 trial.set_user_attr("statuses", _status_counts(records))
@@ -398,16 +400,20 @@ def run_tune(
             for i, (c, v) in enumerate(zip(constraints, cvals, strict=True)):
                 trial.set_constraint(f"{i}:{c.label}", v)  # TPE samples toward feasibility
             if not math.isfinite(objective):
+                reason = f"{spec.objective.label} has no value (no run measured it)"
+                trial.set_user_attr("message", reason)
                 study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                if progress:
+                    print(f"trial {trial.number} failed: {reason}", file=sys.stderr)
                 continue
             study.tell(trial, objective)
             n_now += 1
             if progress:
                 feasible = "feasible" if not failed else "infeasible: " + "; ".join(failed)
-                if trial.user_attrs.get(BASE_TRIAL):
-                    feasible += ", the spec's own config"
+                own = " (the spec's own config)" if trial.user_attrs.get(BASE_TRIAL) else ""
                 print(
-                    f"trial {trial.number}: {spec.objective.label} = {objective:.4g} ({feasible}); "
+                    f"trial {trial.number}{own}: {spec.objective.label} = {objective:.4g} "
+                    f"({feasible}); "
                     + ", ".join(f"{k} = {v:.4g}" for k, v in values.items()),
                     file=sys.stderr,
                 )
