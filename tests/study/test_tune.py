@@ -55,7 +55,15 @@ def _synthetic_spec(n: int, seed: int = 3) -> str:
 
 def test_synthetic_optimum_is_recovered(tmp_path) -> None:
     spec = parse_tune_spec(_synthetic_spec(12))
-    out = run_tune(spec, tmp_path, executor=LocalExecutor(1), score_fn=_synthetic, progress=False)
+    # Without the base trial: the planted optimum is (near) the base config's own values.
+    out = run_tune(
+        spec,
+        tmp_path,
+        executor=LocalExecutor(1),
+        score_fn=_synthetic,
+        progress=False,
+        base_trial=False,
+    )
     assert len(out.study.trials) == 12
     best = out.best_params
     assert best is not None
@@ -78,7 +86,8 @@ def test_slip_gain_comes_back_within_20_percent(tmp_path) -> None:
     spec = parse_tune_spec(
         SHORT_SLIP.format(seed=1, n=10, extra_params="", target=f"target = {target!r}")
     )
-    out = run_tune(spec, tmp_path, executor=LocalExecutor(1), progress=False)
+    # Without the base trial, whose b is the planted 20.
+    out = run_tune(spec, tmp_path, executor=LocalExecutor(1), progress=False, base_trial=False)
     b = out.best_params["reflex.slip_gain_per_s"]
     assert 0.8 * 20.0 <= b <= 1.2 * 20.0
     assert out.best_value < 0.1 * target
