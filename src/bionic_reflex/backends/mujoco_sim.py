@@ -389,12 +389,13 @@ def _simulate_mujoco(
     qpos, qvel = data.qpos, data.qvel
     isfinite = math.isfinite
     col = 0
-    report_every = max(1, n_periods // 200) if progress is not None else 0
+    report_every = math.ceil(n_periods / 200) if progress is not None else 0
+    duration = float(options.duration_s)
     wall = time.perf_counter()
     for k in range(n_periods):
         t = reached[0] = k * period
         if report_every and k % report_every == 0:
-            progress(t, n_periods * period)
+            progress(min(t, duration), duration)
         while next_switch < len(switch_times) and t >= switch_times[next_switch] - 0.5 * dt:
             grasp.set_mass_over_mu(float(schedule(switch_times[next_switch])))
             next_switch += 1
@@ -461,7 +462,7 @@ def _simulate_mujoco(
                 _fail(t, name, "was reported unstable (non-finite or huge) by MuJoCo")
     wall = time.perf_counter() - wall
     if progress is not None:
-        progress(n_periods * period, n_periods * period)
+        progress(duration, duration)
     cal = grasp.calibration
     info = {
         "backend": "mujoco",
