@@ -211,7 +211,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
     if args.dry_run:
         from bionic_reflex.study.tune_plan import describe
 
-        for line in describe(spec, n_workers=args.workers):
+        for line in describe(spec, n_workers=args.workers, timed=True):
             print(line)
         return 0
     for module in ("optuna", "pandas", *(("cmaes",) if spec.sampler == "cmaes" else ())):

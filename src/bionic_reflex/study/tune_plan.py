@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import math
 import re
+import time
 from collections import Counter
 from typing import Any
 
-from bionic_reflex.study.sweep import _duration, estimate_run_s
+from bionic_reflex.study.sweep import _duration, estimate_run_s, run_batch, simulate_builtin
 from bionic_reflex.study.sweep_spec import _with, base_config, expand, run_config
 from bionic_reflex.study.tune_spec import (
     Criterion,
@@ -108,11 +109,32 @@ def _parameter(p: Parameter, base: Any) -> str:
     return f"  {p.key}: {p.low:.6g} .. {p.high:.6g} ({scale}{kind}); the spec's config: {base:.6g}"
 
 
-def describe(spec: TuneSpec, n_workers: int | None = None) -> list[str]:
+def _timed_run_s(spec: TuneSpec) -> float | None:
+    """Wall time (s) of the first trial's first run, timed here; None where it would mislead.
+
+    Only on the built-in backend with its kernels compiled and cached: a first compilation
+    would be timed instead of the run (and a MuJoCo run can take a minute).
+    """
+    from bionic_reflex._numba_cache import uncached_kernels
+    from bionic_reflex.sim import simulate  # noqa: F401 (its kernels, for the cache check)
+
+    if spec.sweep.backend != "builtin" or uncached_kernels():
+        return None
+    sweep = trial_sweep(spec, base_values(spec)[0])
+    runs = expand(sweep, confirm_large=True, validate=False)
+    rep_key = sweep.replicate_key if sweep.replicates > 1 else None
+    start = time.perf_counter()
+    run_batch(base_config(sweep), runs[:1], simulate_builtin, rep_key)
+    return time.perf_counter() - start
+
+
+def describe(spec: TuneSpec, n_workers: int | None = None, timed: bool = False) -> list[str]:
     """The lines of ``tune --dry-run``: what the study would run, and about how long it takes.
 
-    The time is estimated from the spec (the runs' simulated steps at the backend's measured
-    cost per step, :func:`~bionic_reflex.study.sweep.estimate_run_s`), nothing is run or written.
+    The time comes from one run of the first trial timed here (``timed``, on the built-in
+    backend once its kernels are cached), else from the spec (the runs' simulated steps at the
+    backend's cost per step, :func:`~bionic_reflex.study.sweep.estimate_run_s`). Nothing is
+    written.
     """
     from bionic_reflex.study.executors import LocalExecutor
 
@@ -120,7 +142,14 @@ def describe(spec: TuneSpec, n_workers: int | None = None) -> list[str]:
     sweep = trial_sweep(spec, values)
     runs = expand(sweep, confirm_large=True, validate=False)
     base = base_config(sweep)
-    per_trial = sum(estimate_run_s(run_config(base, r), sweep.backend) for r in runs)
+    estimates = [estimate_run_s(run_config(base, r), sweep.backend) for r in runs]
+    measured = _timed_run_s(spec) if timed else None
+    if measured is not None:  # scaled to each run's length by the spec's estimates
+        per_trial = measured * sum(estimates) / estimates[0]
+        source = "one run timed now"
+    else:
+        per_trial = sum(estimates)
+        source = "estimated from the spec"
     workers = n_workers or LocalExecutor().n_workers
     total = per_trial * spec.n_trials
     lines = [
@@ -146,7 +175,8 @@ def describe(spec: TuneSpec, n_workers: int | None = None) -> list[str]:
     lines += [f"  note: {n}" for n in notes]
     lines.append(
         f"estimated time: about {_duration(total / workers)} on {workers} worker(s) "
-        f"({_duration(per_trial)} of {spec.sweep.backend} simulation a trial); nothing written"
+        f"({_duration(per_trial)} of {spec.sweep.backend} runs a trial, {source}); nothing "
+        "written"
     )
     return lines
 
