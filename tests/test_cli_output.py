@@ -155,6 +155,24 @@ def test_a_closed_pipe_ends_the_run_quietly(tmp_path) -> None:
     assert done.stderr == ""
 
 
+@pytest.mark.parametrize(
+    "argv", [["tune", "--example"], ["list"], ["show-config", "slip-reflex"], ["--help"]]
+)
+def test_output_into_a_pipe_closed_before_it_is_written_is_quiet(argv) -> None:
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "bionic_reflex.cli", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        env=_env(),
+    )
+    proc.stdout.close()  # the reader is gone before the interpreter has even started
+    err = proc.stderr.read()
+    status = proc.wait(timeout=300)
+    assert err == b""
+    # argparse swallows the error of writing --help (its text may be gone with it): then 0.
+    assert status == 141 or (argv == ["--help"] and status == 0)
+
+
 def _options(parser: argparse.ArgumentParser, path: str = "bionic-reflex"):
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):

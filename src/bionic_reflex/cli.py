@@ -306,13 +306,18 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
     except SystemExit as exc:  # --help, --version and usage errors (already printed)
+        try:
+            sys.stdout.flush()  # argparse ignores a closed pipe; the flush says so
+        except BrokenPipeError:
+            return _broken_pipe()
         return exc.code if isinstance(exc.code, int) else EXIT_USAGE
     completed: list[str] = []  # scenarios whose result set was written before a failure
+    status = 0
     try:
         if args.command is None:
             _parser().print_help()
-            return EXIT_USAGE
-        if args.command == "list":
+            status = EXIT_USAGE
+        elif args.command == "list":
             _cmd_list()
         elif args.command == "show-config":
             sys.stdout.write(to_toml(_single_config(args)))
@@ -325,11 +330,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "export-mjcf":
             _cmd_export(args)
         elif args.command == "export-c":
-            return cmd_export_c(args)
+            status = cmd_export_c(args)
         elif args.command == "sweep":
-            return cmd_sweep(args)
+            status = cmd_sweep(args)
         elif args.command == "tune":
-            return cmd_tune(args)
+            status = cmd_tune(args)
         sys.stdout.flush()  # a closed pipe is reported here, not at the interpreter's exit
     except BrokenPipeError:
         return _broken_pipe()
@@ -357,7 +362,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         where = f" ({exc.filename})" if exc.filename else ""
         print(f"bionic-reflex: system error: {exc.strerror or exc}{where}", file=sys.stderr)
         return EXIT_FAILED
-    return 0
+    return status
 
 
 def _broken_pipe() -> int:
