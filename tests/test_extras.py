@@ -166,3 +166,45 @@ def test_import_and_run_import_no_extra_even_when_installed(tmp_path) -> None:
     status, after_import, after_run = _probe(["run", "step-response", "--out", str(tmp_path)], ())
     assert status == 0
     assert after_import == [] and after_run == []
+
+
+def test_every_required_module_is_in_the_extra_it_names() -> None:
+    """Each `require(extra, module)` in the package names an extra of pyproject that installs
+    the module, and the core dependencies hold none of the extras' packages."""
+    import ast
+    import importlib.metadata
+    import re
+    import tomllib
+
+    from packaging.requirements import Requirement
+
+    root = SRC.parent
+    project = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    extras = project["optional-dependencies"]
+
+    def names(requirements: list[str]) -> set[str]:
+        out = set()
+        for text in requirements:
+            req = Requirement(text)
+            out.add(req.name.lower())
+            out.update(req.extras)  # dask[distributed] installs distributed
+        return out
+
+    providers = importlib.metadata.packages_distributions()
+    calls = []
+    for path in (SRC / "bionic_reflex").rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", None) == "require":
+                if not all(isinstance(a, ast.Constant) for a in node.args):
+                    continue  # a loop over modules (their calls are tested by command above)
+                extra, module = (a.value for a in node.args)
+                calls.append((extra, module))
+                top = module.partition(".")[0]
+                dists = {d.lower() for d in providers.get(top, [top])} | {top}
+                assert dists & names(extras[extra]), (path.name, extra, module)
+    assert {m.partition(".")[0] for _, m in calls} >= {"mujoco", "distributed", "pyarrow",
+                                                       "pandas", "optuna"}  # fmt: skip
+    core = {re.split(r"[<>=\[ ]", r, maxsplit=1)[0].lower() for r in project["dependencies"]}
+    assert core == {"numpy", "scipy", "numba", "matplotlib", "tomli-w", "tqdm"}
+    assert extras["all"] == ["bionic-reflex[mujoco,sweep,tune]"]
+    assert "bionic-reflex[all]" in extras["test"]
