@@ -10,7 +10,11 @@ directory (through ``NUMBA_CACHE_DIR``, which numba reads) or, if even that cann
 turns caching off: the kernels are then compiled afresh in every process, and one line on stderr
 says so.
 
-This module is a leaf: it imports nothing of ours, and numba only when caching must be off.
+:func:`uncached_kernels` tells whether the simulation's kernels have machine code in the cache,
+so that the CLI can say before a first compilation (about 30 s) that it is not stuck.
+
+This module is a leaf: it imports nothing of ours, and numba only when caching must be off (or,
+in :func:`uncached_kernels`, when numba is imported already).
 """
 
 from __future__ import annotations
@@ -104,7 +108,7 @@ def configure() -> None:
 
 
 def uncached_kernels(prefix: str = "bionic_reflex.sim.") -> list[str]:
-    """The cached kernels of the imported ``prefix`` modules with no machine code on disk yet.
+    """The kernels of the imported ``prefix`` modules (the simulation's) not compiled yet.
 
     A kernel here is a numba dispatcher with ``cache=True`` that is not inlined (inlined ones are
     compiled into their callers). Its first call compiles it (seconds each; about 30 s for the

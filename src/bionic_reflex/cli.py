@@ -11,10 +11,10 @@ line and no traceback, and leaves no partial result set.
 
 ``run`` prints a few headline figures per scenario with the paper's claim beside each
 (:mod:`bionic_reflex.report`); ``--verbose`` adds every metric. Its files are named by
-:func:`bionic_reflex.runner.result_stem`: ``NAME[--PRESET][--LAW-force][--LAW-reflex]
-[--custom-HASH][--BACKEND].{csv,png,json}``, so that a run replaces only the files of the same
-kind of run. Slow work reports on stderr: a notice before the kernels' first compilation, and
-progress on a MuJoCo run.
+:func:`bionic_reflex.runner.result_stem`, ``NAME[--PRESET][--LAW-force][--LAW-reflex]``
+``[--BACKEND].{csv,png,json}``, so that a run replaces only the files of the same kind of run.
+Slow work reports on stderr: a notice before the kernels' first compilation, and progress on a
+MuJoCo run.
 A sweep stopped by Ctrl-C or SIGTERM keeps its finished runs, says so in one line and exits
 with status 130; running it again resumes.
 """
@@ -167,11 +167,12 @@ def _configs(names: Sequence[str], args: argparse.Namespace) -> list[ScenarioCon
         overrides = dict(parse_override(o) for o in args.overrides)
         configs = [c.with_overrides(overrides) for c in configs]
     backend = getattr(args, "backend", "builtin")
-    if args.command in ("run", "compare"):
+    for c in configs:  # first: a missing extra is one line, before the compile notice
+        check_backend(c, "mujoco" if args.command in ("compare", "export-mjcf") else backend)
+    if args.command == "compare" or (args.command == "run" and backend == "builtin"):
         compile_notice()  # building and running compile the kernels in a fresh install
     for c in configs:
         build(c)  # every error surfaces before any simulation runs or any file is written
-        check_backend(c, "mujoco" if args.command in ("compare", "export-mjcf") else backend)
     names_seen = [c.name for c in configs]
     duplicates = sorted({n for n in names_seen if names_seen.count(n) > 1})
     if duplicates:

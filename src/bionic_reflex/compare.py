@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from bionic_reflex.analysis.metrics import metric_rows
+from bionic_reflex.report import detail_rows
 from bionic_reflex.runner import ScenarioRun, run_scenario
 from bionic_reflex.scenario.config import ScenarioConfig
 from bionic_reflex.sim.result import atomic_writer, write_file_set, write_json
@@ -38,8 +38,8 @@ def compare_backends(
         "builtin": run_scenario(config, backend="builtin"),
         "mujoco": run_scenario(config, backend="mujoco", progress=progress),
     }
-    left = dict(metric_rows(runs["builtin"].metrics))
-    right = dict(metric_rows(runs["mujoco"].metrics))
+    left = dict(detail_rows(runs["builtin"].metrics))  # "n/a (no slip)", not "arrested yes"
+    right = dict(detail_rows(runs["mujoco"].metrics))
     rows = [(k, left.get(k, ""), right.get(k, "")) for k in dict.fromkeys([*left, *right])]
     stem = f"{stem or config.name}-compare"
 
