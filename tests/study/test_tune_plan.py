@@ -137,3 +137,17 @@ def test_each_trial_says_which_constraint_failed(tmp_path, capsys) -> None:
         assert ("(feasible)" in line) == (not failed)
         for reason in failed:
             assert reason in line and ", needs " in reason
+
+
+def test_the_example_has_a_best_config_after_its_first_trial(tmp_path, capsys) -> None:
+    """`tune --example` scores its base first, and that base holds the fragile object without
+    crushing it in every run: even a one-trial study ends with a best config."""
+    spec = tmp_path / "ex.toml"
+    spec.write_text(EXAMPLE_SPEC, encoding="utf-8")
+    out = tmp_path / "o"
+    argv = ["tune", str(spec), "--trials", "1", "--out", str(out), "--workers", "1"]
+    assert cli.main([*argv, "--no-figures"]) == 0
+    captured = capsys.readouterr()
+    assert "1 trials completed (1 feasible, 0 failed)" in captured.out
+    assert "trial 0 (the spec's own config): " in captured.err and "(feasible)" in captured.err
+    assert (out / "best.toml").is_file()

@@ -389,7 +389,7 @@ EXAMPLE_SPEC = """\
 # The scenario set is a sweep spec's (see `bionic-reflex sweep --example`): every trial is
 # scored on the same runs. Keys are the dotted section.key names of `--set`.
 
-base = "fragile-object"       # a registered scenario name, or the path of a config (TOML)
+base = "fragile-object-ceiling"  # a registered scenario, or a config's path (TOML); trial 0 is it
 # conditions = "real-hand"    # optional conditions preset applied to the base
 seed = 1                      # seeds the sampler, the random axes and the first replicate
 n_trials = 40                 # the budget (--trials N overrides it)
@@ -404,7 +404,7 @@ n_samples = 4
 "contact.stiffness_n_per_m" = { loguniform = [2000.0, 6000.0] }
 
 [params]                      # what to tune: any numeric config key, its range
-"reflex.slip_gain_per_s" = { low = 2.0, high = 80.0, log = true }     # b, 1/s
+"reflex.slip_gain_per_s" = { low = 5.0, high = 300.0, log = true }    # b, 1/s
 "reflex.adaptive_gain_per_n2_s" = { low = 50.0, high = 2000.0, log = true }  # alpha
 # "reflex.safety_margin" = { low = 0.0, high = 0.3 }                  # linear
 # "simulation.integration_substeps" = { low = 1, high = 4, int = true }
