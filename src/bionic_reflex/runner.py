@@ -7,6 +7,7 @@ import functools
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,7 +15,8 @@ from typing import Any
 from bionic_reflex.analysis.metrics import scenario_metrics
 from bionic_reflex.scenario.build import build, sensor_model
 from bionic_reflex.scenario.config import ConfigError, ScenarioConfig, to_toml
-from bionic_reflex.scenario.registry import resolve
+from bionic_reflex.scenario.presets import preset_names
+from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.result import (
     OutputError,
     SimulationResult,
@@ -43,7 +45,11 @@ class ScenarioRun:
 
 
 def run_scenario(
-    name_or_config: str | ScenarioConfig, backend: str = "builtin", **overrides: Any
+    name_or_config: str | ScenarioConfig,
+    backend: str = "builtin",
+    *,
+    progress: Callable[[float, float], None] | None = None,
+    **overrides: Any,
 ) -> ScenarioRun:
     """Simulate a registered scenario (or a config) and measure it.
 
@@ -53,6 +59,9 @@ def run_scenario(
         A registered scenario name (``bionic-reflex list``) or a full config.
     backend : {"builtin", "mujoco"}
         The built-in reduced model or the MuJoCo model of the full finger.
+    progress : callable, optional
+        ``progress(simulated_s, duration_s)``, called during a MuJoCo run (the built-in loop
+        runs in compiled code, in well under a second once compiled, and does not call it).
     **overrides
         Section overrides, e.g. ``contact={"stiffness_n_per_m": 3000.0}``.
 
@@ -74,6 +83,7 @@ def run_scenario(
             built.options,
             object_angle_rad=config.contact.object_angle_rad,
             sensors=built.sensors,
+            progress=progress,
         )
     return ScenarioRun(config=config, result=result, metrics=scenario_metrics(config, result))
 
@@ -211,6 +221,48 @@ def check_output_dir(out_dir: str | os.PathLike[str], option: str = "--out") -> 
             reason = f"{str(existing)!r} does not accept new directories or files"
         raise ConfigError(f"{option} {str(path)!r} is not a writable directory: {reason}") from None
     return path
+
+
+TAG_SEPARATOR = "--"  # between a scenario's name and the tags of its file names
+
+
+def result_stem(
+    config: ScenarioConfig, backend: str = "builtin", conditions: str | None = None
+) -> str:
+    """The stem of a run's file names: the scenario's name, then a tag per way it is not default.
+
+    ``NAME[--PRESET][--LAW-force][--LAW-reflex][--BACKEND]``, e.g. ``force-tracking--real-hand``,
+    ``slip-reflex--robust-reflex``, ``slip-reflex--mujoco``, ``slip-reflex--real-hand--mujoco``:
+
+    * ``PRESET``: the conditions preset applied (``conditions``, as ``--conditions`` gives it),
+      or one whose every key the config carries; not when the registered scenario of that name
+      already carries it, nor ``ideal``;
+    * ``LAW-force``, ``LAW-reflex``: the contact-phase or the reflex law, when it is not the
+      registered scenario's;
+    * ``BACKEND``: when not ``builtin``.
+
+    Other changes (``--set``, a config file that keeps a registered name) keep the stem, and
+    such a run replaces the files of the same kind of run. A scenario not in the registry (a
+    config file with its own name) gets its name and the backend only.
+    """
+    tags: list[str] = []
+    base = REGISTRY.get(config.name)
+    if base is not None:
+        reference = base
+        for preset in preset_names():
+            applied = reference.with_conditions(preset)
+            if applied == reference:  # "ideal", or the scenario carries the preset already
+                continue
+            if preset == conditions or config.with_conditions(preset) == config:
+                tags.append(preset)
+                reference = applied
+        for section, role in (("impedance", "force"), ("reflex", "reflex")):
+            law = getattr(config, section).law
+            if law != getattr(reference, section).law:
+                tags.append(f"{law}-{role}")
+    if backend != "builtin":
+        tags.append(backend)
+    return TAG_SEPARATOR.join([config.name, *tags])
 
 
 RESULT_EXTENSIONS = ("csv", "png", "json")

@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from bionic_reflex._extras import require
 from bionic_reflex.scenario.config import ConfigError
 from bionic_reflex.study.executors import Executor, LocalExecutor
 from bionic_reflex.study.sweep import (
@@ -41,6 +42,13 @@ from bionic_reflex.study.sweep import (
 )
 from bionic_reflex.study.sweep_spec import base_config, expand, run_config
 from bionic_reflex.study.sweep_store import _atomic_write
+from bionic_reflex.study.tune_plan import (
+    BASE_TRIAL,
+    FAILED,
+    base_values,
+    failed_constraints,
+    failure_summary,
+)
 from bionic_reflex.study.tune_spec import (
     FRACTIONS,
     QUANTITIES,
@@ -334,6 +342,7 @@ def run_tune(
     score_fn: ScoreFn | None = None,
     progress: bool = True,
     write: bool = True,
+    base_trial: bool = True,
 ) -> TuneOutcome:
     """Run (or resume) a study until it holds ``spec.n_trials`` completed trials.
 
@@ -358,6 +367,9 @@ def run_tune(
         Print one line per trial on stderr.
     write : bool
         Write the output files (:func:`write_outputs`).
+    base_trial : bool
+        Make the study's first trial the spec's own config (the tuned keys' values in the base
+        with its ``[set]``, clipped to the ranges: :func:`~.tune_plan.base_values`).
 
     Raises
     ------
@@ -368,7 +380,7 @@ def run_tune(
     """
     import sys
 
-    import optuna
+    optuna = require("tune", "optuna")
     import sqlalchemy.exc
 
     validate(spec, confirm_large)
@@ -391,6 +403,8 @@ def run_tune(
         check_study_file(out / STUDY_FILE)
     study = open_study(spec, url)
     _fail_stale(study)
+    if base_trial:
+        _enqueue_base(study, spec, progress)
     executor = executor if executor is not None else LocalExecutor()
     if score_fn is None and isinstance(executor, LocalExecutor):
         _warm_up(base_config(spec.sweep), simulate_fn)
@@ -415,23 +429,33 @@ def run_tune(
                 except ConfigError as exc:
                     trial.set_user_attr("message", str(exc))
                     study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                    if progress:
+                        print(f"trial {trial.number} failed: {exc}", file=sys.stderr)
                     continue
                 objective, attrs, cvals = trial_scores(records, spec, constraints)
                 trial.set_user_attr("statuses", _status_counts(records))
             for k, v in attrs.items():
                 trial.set_user_attr(k, v if math.isfinite(v) else None)
             trial.set_user_attr("constraint_values", cvals)
+            failed = failed_constraints(constraints, attrs, cvals)
+            trial.set_user_attr(FAILED, failed)
             for i, (c, v) in enumerate(zip(constraints, cvals, strict=True)):
                 trial.set_constraint(f"{i}:{c.label}", v)  # TPE samples toward feasibility
             if not math.isfinite(objective):
+                reason = f"{spec.objective.label} has no value (no run measured it)"
+                trial.set_user_attr("message", reason)
                 study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                if progress:
+                    print(f"trial {trial.number} failed: {reason}", file=sys.stderr)
                 continue
             study.tell(trial, objective)
             n_now += 1
             if progress:
-                feasible = "feasible" if all(c <= 0 for c in cvals) else "infeasible"
+                feasible = "feasible" if not failed else "infeasible: " + "; ".join(failed)
+                own = " (the spec's own config)" if trial.user_attrs.get(BASE_TRIAL) else ""
                 print(
-                    f"trial {trial.number}: {spec.objective.label} = {objective:.4g} ({feasible}); "
+                    f"trial {trial.number}{own}: {spec.objective.label} = {objective:.4g} "
+                    f"({feasible}); "
                     + ", ".join(f"{k} = {v:.4g}" for k, v in values.items()),
                     file=sys.stderr,
                 )
@@ -456,6 +480,24 @@ def run_tune(
         paths,
         summarize(study, spec),
     )
+
+
+def _enqueue_base(study: Any, spec: TuneSpec, progress: bool) -> None:
+    """Queue the spec's own config as the next trial, unless the study has evaluated it."""
+    import sys
+
+    import optuna
+
+    state = optuna.trial.TrialState
+    for t in study.get_trials(deepcopy=False):
+        if t.user_attrs.get(BASE_TRIAL) and not t.user_attrs.get(STALE, False):
+            if t.state in (state.COMPLETE, state.FAIL, state.WAITING):
+                return
+    values, notes = base_values(spec)
+    study.enqueue_trial(values, user_attrs={BASE_TRIAL: True})
+    if progress:
+        for note in notes:
+            print(f"note: {note}", file=sys.stderr)
 
 
 def _status_counts(records: list[dict[str, Any]]) -> dict[str, int]:
@@ -488,8 +530,8 @@ def best_trial(study: Any) -> Any:
 def trials_table(study: Any, spec: TuneSpec) -> Any:
     """One row per completed trial: number, parameters, objective, feasibility, attributes."""
     import optuna
-    import pandas as pd
 
+    pd = require("tune", "pandas")
     rows = []
     for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
         row: dict[str, Any] = {"trial": t.number, **t.params, "objective": t.value}
@@ -582,6 +624,7 @@ def summarize(study: Any, spec: TuneSpec) -> list[str]:
     best = best_trial(study)
     if best is None:
         lines.append("no trial met every constraint: no best config")
+        lines += ["  " + line for line in failure_summary(complete)]
         return lines
     value = best.user_attrs.get(spec.objective.label, best.value)
     target = spec.objective.target
