@@ -16,8 +16,8 @@ import time
 from collections import Counter
 from typing import Any
 
+from bionic_reflex.study.grid import _with, base_config, expand, run_config
 from bionic_reflex.study.sweep import _duration, estimate_run_s, run_batch, simulate_builtin
-from bionic_reflex.study.sweep_spec import _with, base_config, expand, run_config
 from bionic_reflex.study.tune_spec import (
     Criterion,
     Parameter,
