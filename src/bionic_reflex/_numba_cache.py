@@ -95,7 +95,8 @@ def configure() -> None:
         if "numba" in sys.modules:  # imported before us: update the setting it read
             from numba.core import config
 
-            config.CACHE_DIR = choice
+            # numba.core.config creates its settings at run time (inside a reload function)
+            config.CACHE_DIR = choice  # type: ignore[attr-defined]
         return
     from numba.core.dispatcher import Dispatcher
 
@@ -138,7 +139,8 @@ def uncached_kernels(prefix: str = "bionic_reflex.sim.") -> list[str]:
             if not isinstance(cache, FunctionCache) or obj.overloads:
                 continue  # not cached to disk, or already compiled in this process
             try:
-                cached = bool(cache._cache_file._load_index())
+                # numba's private cache-file method is unannotated
+                cached = bool(cache._cache_file._load_index())  # type: ignore[no-untyped-call]
             except Exception:  # numba's private layout changed: say nothing rather than fail
                 cached = True
             if not cached:

@@ -60,7 +60,7 @@ def param(
     ``doc`` may be left empty where the class docstring's Parameters section describes the
     field; ``kwargs`` go to :func:`dataclasses.field` (e.g. ``default_factory``).
     """
-    metadata = {"doc": doc}
+    metadata: dict[str, object] = {"doc": doc}
     if range is not None:
         metadata["range"] = range
     return dataclasses.field(default=default, metadata=metadata, **kwargs)
@@ -135,7 +135,7 @@ def finite(name: str, value: float) -> float:
     if _is_complex(value):
         raise ValueError(f"{name} must be a real number, got {value!r}")
     try:
-        v = float(value)  # type: ignore[arg-type]
+        v = float(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a number, got {value!r}") from None
     if not math.isfinite(v):
@@ -191,7 +191,7 @@ MAX_TOML_DEPTH = 16
 
 def toml_loads(
     text: str, source: str, error: type[Exception] = ValueError, max_depth: int = MAX_TOML_DEPTH
-) -> dict:
+) -> dict[str, Any]:
     """``tomllib.loads(text)``, refusing nesting deeper than ``max_depth`` with ``error``.
 
     The text's brackets are counted before it is parsed (outside strings and comments, a

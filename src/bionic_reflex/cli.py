@@ -28,6 +28,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -66,7 +67,7 @@ __all__ = ["EXIT_BROKEN_PIPE", "EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_USAGE", 
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, status 2, like every other user error
+    def error(self, message: str) -> NoReturn:  # one line, status 2, like every other user error
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 

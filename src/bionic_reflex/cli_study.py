@@ -10,6 +10,7 @@ import argparse
 import signal
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING, TypeVar
 
 from bionic_reflex import __version__
 from bionic_reflex._extras import require
@@ -20,10 +21,14 @@ from bionic_reflex.scenario.config import ConfigError, load_toml, parse_override
 from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.study.tune_spec import TuneSpec
 
+if TYPE_CHECKING:
+    from bionic_reflex.study.sweep_spec import SweepSpec
+
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a process stopped by Ctrl-C
+_Parser = TypeVar("_Parser", bound=argparse.ArgumentParser)  # the CLI's own parser class
 
 
-def add_parsers(sub: argparse._SubParsersAction) -> None:
+def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
     """Add ``export-c``, ``sweep`` and ``tune`` to the subcommands ``sub``."""
     export_c = sub.add_parser(
         "export-c",
@@ -200,7 +205,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
-def _figure_names(spec: object) -> list[str]:
+def _figure_names(spec: SweepSpec) -> list[str]:
     """Every figure a sweep may write (checked with its table's files before any run)."""
     from bionic_reflex.plots.sweep import figure_paths
     from bionic_reflex.study.record import HEADLINES, HELD_FRACTION

@@ -61,7 +61,7 @@ def compare_backends(
             f"{stem}.csv": write_table,
             f"{stem}.json": lambda p: write_json(p, payload),
             f"{stem}.png": lambda p: save_figure(scenario_figure(config, both), str(p)),
-            f"{stem}-diff.png": lambda p: save_figure(difference_figure(*both), str(p)),
+            f"{stem}-diff.png": lambda p: save_figure(difference_figure(both[0], both[1]), str(p)),
         },
     )
     return rows, paths
