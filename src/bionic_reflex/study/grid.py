@@ -95,7 +95,8 @@ def _key_type(config: ScenarioConfig, key: str) -> Any:
     obj = getattr(config, section)
     if sub not in {f.name for f in fields(obj)}:
         return None
-    tp = field_types(type(obj))[sub]
+    cls: type = type(obj)
+    tp = field_types(cls)[sub]
     if index is not None and typing.get_origin(tp) is tuple:
         return typing.get_args(tp)[0]
     return tp
@@ -300,7 +301,7 @@ def check_random_ranges(spec: SweepSpec, base: ScenarioConfig) -> None:
         allowed = RANGES.get(f"{match.group(1)}.{match.group(2)}") if match else None
         checked = (a,) if axis.distribution == "normal" else (a, b)
         bad = next((v for v in checked if allowed is not None and not allowed.contains(v)), None)
-        if bad is not None:
+        if bad is not None and allowed is not None:  # a bad value implies a range
             raise ConfigError(
                 f"{where}: {axis.distribution} {[a, b]!r} reaches {bad!r}, outside the key's "
                 f"range {allowed.describe()}"

@@ -91,7 +91,8 @@ def run_status(flat: dict[str, Any]) -> tuple[str, str]:
     for key in (k for k, v in held.items() if not v):
         where = key.rsplit(".", 1)[0] if "." in key else key
         arrested = flat.get(f"{where}.arrested")
-        why = {False: "not arrested", True: "creeping after the arrest"}.get(arrested, "not held")
+        why_if: dict[object, str] = {False: "not arrested", True: "creeping after the arrest"}
+        why = why_if.get(arrested, "not held")
         reasons.append(f"{where}: {why}")
     if outcomes:
         words = {w.strip() for o in outcomes for w in o.split(",")}

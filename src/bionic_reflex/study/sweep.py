@@ -302,12 +302,17 @@ def _write_outputs(
 
 
 def _execute(
-    executor: Executor, tasks: list, store: SweepStore, n: int, before: int, bar: bool
+    executor: Executor,
+    tasks: Sequence[tuple[ScenarioConfig, list[SweepRun], SimulateFn, str | None]],
+    store: SweepStore,
+    n: int,
+    before: int,
+    bar: bool,
 ) -> None:
     """Run the tasks, storing each as it finishes, with a progress bar."""
     from tqdm import tqdm
 
-    class Bar(tqdm):
+    class Bar(tqdm):  # type: ignore[misc]  # tqdm is unannotated here, so its class is Any
         monitor_interval = 0  # no monitor thread: the pool's workers are forked after the bar
 
     stored = 0

@@ -107,6 +107,13 @@ class SweepStore:
         self._lock: int | None = None
 
     @property
+    def _conn(self) -> sqlite3.Connection:
+        """The open database; only called between :meth:`open` and :meth:`close`."""
+        if self._db is None:
+            raise RuntimeError(f"{str(self.db_path)!r}: the sweep store is not open")
+        return self._db
+
+    @property
     def db_path(self) -> Path:
         """The database file."""
         return self.path / DB_FILE
@@ -240,7 +247,7 @@ class SweepStore:
 
     def _rows(self) -> list[tuple[Any, Any]]:
         try:
-            return self._db.execute("SELECT run_id, record FROM runs ORDER BY run_id").fetchall()
+            return self._conn.execute("SELECT run_id, record FROM runs ORDER BY run_id").fetchall()
         except sqlite3.DatabaseError as exc:
             raise self._error(exc) from None
 
@@ -262,13 +269,14 @@ class SweepStore:
     def write_chunk(self, records: list[dict[str, Any]]) -> None:
         """Store one finished task's records in one transaction (a run already stored stays)."""
         rows = [(int(r["run_id"]), json.dumps(r, allow_nan=True)) for r in records]
+        db = self._conn
         try:
-            self._db.execute("BEGIN IMMEDIATE")
-            self._db.executemany("INSERT OR IGNORE INTO runs VALUES (?, ?)", rows)
-            self._db.execute("COMMIT")
+            db.execute("BEGIN IMMEDIATE")
+            db.executemany("INSERT OR IGNORE INTO runs VALUES (?, ?)", rows)
+            db.execute("COMMIT")
         except sqlite3.DatabaseError as exc:
-            if self._db.in_transaction:
-                self._db.execute("ROLLBACK")
+            if db.in_transaction:
+                db.execute("ROLLBACK")
             raise self._error(exc) from None
 
     def close(self) -> None:
@@ -287,7 +295,7 @@ class SweepStore:
         self.close()
 
 
-def assemble_table(records: list[dict[str, Any]], leading: list[str]):  # -> pandas.DataFrame
+def assemble_table(records: list[dict[str, Any]], leading: list[str]) -> Any:  # pandas.DataFrame
     """One row per run, sorted by run id: ``leading`` columns first, then the rest in order.
 
     Columns appear in the order they are first met in run-id order. Missing entries (a metric a
@@ -316,8 +324,14 @@ def assemble_table(records: list[dict[str, Any]], leading: list[str]):  # -> pan
     return pd.DataFrame(data)
 
 
-def write_table(table, out_dir: Path, spec_text: str, version: str, extra: dict) -> list[Path]:
-    """Write ``sweep.parquet``, ``sweep.csv`` and ``sweep.json`` atomically; return the paths."""
+def write_table(
+    table: Any, out_dir: Path, spec_text: str, version: str, extra: dict[str, Any]
+) -> list[Path]:
+    """Write ``sweep.parquet``, ``sweep.csv`` and ``sweep.json`` atomically; return the paths.
+
+    ``table`` is the pandas DataFrame of :func:`assemble_table` (typed ``Any``: pandas ships no
+    annotations).
+    """
     import io
 
     pa = require("sweep", "pyarrow")
@@ -340,7 +354,7 @@ def write_table(table, out_dir: Path, spec_text: str, version: str, extra: dict)
     return [parquet, csv, sidecar]
 
 
-def read_table(path: str | os.PathLike[str]):  # -> pandas.DataFrame
+def read_table(path: str | os.PathLike[str]) -> Any:  # pandas.DataFrame
     """Read a sweep table (``sweep.parquet``) back."""
     pd = require("sweep", "pandas")
 
