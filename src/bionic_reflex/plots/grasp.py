@@ -46,7 +46,8 @@ def grasp_and_lift_figure(
         windows = [Window(lift_time_s, lift_time_s - 0.02, lift_time_s + 0.15, "lift"), *windows]
     if axes is None:
         fig = plt.figure(figsize=(6.4 + 2.6 * len(windows), 10.5), layout="constrained")
-        top, bottom = fig.add_gridspec(2, 1, height_ratios=[1.0, 3.0])
+        rows = fig.add_gridspec(2, 1, height_ratios=[1.0, 3.0])
+        top, bottom = rows[0], rows[1]
         pair = top.subgridspec(1, 2)
         ax_a, ax_c = fig.add_subplot(pair[0]), fig.add_subplot(pair[1])
         main, zooms = zoom_grid(fig, bottom, 3, len(windows))

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from bionic_reflex.plots.annotate import mark_events, scenario_title, schedule_marks, steps_in
 from bionic_reflex.plots.grasp import grasp_and_lift_figure
@@ -22,6 +23,7 @@ from bionic_reflex.plots.style import (
     Axes,
     Figure,
     crush_line,
+    figure_of,
     finish,
     panels,
     plt,
@@ -182,14 +184,15 @@ def measured_figure(
         axes = list(grid.ravel())
     elif len(axes) != 8:
         raise ValueError(f"axes must hold 8 Axes for this figure, got {len(axes)}")
-    fig = axes[0].get_figure()
+    fig = figure_of(axes[0])
     t = result.time_s
     window = zoom_s if zoom_s is not None else (float(t[0]), float(t[min(len(t) - 1, 300)]))
     inside = (t >= window[0]) & (t <= window[1])
     for row, (name, scale, label) in enumerate(_MEASURED_ROWS):
         true = getattr(result, name) * scale
         measured = getattr(result, f"{name}_measured") * scale
-        for col, mask in enumerate((slice(None), inside)):
+        masks: tuple[slice | npt.NDArray[np.bool_], ...] = (slice(None), inside)
+        for col, mask in enumerate(masks):
             ax = axes[2 * row + col]
             ax.plot(t[mask], measured[mask], color="tab:orange", linewidth=0.7, label="measured")
             ax.plot(t[mask], true[mask], color="k", linewidth=1.2, label="true")

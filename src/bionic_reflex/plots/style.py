@@ -6,6 +6,7 @@ matplotlib is configured here (file-only backend) before pyplot is imported anyw
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TypedDict
 
 import matplotlib
 import numpy as np
@@ -19,15 +20,25 @@ from bionic_reflex.plots.annotate import mark_events
 from bionic_reflex.plots.zoom import Window, zoom_grid
 from bionic_reflex.sim.result import SimulationResult, atomic_writer
 
-STYLE = {"linewidth": 1.4}
+
+class LineStyle(TypedDict, total=False):
+    """Keyword arguments of a line (:class:`matplotlib.lines.Line2D`) the figures share."""
+
+    color: str
+    linestyle: str | tuple[float, tuple[float, ...]]  # a name, or (offset, dash pattern)
+    linewidth: float  # points
+    zorder: float
+
+
+STYLE: LineStyle = {"linewidth": 1.4}
 # A reference (set-point, demand, true m/mu) is thin and dashed, under the solid signal drawn
 # on top of it in a colour of its own: an estimate that matches the truth must not hide.
-TRUTH = {"color": "k", "linestyle": "--", "linewidth": 1.0, "zorder": 2}
-DEMAND = {"color": "0.35", "linestyle": ":", "linewidth": 1.2, "zorder": 2}
-SIGNAL = {"linewidth": 1.7, "zorder": 3}
+TRUTH: LineStyle = {"color": "k", "linestyle": "--", "linewidth": 1.0, "zorder": 2}
+DEMAND: LineStyle = {"color": "0.35", "linestyle": ":", "linewidth": 1.2, "zorder": 2}
+SIGNAL: LineStyle = {"linewidth": 1.7, "zorder": 3}
 
 
-def signal(i: int) -> dict[str, object]:
+def signal(i: int) -> LineStyle:
     """The style of run ``i`` of an overlay: the first solid, the others dashed and on top.
 
     Two backends that agree draw the same curve; dashes on a solid line show both.
@@ -42,12 +53,20 @@ def run_label(result: SimulationResult, default: str) -> str:
     return str(result.info.get("backend", default))
 
 
+def figure_of(ax: Axes) -> Figure:
+    """The figure ``ax`` is drawn in (the top-level one, which can be saved)."""
+    fig = ax.get_figure(root=True)
+    if fig is None:
+        raise ValueError("the Axes belongs to no figure")
+    return fig
+
+
 def panels(n: int, height_in: float, axes: Sequence[Axes] | None) -> tuple[Figure, list[Axes]]:
     """``n`` stacked panels sharing the time axis, or the caller's ``axes``."""
     if axes is not None:
         if len(axes) != n:
             raise ValueError(f"axes must hold {n} Axes for this figure, got {len(axes)}")
-        return axes[0].get_figure(), list(axes)
+        return figure_of(axes[0]), list(axes)
     fig, new = plt.subplots(n, 1, figsize=(6.4, height_in), sharex=True, layout="constrained")
     return fig, list(np.atleast_1d(new))
 
@@ -116,7 +135,9 @@ __all__ = [
     "TRUTH",
     "Axes",
     "Figure",
+    "LineStyle",
     "crush_line",
+    "figure_of",
     "finish",
     "panels",
     "plt",

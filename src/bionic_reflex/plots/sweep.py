@@ -18,6 +18,7 @@ from bionic_reflex.plots.annotate import metric_label
 
 # matplotlib comes through plots.paper, which sets the file-only backend.
 from bionic_reflex.plots.paper import Axes, Figure, plt, save_figure
+from bionic_reflex.plots.style import figure_of
 from bionic_reflex.study.sweep import HEADLINES, HELD_FRACTION
 from bionic_reflex.study.sweep_spec import SweepSpec
 
@@ -32,9 +33,12 @@ def _tick(value: float) -> str:
 
 
 def _values(table: Any, metric: str) -> np.ndarray:
+    values: np.ndarray
     if metric == HELD_FRACTION:
-        return (table["status"] == "held").to_numpy(dtype=float)
-    return table[metric].to_numpy(dtype=float)
+        values = (table["status"] == "held").to_numpy(dtype=float)
+    else:
+        values = table[metric].to_numpy(dtype=float)
+    return values
 
 
 def headline_columns(table: Any) -> list[str]:
@@ -55,7 +59,7 @@ def heatmap_figure(
     fraction, where they count as not held; a cell whose median run never arrested the slip or
     never settled (``inf``) is blank and marked "never".
     """
-    fig, ax = (ax.get_figure(), ax) if ax is not None else plt.subplots(layout="constrained")
+    fig, ax = (figure_of(ax), ax) if ax is not None else plt.subplots(layout="constrained")
     label, factor = metric_label(metric)
     frame = table[[x_key, y_key]].copy()
     frame["v"] = _values(table, metric) * factor
@@ -115,12 +119,16 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-")
 
 
-def _figures(spec: SweepSpec, metrics: list[str], out_dir: str | Path) -> list[tuple]:
+# A figure of a sweep: (path, kind, metric, x_key, y_key); an ECDF's keys are its group's, or None.
+_FigureSpec = tuple[Path, str, str, str | None, str | None]
+
+
+def _figures(spec: SweepSpec, metrics: list[str], out_dir: str | Path) -> list[_FigureSpec]:
     """``(path, kind, metric, x_key, y_key)`` of every figure of the sweep for ``metrics``."""
     out = Path(out_dir)
     numeric = [k for k, values in spec.grid if all(isinstance(v, (int, float)) for v in values)]
     pairs = itertools.product(itertools.combinations(numeric, 2), metrics)
-    figures = [
+    figures: list[_FigureSpec] = [
         (out / f"heatmap-{_slug(m)}--{_slug(x)}--{_slug(y)}.png", "heatmap", m, x, y)
         for (y, x), m in pairs
     ]
@@ -154,6 +162,7 @@ def write_sweep_figures(table: Any, spec: SweepSpec, out_dir: str | Path) -> lis
     paths: list[Path] = []
     for path, kind, metric, a, b in _figures(spec, headline_columns(table), out_dir):
         if kind == "heatmap":
+            assert a is not None and b is not None  # a heatmap's two grid axes
             save_figure(heatmap_figure(table, a, b, metric), str(path))
         else:
             save_figure(ecdf_figure(table, metric, a), str(path))

@@ -17,6 +17,7 @@ from bionic_reflex.plots.annotate import metric_label
 
 # matplotlib comes through plots.paper, which sets the file-only backend.
 from bionic_reflex.plots.paper import Axes, Figure, plt, save_figure
+from bionic_reflex.plots.style import figure_of
 from bionic_reflex.study.tune import TRADE_OFF, pareto_front
 from bionic_reflex.study.tune_spec import (
     CRUSH_LIMIT,
@@ -58,7 +59,7 @@ def pareto_figure(
     ``x_limits`` and ``y_limits`` are constraint bounds on either axis (``(value, label)`` in the
     column's unit: the crush limit on the peak force, say), drawn as dashed lines.
     """
-    fig, ax = (ax.get_figure(), ax) if ax is not None else plt.subplots(layout="constrained")
+    fig, ax = (figure_of(ax), ax) if ax is not None else plt.subplots(layout="constrained")
     x_label, xf = metric_label(x)
     y_label, yf = objective_label(label)
     feasible = table["feasible"].to_numpy(dtype=bool)
@@ -89,7 +90,7 @@ def history_figure(
     y_limits: Sequence[Limit] = (),
 ) -> Figure:
     """The objective of each trial and the best feasible value so far (whole trial numbers)."""
-    fig, ax = (ax.get_figure(), ax) if ax is not None else plt.subplots(layout="constrained")
+    fig, ax = (figure_of(ax), ax) if ax is not None else plt.subplots(layout="constrained")
     y_label, yf = objective_label(label)
     order = table.sort_values("trial")
     n, y = order["trial"].to_numpy(), order["objective"].to_numpy(dtype=float) * yf
@@ -136,7 +137,7 @@ def constraint_limits(spec: TuneSpec, column: str) -> list[Limit]:
 
 def importance_figure(importances: dict[str, float], ax: Axes | None = None) -> Figure:
     """A horizontal bar per tuned parameter (PED-ANOVA importances, summing to 1)."""
-    fig, ax = (ax.get_figure(), ax) if ax is not None else plt.subplots(layout="constrained")
+    fig, ax = (figure_of(ax), ax) if ax is not None else plt.subplots(layout="constrained")
     names = list(importances)[::-1]
     ax.barh(names, [importances[k] for k in names], color="C0")
     ax.set_xlabel("importance (PED-ANOVA)")

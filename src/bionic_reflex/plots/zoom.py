@@ -49,9 +49,9 @@ class Window:
 
 def _around(t0: float, duration_s: float | None, title: str, done: str = "") -> Window:
     """The window of an event at ``t0`` that lasted ``duration_s`` (None: never ended)."""
-    ended = duration_s is not None and math.isfinite(duration_s)
-    d = max(duration_s if ended else NEVER_S, 0.02)
-    end = t0 + duration_s if ended and done else None
+    ended = duration_s if duration_s is not None and math.isfinite(duration_s) else None
+    d = max(NEVER_S if ended is None else ended, 0.02)
+    end = t0 + ended if ended is not None and done else None
     return Window(t0, t0 - LEAD * d, t0 + TAIL * d, title, end, done)
 
 
