@@ -44,6 +44,7 @@ from bionic_reflex.scenario.presets import PRESETS, preset_names
 from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, get_scenario
 from bionic_reflex.sim.result import OutputError
 from bionic_reflex.sim.simulate import SimulationError, SimulationInterrupted
+from bionic_reflex.study.executors import ClusterError
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
@@ -158,6 +159,12 @@ def _add_executor_options(p: argparse.ArgumentParser) -> None:
         help="local processes (default) or an existing Dask cluster (--scheduler)",
     )
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="Dask scheduler address")
+    p.add_argument(
+        "--wait-workers",
+        type=float,
+        metavar="SECONDS",
+        help="how long a Dask cluster may have no worker before giving up (default: 30)",
+    )
     p.add_argument("--workers", type=int, metavar="N", help="local processes (default: cores)")
     p.add_argument("--yes", action="store_true", help="allow more runs than max_runs")
 
@@ -353,7 +360,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         print(plan(spec, confirm_large=args.yes, n_workers=args.workers))
         return 0
     out = Path(args.out) if args.out else Path("sweeps") / Path(args.spec).stem
-    executor = make_executor(args.executor, args.workers, args.scheduler)
+    executor = make_executor(args.executor, args.workers, args.scheduler, args.wait_workers)
     print(f"sweep {args.spec} -> {out} ({args.executor}, {executor.n_workers} workers)", flush=True)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
@@ -404,7 +411,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if args.storage is not None:  # an unreachable database fails before anything is written
         open_study(spec, storage_url(out, args.storage))
     out = check_output_dir(str(out), "--out")
-    executor = make_executor(args.executor, args.workers, args.scheduler)
+    executor = make_executor(args.executor, args.workers, args.scheduler, args.wait_workers)
     print(
         f"tune {args.spec} -> {out} ({spec.n_trials} trials x {spec.runs_per_trial} runs, "
         f"{spec.sampler}, {args.executor}, {executor.n_workers} workers)",
@@ -478,6 +485,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except SimulationError as exc:
         print(f"bionic-reflex: simulation failed: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except ClusterError as exc:  # a worker or the scheduler died, or no worker came
+        print(f"bionic-reflex: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except OutputError as exc:
         kind = "error" if exc.target_error else "write failed"

@@ -9,18 +9,29 @@ from __future__ import annotations
 
 import multiprocessing
 import os
-import signal
 import socket
+import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from bionic_reflex.scenario.config import ConfigError
+from bionic_reflex.study.worker_life import check_workers, usable_cores, worker_init
 
 CONNECT_TIMEOUT_S = 5.0
+WORKER_WAIT_S = 30.0  # default: how long a Dask cluster may have no worker before we give up
 EXECUTORS = ("local", "dask")
+RESUME = "the finished results are stored: run the same command again to resume"
 
 Task = tuple[Any, ...]
+
+
+class ClusterError(RuntimeError):
+    """The workers cannot run the tasks: a worker or the scheduler died, or none came up.
+
+    The message is one line for the console; what was finished before is stored.
+    """
 
 
 class Executor(Protocol):
@@ -40,40 +51,29 @@ class Executor(Protocol):
         ...
 
 
-def _worker_init() -> None:
-    """Each worker process runs one task at a time on one core: numba uses one thread.
-
-    Ctrl-C (and a SIGTERM to the process group) reaches every process; the parent handles it
-    and shuts the pool down, so workers ignore both.
-    """
-    os.environ["NUMBA_NUM_THREADS"] = "1"
-    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
-        os.environ[name] = "1"
-    try:
-        import numba
-
-        numba.config.NUMBA_NUM_THREADS = 1  # read when (if ever) numba starts its threads
-    except ImportError:  # pragma: no cover - numba is a dependency
-        pass
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
-
-
 class LocalExecutor:
     """Tasks in a pool of worker processes on this machine (``workers = 1``: in this process).
 
     Parameters
     ----------
     workers : int, optional
-        Number of worker processes; default: the cores this process may use.
+        Number of worker processes; default: the cores this process may use. At most
+        :func:`~bionic_reflex.study.worker_life.max_workers` (a few per core, and what the
+        available memory holds).
+
+    Raises
+    ------
+    ConfigError
+        If ``workers`` is not an integer >= 1 or exceeds the bound; the message names the bound.
+
+    Notes
+    -----
+    The workers end with this process, whatever ends it (SIGKILL and the out-of-memory killer
+    included): see :mod:`bionic_reflex.study.worker_life`.
     """
 
     def __init__(self, workers: int | None = None) -> None:
-        if workers is None:
-            workers = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else 1
-        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-            raise ConfigError(f"--workers must be an integer >= 1, got {workers!r}")
-        self._workers = workers
+        self._workers = usable_cores() if workers is None else check_workers(workers)
         self._pool: ProcessPoolExecutor | None = None
 
     @property
@@ -85,7 +85,8 @@ class LocalExecutor:
         """Yield ``(i, fn(*tasks[i]))`` as tasks finish.
 
         On Ctrl-C, tasks not started are cancelled, the running ones finish and are yielded,
-        then the KeyboardInterrupt is re-raised.
+        then the KeyboardInterrupt is re-raised. A worker that dies (killed by a signal, or by
+        the out-of-memory killer) ends the pool: :class:`ClusterError`.
         """
         if self._workers == 1:
             for i, args in enumerate(tasks):
@@ -94,14 +95,24 @@ class LocalExecutor:
         # Fork: the workers inherit the compiled kernels; numba's threads are never started here.
         method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
         self._pool = ProcessPoolExecutor(
-            self._workers, mp_context=multiprocessing.get_context(method), initializer=_worker_init
+            self._workers,
+            mp_context=multiprocessing.get_context(method),
+            initializer=worker_init,
+            initargs=(os.getpid(),),
         )
         pending: dict[Future, int] = {self._pool.submit(fn, *a): i for i, a in enumerate(tasks)}
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
                 for future in done:
-                    yield pending.pop(future), future.result()
+                    try:
+                        result = future.result()
+                    except BrokenProcessPool:
+                        raise ClusterError(
+                            "a worker process died (killed by a signal, or by the out-of-memory "
+                            f"killer); {RESUME}"
+                        ) from None
+                    yield pending.pop(future), result
         except KeyboardInterrupt:
             # Keep the work in progress: cancel what has not started, let the running tasks
             # (about a second each) finish, hand over their results, then stop.
@@ -129,49 +140,134 @@ class DaskExecutor:
     ----------
     scheduler : str
         The scheduler's address, e.g. ``tcp://10.0.0.5:8786``, or a ``distributed.Client``.
+    wait_workers_s : float
+        How long the cluster may have no worker (at the start, or after losing its workers)
+        before :class:`ClusterError`; default :data:`WORKER_WAIT_S`.
 
     Raises
     ------
     ConfigError
-        If the scheduler does not answer within :data:`CONNECT_TIMEOUT_S`; the message names it.
+        If the scheduler does not answer within :data:`CONNECT_TIMEOUT_S` (the message names
+        it), or ``wait_workers_s`` is not a positive number.
+    ClusterError
+        If no worker joins within ``wait_workers_s``.
     """
 
-    def __init__(self, scheduler: Any) -> None:
+    def __init__(self, scheduler: Any, wait_workers_s: float = WORKER_WAIT_S) -> None:
         from distributed import Client
 
+        if (
+            isinstance(wait_workers_s, bool)
+            or not isinstance(wait_workers_s, (int, float))
+            or not 0.0 < wait_workers_s < float("inf")
+        ):
+            raise ConfigError(
+                f"--wait-workers must be a number of seconds > 0, got {wait_workers_s!r}"
+            )
+        self._wait_s = float(wait_workers_s)
         if isinstance(scheduler, Client):
             self._client, self._own = scheduler, False
-            return
-        if not isinstance(scheduler, str) or not scheduler:
-            raise ConfigError("--executor dask needs --scheduler tcp://HOST:PORT")
-        _probe_scheduler(scheduler)
+        else:
+            if not isinstance(scheduler, str) or not scheduler:
+                raise ConfigError("--executor dask needs --scheduler tcp://HOST:PORT")
+            _probe_scheduler(scheduler)
+            try:
+                self._client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+            except Exception as exc:  # the probe passed; anything else is still "cannot reach"
+                raise ConfigError(_unreachable(scheduler, exc)) from None
+            self._own = True
+        self._address = str(self._client.scheduler.address)
         try:
-            self._client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
-        except Exception as exc:  # the probe passed; anything else is still "cannot reach"
-            raise ConfigError(_unreachable(scheduler, exc)) from None
-        self._own = True
+            self._client.wait_for_workers(1, timeout=self._wait_s)
+        except Exception as exc:
+            self.close()
+            if isinstance(exc, TimeoutError):
+                raise ClusterError(self._no_worker("has no worker")) from None
+            raise ClusterError(self._lost(exc)) from None
 
     @property
     def n_workers(self) -> int:
         """Total worker threads of the cluster (at least 1)."""
         return max(1, sum(self._client.nthreads().values()))
 
+    def _no_worker(self, what: str) -> str:
+        return (
+            f"the Dask scheduler at {self._address!r} {what} after waiting {self._wait_s:g} s "
+            "(--wait-workers SECONDS waits longer)"
+        )
+
+    def _lost(self, exc: BaseException) -> str:
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        return f"lost the Dask cluster at {self._address!r} ({reason}); {RESUME}"
+
     def map_unordered(self, fn: Callable[..., Any], tasks: Sequence[Task]) -> Iterator[tuple]:
-        """Yield ``(i, fn(*tasks[i]))`` as tasks finish; on Ctrl-C cancel the rest and re-raise."""
-        from distributed import as_completed
+        """Yield ``(i, fn(*tasks[i]))`` as tasks finish; on Ctrl-C cancel the rest and re-raise.
+
+        A lost scheduler, a worker that died running a task, or no worker left for
+        ``wait_workers_s`` ends the tasks with :class:`ClusterError` (one line).
+        """
+        from distributed import wait as dask_wait
 
         futures = [self._client.submit(fn, *args, pure=False) for args in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
+        remaining = set(futures)
+        workerless_since: float | None = None
         try:
-            for future in as_completed(futures, loop=self._client.loop):
-                yield index[future.key], future.result()
+            while remaining:
+                try:
+                    done, remaining = dask_wait(
+                        remaining, timeout=min(5.0, self._wait_s), return_when="FIRST_COMPLETED"
+                    )
+                except TimeoutError:
+                    workerless_since = self._check_workers(workerless_since)
+                    continue
+                except _cluster_faults() as exc:
+                    raise ClusterError(self._lost(exc)) from None
+                for future in done:
+                    try:
+                        result = future.result()
+                    except _cluster_faults() as exc:
+                        raise ClusterError(self._lost(exc)) from None
+                    yield index[future.key], result
         finally:
-            self._client.cancel([f for f in futures if not f.done()])
+            try:
+                self._client.cancel([f for f in futures if not f.done()])
+            except Exception:  # the scheduler may be gone; nothing is left to cancel then
+                pass
+
+    def _check_workers(self, since: float | None) -> float | None:
+        """While tasks wait: the time the cluster has been without workers (None if it has some).
+
+        ClusterError when the scheduler is gone or it has had none for ``wait_workers_s``.
+        """
+        try:
+            n = len(self._client.nthreads())
+        except Exception as exc:
+            raise ClusterError(self._lost(exc)) from None
+        if n:
+            return None
+        now = time.monotonic()
+        if since is not None and now - since >= self._wait_s:
+            raise ClusterError(self._no_worker(f"has had no worker ({RESUME})"))
+        return since if since is not None else now
 
     def close(self) -> None:
         """Close the connection if this executor opened it."""
         if self._own:
-            self._client.close()
+            try:
+                self._client.close(timeout=CONNECT_TIMEOUT_S)
+            except Exception:  # a lost scheduler: the connection is gone already
+                pass
+
+
+def _cluster_faults() -> tuple[type[BaseException], ...]:
+    """Exceptions that mean the cluster, not the task, failed."""
+    from concurrent.futures import CancelledError
+
+    from distributed.comm import CommClosedError
+    from distributed.scheduler import KilledWorker
+
+    return (CancelledError, CommClosedError, KilledWorker, OSError, TimeoutError)
 
 
 def _unreachable(address: str, exc: BaseException) -> str:
@@ -224,23 +320,31 @@ def _probe_scheduler(address: str) -> None:
 
 
 def make_executor(
-    kind: str = "local", workers: int | None = None, scheduler: Any = None
+    kind: str = "local",
+    workers: int | None = None,
+    scheduler: Any = None,
+    wait_workers_s: float | None = None,
 ) -> LocalExecutor | DaskExecutor:
     """An executor by name: ``local`` (``workers`` processes) or ``dask`` (``scheduler``)."""
     if kind == "local":
         if scheduler is not None:
             raise ConfigError("--scheduler applies to --executor dask only")
+        if wait_workers_s is not None:
+            raise ConfigError("--wait-workers applies to --executor dask only")
         return LocalExecutor(workers)
     if kind == "dask":
         if workers is not None:
             raise ConfigError("--workers applies to --executor local only (Dask has its own)")
-        return DaskExecutor(scheduler)
+        wait_s = WORKER_WAIT_S if wait_workers_s is None else wait_workers_s
+        return DaskExecutor(scheduler, wait_s)
     raise ConfigError(f"unknown executor {kind!r} (known: {', '.join(EXECUTORS)})")
 
 
 __all__ = [
     "CONNECT_TIMEOUT_S",
     "EXECUTORS",
+    "WORKER_WAIT_S",
+    "ClusterError",
     "DaskExecutor",
     "Executor",
     "LocalExecutor",

@@ -271,7 +271,7 @@ def plan(spec: SweepSpec, confirm_large: bool = False, n_workers: int | None = N
     runs = expand(spec, confirm_large)
     base = base_config(spec)
     seconds = sum(estimate_run_s(run_config(base, r), spec.backend) for r in runs)
-    workers = n_workers or LocalExecutor().n_workers
+    workers = LocalExecutor(n_workers).n_workers
     return (
         f"{len(runs)} runs ({_shape(spec)}), about {_duration(seconds / workers)} on {workers} "
         f"worker(s) ({_duration(seconds)} of {spec.backend} simulation)"
