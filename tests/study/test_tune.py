@@ -90,11 +90,19 @@ def test_slip_gain_comes_back_within_20_percent(tmp_path) -> None:
     assert tuned.reflex.slip_gain_per_s == pytest.approx(b, rel=1e-12)
 
 
-class _KilledError(Exception):
-    pass
+def test_resume_after_a_kill_gives_the_uninterrupted_study(tmp_path, monkeypatch) -> None:
+    """A process killed mid-trial (os._exit in a forked child: no cleanup, the trial stays
+    RUNNING with its heartbeat), resumed after the grace period: the same completed trials.
 
+    Fails if the dead trial's draw is not made again, or if it is counted as evaluated.
+    """
+    import os
+    import time
 
-def test_resume_after_a_kill_gives_the_uninterrupted_study(tmp_path) -> None:
+    from bionic_reflex.study import tune_storage
+
+    monkeypatch.setattr(tune_storage, "HEARTBEAT_INTERVAL_S", 1)
+    monkeypatch.setattr(tune_storage, "GRACE_PERIOD_S", 2)
     spec = parse_tune_spec(_synthetic_spec(9, seed=7))
     whole = run_tune(
         spec,
@@ -109,18 +117,25 @@ def test_resume_after_a_kill_gives_the_uninterrupted_study(tmp_path) -> None:
     def dies_at_the_fifth(values: dict[str, float]) -> float:
         calls["n"] += 1
         if calls["n"] == 5:
-            raise _KilledError  # the trial stays RUNNING in the database, as after a SIGKILL
+            os._exit(9)  # as a SIGKILL: no finally, no tell
         return _synthetic(values)
 
-    with pytest.raises(_KilledError):
-        run_tune(
-            spec,
-            tmp_path / "b",
-            executor=LocalExecutor(1),
-            score_fn=dies_at_the_fifth,
-            progress=False,
-            write=False,
-        )
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - the child
+        try:
+            run_tune(
+                spec,
+                tmp_path / "b",
+                executor=LocalExecutor(1),
+                score_fn=dies_at_the_fifth,
+                progress=False,
+                write=False,
+            )
+        finally:
+            os._exit(0)
+    _, status = os.waitpid(pid, 0)
+    assert os.waitstatus_to_exitcode(status) == 9
+    time.sleep(3.5)  # past the grace period: the dead trial is stale
     resumed = run_tune(
         spec,
         tmp_path / "b",
@@ -138,7 +153,8 @@ def test_resume_after_a_kill_gives_the_uninterrupted_study(tmp_path) -> None:
     assert complete(resumed.study) == complete(whole.study)
     assert resumed.best_params == whole.best_params
     stale = resumed.study.get_trials(states=(optuna.trial.TrialState.FAIL,))
-    assert len(stale) == 1 and stale[0].user_attrs["stale"] is True
+    assert len(stale) == 1 and tune_storage.EVALUATED not in stale[0].user_attrs
+    assert not resumed.study.get_trials(states=(optuna.trial.TrialState.RUNNING,))
 
 
 def test_scores_by_hand() -> None:

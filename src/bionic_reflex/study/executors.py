@@ -7,6 +7,7 @@ executors run the same function on the same arguments, so they give the same res
 
 from __future__ import annotations
 
+import logging
 import multiprocessing
 import os
 import socket
@@ -20,6 +21,8 @@ from bionic_reflex.scenario.config import ConfigError
 from bionic_reflex.study.worker_life import check_workers, usable_cores, worker_init
 
 CONNECT_TIMEOUT_S = 5.0
+POLL_S = 0.05  # how often a Dask sweep looks for finished tasks
+CHECK_S = 5.0  # how often, while none finishes, it asks the scheduler for its workers
 WORKER_WAIT_S = 30.0  # default: how long a Dask cluster may have no worker before we give up
 EXECUTORS = ("local", "dask")
 RESUME = "the finished results are stored: run the same command again to resume"
@@ -177,6 +180,11 @@ class DaskExecutor:
                 raise ConfigError(_unreachable(scheduler, exc)) from None
             self._own = True
         self._address = str(self._client.scheduler.address)
+        # The client logs each failed reconnection with a traceback; the failure is reported
+        # here in one line (ClusterError), so its log is muted while this executor lives.
+        self._log = logging.getLogger("distributed.client")
+        self._log_level = self._log.level
+        self._log.setLevel(logging.CRITICAL)
         try:
             self._client.wait_for_workers(1, timeout=self._wait_s)
         except Exception as exc:
@@ -198,6 +206,8 @@ class DaskExecutor:
 
     def _lost(self, exc: BaseException) -> str:
         reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        if "scheduler-connection-lost" in reason:
+            reason = "the connection to the scheduler was lost"
         return f"lost the Dask cluster at {self._address!r} ({reason}); {RESUME}"
 
     def map_unordered(self, fn: Callable[..., Any], tasks: Sequence[Task]) -> Iterator[tuple]:
@@ -206,23 +216,22 @@ class DaskExecutor:
         A lost scheduler, a worker that died running a task, or no worker left for
         ``wait_workers_s`` ends the tasks with :class:`ClusterError` (one line).
         """
-        from distributed import wait as dask_wait
+        from distributed import as_completed
 
         futures = [self._client.submit(fn, *args, pure=False) for args in tasks]
         index = {f.key: i for i, f in enumerate(futures)}
-        remaining = set(futures)
+        finished = as_completed(futures, loop=self._client.loop)
         workerless_since: float | None = None
+        checked = time.monotonic()
         try:
-            while remaining:
-                try:
-                    done, remaining = dask_wait(
-                        remaining, timeout=min(5.0, self._wait_s), return_when="FIRST_COMPLETED"
-                    )
-                except TimeoutError:
-                    workerless_since = self._check_workers(workerless_since)
+            while not finished.is_empty():
+                done = finished.next_batch(block=False)
+                if not done:
+                    time.sleep(POLL_S)
+                    if time.monotonic() - checked >= min(CHECK_S, self._wait_s):
+                        workerless_since = self._check_workers(workerless_since)
+                        checked = time.monotonic()
                     continue
-                except _cluster_faults() as exc:
-                    raise ClusterError(self._lost(exc)) from None
                 for future in done:
                     try:
                         result = future.result()
@@ -258,6 +267,8 @@ class DaskExecutor:
                 self._client.close(timeout=CONNECT_TIMEOUT_S)
             except Exception:  # a lost scheduler: the connection is gone already
                 pass
+        if hasattr(self, "_log") and self._client.status in ("closed", "closing"):
+            self._log.setLevel(self._log_level)
 
 
 def _cluster_faults() -> tuple[type[BaseException], ...]:

@@ -12,7 +12,11 @@ and the grip overshoot, and the parameter importances.
 Determinism. Before each trial the sampler is made afresh with the seed
 ``spec.seed + (completed trials)``, so a trial's draw depends only on the completed trials before
 it: a study killed and resumed ends with the same completed trials as an uninterrupted one. A
-trial left running by a kill is marked failed when the study resumes, and its draw is made again.
+trial interrupted (Ctrl-C, a lost worker) is marked failed at once and its draw is made again; one
+left running by a SIGKILL is marked failed by the first process that finds its heartbeat older
+than the grace period (:mod:`.tune_storage`). Several processes can share a study: the seed also
+counts the trials other processes are running, so they draw different parameters (the study then
+depends on their timing).
 """
 
 from __future__ import annotations
@@ -34,7 +38,6 @@ from bionic_reflex.study.sweep import (
     _warm_up,
     estimate_run_s,
     make_batches,
-    package_version,
     run_batch,
     simulate_builtin,
 )
@@ -50,10 +53,19 @@ from bionic_reflex.study.tune_spec import (
     trial_sweep,
     validate,
 )
+from bionic_reflex.study.tune_storage import (
+    EVALUATED,
+    STUDY_FILE,
+    STUDY_NAME,
+    Heartbeat,
+    ask,
+    draws,
+    fail_stale,
+    open_study,
+    redact,
+    storage_url,
+)
 
-STUDY_FILE = "study.db"
-STUDY_NAME = "bionic-reflex-tune"
-STALE = "stale"  # user attribute of a trial a killed process left running
 TRADE_OFF = ("peak_force_n", "grip_overshoot_pct", "force_over_holding")
 # Records -> (objective, {label: value}); the objective for tests and user-defined scores.
 ScoreFn = Callable[[list[dict[str, Any]]], float]
@@ -76,70 +88,6 @@ class TuneOutcome:
     n_run_now: int
     paths: list[Path]
     summary: list[str]
-
-
-def storage_url(out_dir: str | os.PathLike[str], storage: str | None) -> str:
-    """The storage URL: ``storage`` if given, else SQLite ``study.db`` in ``out_dir``."""
-    if storage is not None:
-        if not isinstance(storage, str) or "://" not in storage:
-            raise ConfigError(
-                f"--storage must be a database URL such as sqlite:///study.db or "
-                f"postgresql://user@host/db, got {storage!r}"
-            )
-        return storage
-    return f"sqlite:///{Path(out_dir).resolve() / STUDY_FILE}"
-
-
-def open_study(spec: TuneSpec, url: str) -> Any:
-    """Create or load the study at ``url``; ConfigError (one line) if it cannot be reached."""
-    import optuna
-    import sqlalchemy.exc
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    direction = "maximize" if spec.objective.direction == "maximize" else "minimize"
-    try:
-        storage = optuna.storages.RDBStorage(
-            url, engine_kwargs=_engine_kwargs(url), skip_compatibility_check=False
-        )
-        study = optuna.create_study(
-            storage=storage, study_name=STUDY_NAME, direction=direction, load_if_exists=True
-        )
-    except (sqlalchemy.exc.SQLAlchemyError, ImportError, ValueError, OSError) as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ConfigError(f"cannot open the study storage {_redact(url)!r}: {reason}") from None
-    fingerprint = _fingerprint(spec)
-    stored = study.user_attrs.get("spec_fingerprint")
-    if stored is None:
-        study.set_user_attr("spec_fingerprint", fingerprint)
-        study.set_user_attr("spec", spec.text)
-        study.set_user_attr("version", package_version())
-    elif stored != fingerprint:
-        raise ConfigError(
-            f"the study in {_redact(url)!r} was made by another spec or another version of the "
-            "code; use another --out or --storage"
-        )
-    return study
-
-
-def _engine_kwargs(url: str) -> dict[str, Any]:
-    if url.startswith("sqlite"):
-        return {"connect_args": {"timeout": 30}}
-    return {"connect_args": {"connect_timeout": 5}} if url.startswith("postgresql") else {}
-
-
-def _redact(url: str) -> str:
-    """The URL without a password."""
-    return re.sub(r"://([^:/@]+):[^@]*@", r"://\1:***@", url)
-
-
-def _fingerprint(spec: TuneSpec) -> str:
-    from bionic_reflex.study.sweep_spec import spec_fingerprint
-
-    return (
-        spec_fingerprint(spec.sweep)
-        + f"\nparams={spec.params!r}\nobjective={spec.objective!r}"
-        + f"\nconstraints={spec.constraints!r}\nsampler={spec.sampler!r}"
-    )
 
 
 def make_sampler(spec: TuneSpec, seed: int) -> Any:
@@ -260,28 +208,42 @@ def evaluate(
     return sorted(records, key=lambda r: r["run_id"])
 
 
-def _fail_stale(study: Any) -> int:
-    """Mark trials left running (by a killed process) as failed; return how many."""
+def _run_trial(
+    trial: Any,
+    spec: TuneSpec,
+    executor: Executor,
+    simulate_fn: SimulateFn,
+    score_fn: ScoreFn | None,
+    constraints: tuple[Criterion, ...],
+) -> tuple[float, dict[str, Any], list[float]] | None:
+    """Evaluate and tell one trial: ``(objective, values, constraint values)``, None if failed."""
     import optuna
 
-    stale = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
-    for t in stale:
-        study._storage.set_trial_user_attr(t._trial_id, STALE, True)
-        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
-    return len(stale)
-
-
-def _draws(study: Any) -> tuple[int, int]:
-    """``(completed, evaluated)`` trials; evaluated counts failed ones but not stale ones."""
-    import optuna
-
-    trials = study.get_trials(deepcopy=False)
-    done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
-    failed = sum(
-        t.state == optuna.trial.TrialState.FAIL and not t.user_attrs.get(STALE, False)
-        for t in trials
-    )
-    return done, done + failed
+    study = trial.study
+    values = _suggest(trial, spec)
+    if score_fn is not None:
+        objective, attrs, cvals = float(score_fn(values)), {}, [0.0] * len(constraints)
+    else:
+        try:
+            records = evaluate(spec, values, executor, simulate_fn)
+        except ConfigError as exc:
+            trial.set_user_attr("message", str(exc))
+            trial.set_user_attr(EVALUATED, True)
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            return None
+        objective, attrs, cvals = trial_scores(records, spec, constraints)
+        trial.set_user_attr("statuses", _status_counts(records))
+    for k, v in attrs.items():
+        trial.set_user_attr(k, v if math.isfinite(v) else None)
+    trial.set_user_attr("constraint_values", cvals)
+    for i, (c, v) in enumerate(zip(constraints, cvals, strict=True)):
+        trial.set_constraint(f"{i}:{c.label}", v)  # TPE samples toward feasibility
+    if not math.isfinite(objective):
+        trial.set_user_attr(EVALUATED, True)
+        study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        return None
+    study.tell(trial, objective)
+    return objective, values, cvals
 
 
 def run_tune(
@@ -348,43 +310,34 @@ def run_tune(
             raise ConfigError(f"cannot create {str(out)!r}: {exc.strerror}") from None
     url = storage_url(out, storage)
     study = open_study(spec, url)
-    _fail_stale(study)
     executor = executor if executor is not None else LocalExecutor()
     if score_fn is None and isinstance(executor, LocalExecutor):
         _warm_up(base_config(spec.sweep), simulate_fn)
     complete = optuna.trial.TrialState.COMPLETE
     n_now = 0
     try:
-        while (draws := _draws(study))[0] < spec.n_trials:
-            done, evaluated = draws
+        while True:
+            fail_stale(study)
+            done, evaluated, running = draws(study)
+            if done >= spec.n_trials:
+                break
             if evaluated - done >= spec.n_trials:
                 raise ConfigError(
                     f"{evaluated - done} trials failed (no finite objective, or a config the "
                     f"ranges reject) against a budget of {spec.n_trials}; check the ranges"
                 )
-            study.sampler = make_sampler(spec, spec.sweep.seed + evaluated)
-            trial = study.ask()
-            values = _suggest(trial, spec)
-            if score_fn is not None:
-                objective, attrs, cvals = float(score_fn(values)), {}, [0.0] * len(constraints)
-            else:
+            study.sampler = make_sampler(spec, spec.sweep.seed + evaluated + running)
+            trial = ask(study)
+            with Heartbeat(study, trial):
                 try:
-                    records = evaluate(spec, values, executor, simulate_fn)
-                except ConfigError as exc:
-                    trial.set_user_attr("message", str(exc))
+                    scored = _run_trial(trial, spec, executor, simulate_fn, score_fn, constraints)
+                except BaseException:
+                    # Interrupted or a lost worker: failed, not evaluated; the draw is made again.
                     study.tell(trial, state=optuna.trial.TrialState.FAIL)
-                    continue
-                objective, attrs, cvals = trial_scores(records, spec, constraints)
-                trial.set_user_attr("statuses", _status_counts(records))
-            for k, v in attrs.items():
-                trial.set_user_attr(k, v if math.isfinite(v) else None)
-            trial.set_user_attr("constraint_values", cvals)
-            for i, (c, v) in enumerate(zip(constraints, cvals, strict=True)):
-                trial.set_constraint(f"{i}:{c.label}", v)  # TPE samples toward feasibility
-            if not math.isfinite(objective):
-                study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                    raise
+            if scored is None:
                 continue
-            study.tell(trial, objective)
+            objective, values, cvals = scored
             n_now += 1
             if progress:
                 feasible = "feasible" if all(c <= 0 for c in cvals) else "infeasible"
@@ -396,7 +349,7 @@ def run_tune(
     except KeyboardInterrupt:
         executor.close()
         done = len(study.get_trials(deepcopy=False, states=(complete,)))
-        raise TuneInterrupted(done, spec.n_trials, _redact(url)) from None
+        raise TuneInterrupted(done, spec.n_trials, redact(url)) from None
     finally:
         if not isinstance(executor, LocalExecutor):
             executor.close()
