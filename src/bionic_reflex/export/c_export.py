@@ -398,6 +398,38 @@ def _header(
     return "\n".join(out)
 
 
+def _range_check(fields: list[Field]) -> list[str]:
+    """``br_params_in_range``: every real parameter the export gave a finite value is finite.
+
+    A double export compiled with ``-DBIONIC_REFLEX_FLOAT`` whose value exceeds float becomes
+    infinite in the build; so does a NaN or infinity written into the parameters at run time.
+    ``bionic_reflex_init`` then raises the fault flag (value :c:macro:`BR_PARAMS_FAULT`, sticky)
+    and every step commands zero.
+    """
+    out = [
+        "/* Fault value of a state whose parameters are out of range (bionic_reflex_init). */",
+        "#define BR_PARAMS_FAULT BR_C(2.0)",
+        "",
+        "static int br_params_in_range(const bionic_reflex_params *p)",
+        "{",
+        "    int i = 0;",
+    ]
+    for f in fields:
+        if f.kind == INT:
+            continue
+        infinite = [str(i) for i, v in enumerate(f.value) if math.isinf(v)]
+        if f.kind == REAL:
+            if not infinite:
+                out.append(f"    if (!isfinite(p->{f.name})) return 0;")
+            continue
+        skip = "".join(f" && i != {i}" for i in infinite)
+        out.append(f"    for (i = 0; i < {_macro('N_' + f.name)}; ++i) {{")
+        out.append(f"        if (!isfinite(p->{f.name}[i]){skip}) return 0;")
+        out.append("    }")
+    out += ["    return i >= 0;", "}", ""]
+    return out
+
+
 def _source(
     scenario: str,
     version: str,
@@ -440,6 +472,9 @@ def _source(
     labels = entry.index_names[state_name]
     in_contact = _state_macro(labels[STATE_IN_CONTACT])
     fault = _state_macro(labels[STATE_FAULT])
+    zero = [f"        c->{field} = BR_C(0.0);" for field in GripCommand._fields]
+    finite = " && ".join(f"isfinite(c->{field})" for field in GripCommand._fields)
+    out += _range_check(fields)
     out += [
         "void bionic_reflex_init(const bionic_reflex_params *p, bionic_reflex_state *s,"
         " int in_contact)",
@@ -449,14 +484,23 @@ def _source(
         "        s->x[i] = p->initial_state[i];",
         "    }",
         f"    s->x[{in_contact}] = in_contact ? BR_C(1.0) : BR_C(0.0);",
+        "    if (!br_params_in_range(p)) {",
+        f"        s->x[{fault}] = BR_PARAMS_FAULT;",
+        "    }",
         "}",
         "",
         "void bionic_reflex_step(const bionic_reflex_params *p, bionic_reflex_state *s,",
         "                        const bionic_reflex_measurement *m, bionic_reflex_command *c)",
         "{",
+        f"    if (s->x[{fault}] == BR_PARAMS_FAULT) {{ /* sticky: no command from bad params */",
+        *zero,
+        "        return;",
+        "    }",
         f"    {entry.c_name}(",
     ]
-    out += [f"        {arg}," for arg in call[:-1]] + [f"        {call[-1]});", "}", ""]
+    out += [f"        {arg}," for arg in call[:-1]] + [f"        {call[-1]});"]
+    out += [f"    if (!({finite})) {{ /* never a silent NaN or infinite command */", *zero]
+    out += [f"        s->x[{fault}] = BR_C(1.0);", "    }", "}", ""]
     out += [
         "int bionic_reflex_fault(const bionic_reflex_state *s)",
         "{",
