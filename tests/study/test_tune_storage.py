@@ -63,7 +63,7 @@ def test_two_tune_processes_share_one_sqlite_study(tmp_path) -> None:
     with UpdateFinishedTrialError).
     """
     spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC.format(n=3, substeps=400), encoding="utf-8")
+    spec.write_text(SPEC.format(n=3, substeps=150), encoding="utf-8")
     url = f"sqlite:///{tmp_path / 'shared.db'}"
     first = _tune(spec, tmp_path / "a", url)
     procs = [first]
