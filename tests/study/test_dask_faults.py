@@ -47,7 +47,10 @@ def _cluster(n_workers: int) -> tuple[subprocess.Popen, str]:
         text=True,
     )
     address = proc.stdout.readline().strip()
-    assert address.startswith("tcp://"), address
+    if not address.startswith("tcp://"):
+        proc.kill()
+        proc.wait()
+        raise AssertionError(f"the cluster did not start: {address!r}")
     return proc, address
 
 
