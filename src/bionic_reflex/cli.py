@@ -59,6 +59,7 @@ from bionic_reflex.scenario.presets import PRESETS, preset_names
 from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, get_scenario
 from bionic_reflex.sim.result import OutputError
 from bionic_reflex.sim.simulate import SimulationError, SimulationInterrupted
+from bionic_reflex.study.executors import ClusterError
 
 EXIT_USAGE = 2
 EXIT_FAILED = 1
@@ -348,6 +349,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_USAGE
     except SimulationError as exc:
         print(f"bionic-reflex: simulation failed: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except ClusterError as exc:  # a worker or the scheduler died, or no worker came
+        print(f"bionic-reflex: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except OutputError as exc:
         kind = "error" if exc.target_error else "write failed"

@@ -110,6 +110,12 @@ def _add_executor_options(p: argparse.ArgumentParser) -> None:
         help="Dask scheduler address (with --executor dask; default: none)",
     )
     p.add_argument(
+        "--wait-workers",
+        type=float,
+        metavar="SECONDS",
+        help="how long a Dask cluster may have no worker before giving up (default: 30)",
+    )
+    p.add_argument(
         "--workers", type=int, metavar="N", help="local processes (default: the CPU cores)"
     )
     p.add_argument("--yes", action="store_true", help="allow more runs than the spec's max_runs")
@@ -172,7 +178,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         require("sweep", module)
     _require_executor(args)
     out = Path(args.out) if args.out else Path("sweeps") / Path(args.spec).stem
-    executor = make_executor(args.executor, args.workers, args.scheduler)
+    executor = make_executor(args.executor, args.workers, args.scheduler, args.wait_workers)
     print(f"sweep {args.spec} -> {out} ({args.executor}, {executor.n_workers} workers)", flush=True)
     if spec.backend == "builtin":
         compile_notice()
@@ -253,7 +259,7 @@ def _run_tune(args: argparse.Namespace, spec: TuneSpec) -> int:
     if args.storage is not None:  # an unreachable database fails before anything is written
         open_study(spec, storage_url(out, args.storage))
     out = check_output_dir(str(out), "--out")
-    executor = make_executor(args.executor, args.workers, args.scheduler)
+    executor = make_executor(args.executor, args.workers, args.scheduler, args.wait_workers)
     print(
         f"tune {args.spec} -> {out} ({spec.n_trials} trials x {spec.runs_per_trial} runs, "
         f"{spec.sampler}, {args.executor}, {executor.n_workers} workers)",

@@ -12,12 +12,15 @@ and the grip overshoot, and the parameter importances.
 Determinism. Before each trial the sampler is made afresh with the seed
 ``spec.seed + (completed trials)``, so a trial's draw depends only on the completed trials before
 it: a study killed and resumed ends with the same completed trials as an uninterrupted one. A
-trial left running by a kill is marked failed when the study resumes, and its draw is made again.
+trial interrupted (Ctrl-C, a lost worker) is marked failed at once and its draw is made again; one
+left running by a SIGKILL is marked failed by the first process that finds its heartbeat older
+than the grace period (:mod:`.tune_storage`). Several processes can share a study: the seed also
+counts the trials other processes are running, so they draw different parameters (the study then
+depends on their timing).
 """
 
 from __future__ import annotations
 
-import errno
 import math
 import os
 import re
@@ -31,16 +34,15 @@ import numpy as np
 from bionic_reflex._extras import require
 from bionic_reflex.scenario.config import ConfigError
 from bionic_reflex.study.executors import Executor, LocalExecutor
+from bionic_reflex.study.grid import base_config, expand, run_config
 from bionic_reflex.study.sweep import (
     SimulateFn,
     _warm_up,
     estimate_run_s,
     make_batches,
-    package_version,
     run_batch,
     simulate_builtin,
 )
-from bionic_reflex.study.sweep_spec import base_config, expand, run_config
 from bionic_reflex.study.sweep_store import _atomic_write
 from bionic_reflex.study.tune_plan import (
     BASE_TRIAL,
@@ -59,10 +61,21 @@ from bionic_reflex.study.tune_spec import (
     trial_sweep,
     validate,
 )
+from bionic_reflex.study.tune_storage import (
+    EVALUATED,
+    STUDY_FILE,
+    STUDY_NAME,
+    Heartbeat,
+    ask,
+    check_study_file,
+    draws,
+    fail_stale,
+    open_study,
+    redact,
+    storage_failure,
+    storage_url,
+)
 
-STUDY_FILE = "study.db"
-STUDY_NAME = "bionic-reflex-tune"
-STALE = "stale"  # user attribute of a trial a killed process left running
 TRADE_OFF = ("peak_force_n", "grip_overshoot_pct", "force_over_holding")
 # Records -> (objective, {label: value}); the objective for tests and user-defined scores.
 ScoreFn = Callable[[list[dict[str, Any]]], float]
@@ -85,108 +98,6 @@ class TuneOutcome:
     n_run_now: int
     paths: list[Path]
     summary: list[str]
-
-
-def storage_url(out_dir: str | os.PathLike[str], storage: str | None) -> str:
-    """The storage URL: ``storage`` if given, else SQLite ``study.db`` in ``out_dir``."""
-    if storage is not None:
-        if not isinstance(storage, str) or "://" not in storage:
-            raise ConfigError(
-                f"--storage must be a database URL such as sqlite:///study.db or "
-                f"postgresql://user@host/db, got {storage!r}"
-            )
-        return storage
-    from sqlalchemy.engine import URL
-
-    # --out is a path, never part of a URL: "?", "#" and "%" in it are quoted, not parsed.
-    return URL.create(
-        "sqlite", database=str(Path(out_dir).resolve() / STUDY_FILE)
-    ).render_as_string()
-
-
-def check_study_file(path: Path) -> None:
-    """ConfigError (one line) if ``path`` exists but is not a sound SQLite database."""
-    import sqlite3
-
-    if not path.exists():
-        return
-    try:
-        with sqlite3.connect(path, timeout=30) as db:
-            verdict = db.execute("PRAGMA quick_check").fetchone()[0]
-    except sqlite3.Error as exc:
-        verdict = str(exc)
-    if verdict != "ok":
-        raise ConfigError(
-            f"{str(path)!r} is not a sound study database ({verdict.splitlines()[0]}); delete it "
-            "or give another --out"
-        )
-
-
-def storage_failure(exc: BaseException, url: str) -> Exception:
-    """A storage error during a study as one line: a full disk (exit 1) or a corrupt store."""
-    from bionic_reflex.sim.result import OutputError
-
-    chain, cause = [], exc
-    while cause is not None:
-        chain.append(str(cause))
-        cause = cause.__cause__ or cause.__context__
-    text = " ".join(chain)
-    if "full" in text or "No space" in text:
-        return OutputError(_redact(url), "the disk is full", errno.ENOSPC)
-    reason = next((line for c in chain for line in c.splitlines() if line.strip()), "")
-    return ConfigError(f"the study storage {_redact(url)!r} failed: {reason}")
-
-
-def open_study(spec: TuneSpec, url: str) -> Any:
-    """Create or load the study at ``url``; ConfigError (one line) if it cannot be reached."""
-    import optuna
-    import sqlalchemy.exc
-
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
-    direction = "maximize" if spec.objective.direction == "maximize" else "minimize"
-    try:
-        storage = optuna.storages.RDBStorage(
-            url, engine_kwargs=_engine_kwargs(url), skip_compatibility_check=False
-        )
-        study = optuna.create_study(
-            storage=storage, study_name=STUDY_NAME, direction=direction, load_if_exists=True
-        )
-    except (sqlalchemy.exc.SQLAlchemyError, ImportError, ValueError, OSError) as exc:
-        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise ConfigError(f"cannot open the study storage {_redact(url)!r}: {reason}") from None
-    fingerprint = _fingerprint(spec)
-    stored = study.user_attrs.get("spec_fingerprint")
-    if stored is None:
-        study.set_user_attr("spec_fingerprint", fingerprint)
-        study.set_user_attr("spec", spec.text)
-        study.set_user_attr("version", package_version())
-    elif stored != fingerprint:
-        raise ConfigError(
-            f"the study in {_redact(url)!r} was made by another spec or another version of the "
-            "code; use another --out or --storage"
-        )
-    return study
-
-
-def _engine_kwargs(url: str) -> dict[str, Any]:
-    if url.startswith("sqlite"):
-        return {"connect_args": {"timeout": 30}}
-    return {"connect_args": {"connect_timeout": 5}} if url.startswith("postgresql") else {}
-
-
-def _redact(url: str) -> str:
-    """The URL without a password."""
-    return re.sub(r"://([^:/@]+):[^@]*@", r"://\1:***@", url)
-
-
-def _fingerprint(spec: TuneSpec) -> str:
-    from bionic_reflex.study.sweep_spec import spec_fingerprint
-
-    return (
-        spec_fingerprint(spec.sweep)
-        + f"\nparams={spec.params!r}\nobjective={spec.objective!r}"
-        + f"\nconstraints={spec.constraints!r}\nsampler={spec.sampler!r}"
-    )
 
 
 def make_sampler(spec: TuneSpec, seed: int) -> Any:
@@ -307,28 +218,56 @@ def evaluate(
     return sorted(records, key=lambda r: r["run_id"])
 
 
-def _fail_stale(study: Any) -> int:
-    """Mark trials left running (by a killed process) as failed; return how many."""
+def _run_trial(
+    trial: Any,
+    spec: TuneSpec,
+    executor: Executor,
+    simulate_fn: SimulateFn,
+    score_fn: ScoreFn | None,
+    constraints: tuple[Criterion, ...],
+    progress: bool,
+) -> tuple[float, dict[str, Any], list[float]] | None:
+    """Evaluate and tell one trial: ``(objective, values, constraint values)``, None if failed.
+
+    A failed trial says why on stderr when ``progress`` is on; each trial records the
+    constraints it failed (user attribute :data:`~.tune_plan.FAILED`).
+    """
+    import sys
+
     import optuna
 
-    stale = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.RUNNING,))
-    for t in stale:
-        study._storage.set_trial_user_attr(t._trial_id, STALE, True)
-        study._storage.set_trial_state_values(t._trial_id, optuna.trial.TrialState.FAIL)
-    return len(stale)
-
-
-def _draws(study: Any) -> tuple[int, int]:
-    """``(completed, evaluated)`` trials; evaluated counts failed ones but not stale ones."""
-    import optuna
-
-    trials = study.get_trials(deepcopy=False)
-    done = sum(t.state == optuna.trial.TrialState.COMPLETE for t in trials)
-    failed = sum(
-        t.state == optuna.trial.TrialState.FAIL and not t.user_attrs.get(STALE, False)
-        for t in trials
-    )
-    return done, done + failed
+    study = trial.study
+    values = _suggest(trial, spec)
+    if score_fn is not None:
+        objective, attrs, cvals = float(score_fn(values)), {}, [0.0] * len(constraints)
+    else:
+        try:
+            records = evaluate(spec, values, executor, simulate_fn)
+        except ConfigError as exc:
+            trial.set_user_attr("message", str(exc))
+            trial.set_user_attr(EVALUATED, True)
+            study.tell(trial, state=optuna.trial.TrialState.FAIL)
+            if progress:
+                print(f"trial {trial.number} failed: {exc}", file=sys.stderr)
+            return None
+        objective, attrs, cvals = trial_scores(records, spec, constraints)
+        trial.set_user_attr("statuses", _status_counts(records))
+    for k, v in attrs.items():
+        trial.set_user_attr(k, v if math.isfinite(v) else None)
+    trial.set_user_attr("constraint_values", cvals)
+    trial.set_user_attr(FAILED, failed_constraints(constraints, attrs, cvals))
+    for i, (c, v) in enumerate(zip(constraints, cvals, strict=True)):
+        trial.set_constraint(f"{i}:{c.label}", v)  # TPE samples toward feasibility
+    if not math.isfinite(objective):
+        reason = f"{spec.objective.label} has no value (no run measured it)"
+        trial.set_user_attr("message", reason)
+        trial.set_user_attr(EVALUATED, True)
+        study.tell(trial, state=optuna.trial.TrialState.FAIL)
+        if progress:
+            print(f"trial {trial.number} failed: {reason}", file=sys.stderr)
+        return None
+    study.tell(trial, objective)
+    return objective, values, cvals
 
 
 def run_tune(
@@ -380,9 +319,9 @@ def run_tune(
     """
     import sys
 
-    optuna = require("tune", "optuna")
     import sqlalchemy.exc
 
+    optuna = require("tune", "optuna")
     validate(spec, confirm_large)
     constraints = resolved_constraints(spec)
     if simulate_fn is None:
@@ -402,7 +341,6 @@ def run_tune(
     if storage is None:
         check_study_file(out / STUDY_FILE)
     study = open_study(spec, url)
-    _fail_stale(study)
     if base_trial:
         _enqueue_base(study, spec, progress)
     executor = executor if executor is not None else LocalExecutor()
@@ -411,46 +349,33 @@ def run_tune(
     complete = optuna.trial.TrialState.COMPLETE
     n_now = 0
     try:
-        while (draws := _draws(study))[0] < spec.n_trials:
-            done, evaluated = draws
+        while True:
+            fail_stale(study)
+            done, evaluated, running = draws(study)
+            if done >= spec.n_trials:
+                break
             if evaluated - done >= spec.n_trials:
                 raise ConfigError(
                     f"{evaluated - done} trials failed (no finite objective, or a config the "
                     f"ranges reject) against a budget of {spec.n_trials}; check the ranges"
                 )
-            study.sampler = make_sampler(spec, spec.sweep.seed + evaluated)
-            trial = study.ask()
-            values = _suggest(trial, spec)
-            if score_fn is not None:
-                objective, attrs, cvals = float(score_fn(values)), {}, [0.0] * len(constraints)
-            else:
+            study.sampler = make_sampler(spec, spec.sweep.seed + evaluated + running)
+            trial = ask(study)
+            with Heartbeat(study, trial):
                 try:
-                    records = evaluate(spec, values, executor, simulate_fn)
-                except ConfigError as exc:
-                    trial.set_user_attr("message", str(exc))
+                    scored = _run_trial(
+                        trial, spec, executor, simulate_fn, score_fn, constraints, progress
+                    )
+                except BaseException:
+                    # Interrupted or a lost worker: failed, not evaluated; the draw is made again.
                     study.tell(trial, state=optuna.trial.TrialState.FAIL)
-                    if progress:
-                        print(f"trial {trial.number} failed: {exc}", file=sys.stderr)
-                    continue
-                objective, attrs, cvals = trial_scores(records, spec, constraints)
-                trial.set_user_attr("statuses", _status_counts(records))
-            for k, v in attrs.items():
-                trial.set_user_attr(k, v if math.isfinite(v) else None)
-            trial.set_user_attr("constraint_values", cvals)
-            failed = failed_constraints(constraints, attrs, cvals)
-            trial.set_user_attr(FAILED, failed)
-            for i, (c, v) in enumerate(zip(constraints, cvals, strict=True)):
-                trial.set_constraint(f"{i}:{c.label}", v)  # TPE samples toward feasibility
-            if not math.isfinite(objective):
-                reason = f"{spec.objective.label} has no value (no run measured it)"
-                trial.set_user_attr("message", reason)
-                study.tell(trial, state=optuna.trial.TrialState.FAIL)
-                if progress:
-                    print(f"trial {trial.number} failed: {reason}", file=sys.stderr)
+                    raise
+            if scored is None:
                 continue
-            study.tell(trial, objective)
+            objective, values, _ = scored
             n_now += 1
             if progress:
+                failed = trial.user_attrs.get(FAILED) or []
                 feasible = "feasible" if not failed else "infeasible: " + "; ".join(failed)
                 own = " (the spec's own config)" if trial.user_attrs.get(BASE_TRIAL) else ""
                 print(
@@ -462,7 +387,7 @@ def run_tune(
     except KeyboardInterrupt:
         executor.close()
         done = len(study.get_trials(deepcopy=False, states=(complete,)))
-        raise TuneInterrupted(done, spec.n_trials, _redact(url)) from None
+        raise TuneInterrupted(done, spec.n_trials, redact(url)) from None
     except (optuna.exceptions.StorageInternalError, sqlalchemy.exc.SQLAlchemyError) as exc:
         raise storage_failure(exc, url) from None
     finally:
@@ -490,8 +415,11 @@ def _enqueue_base(study: Any, spec: TuneSpec, progress: bool) -> None:
 
     state = optuna.trial.TrialState
     for t in study.get_trials(deepcopy=False):
-        if t.user_attrs.get(BASE_TRIAL) and not t.user_attrs.get(STALE, False):
-            if t.state in (state.COMPLETE, state.FAIL, state.WAITING):
+        if t.user_attrs.get(BASE_TRIAL):
+            # Queued, running (here or in another process) or evaluated: not again. One that a
+            # Ctrl-C or a lost worker failed before it was evaluated is queued anew.
+            evaluated = t.state == state.FAIL and t.user_attrs.get(EVALUATED, False)
+            if t.state in (state.COMPLETE, state.WAITING, state.RUNNING) or evaluated:
                 return
     values, notes = base_values(spec)
     study.enqueue_trial(values, user_attrs={BASE_TRIAL: True})
@@ -532,6 +460,7 @@ def trials_table(study: Any, spec: TuneSpec) -> Any:
     import optuna
 
     pd = require("tune", "pandas")
+
     rows = []
     for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
         row: dict[str, Any] = {"trial": t.number, **t.params, "objective": t.value}
