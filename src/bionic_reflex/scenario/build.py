@@ -13,9 +13,10 @@ import re
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field, fields
-from typing import Any, TypeVar
+from typing import TYPE_CHECKING, Any, TypeVar, cast
 
 import numpy as np
+import numpy.typing as npt
 
 from bionic_reflex.conditions.sensors import CHANNELS, SensorChannel, SensorModel
 from bionic_reflex.control import (
@@ -49,7 +50,7 @@ from bionic_reflex.scenario.config import (
     SimulationSection,
     check_ranges,
 )
-from bionic_reflex.scenario.schema import JOINT_FRICTION_KEYS
+from bionic_reflex.scenario.sections import JOINT_FRICTION_KEYS
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import (
     MAX_CONTROL_PERIODS,
@@ -58,6 +59,9 @@ from bionic_reflex.sim.simulate import (
     SimulationOptions,
     simulate,
 )
+
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
 
 
 @dataclass(frozen=True)
@@ -98,10 +102,10 @@ def _section(name: str) -> Iterator[None]:
         raise ConfigError(f"{name}.{message}") from None
 
 
-T = TypeVar("T")
+T = TypeVar("T", bound="DataclassInstance")
 
 
-def _params(cls: type[T], section: Any, **extra: Any) -> T:
+def _params(cls: type[T], section: DataclassInstance, **extra: Any) -> T:
     """``cls`` (a parameter dataclass) from the config section's fields of the same names.
 
     The config sections name their keys as the parameter classes name their fields, so one
@@ -119,10 +123,19 @@ def _coupling(section: CouplingSection) -> CouplingConstraints:
     It is immutable, so the plants of many runs can share it.
     """
     return CouplingConstraints(
-        matrix=[list(row) for row in section.matrix],
-        offset_rad=list(section.offset_rad),
+        matrix=_unconverted([list(row) for row in section.matrix]),
+        offset_rad=_unconverted(list(section.offset_rad)),
         independent=(section.independent_joint,),
     )
+
+
+def _unconverted(value: object) -> npt.NDArray[np.float64]:
+    """``value`` as given to an array field of :class:`CouplingConstraints`.
+
+    The class converts and checks its array_like input itself (its fields are typed as what
+    they hold); converting here would replace its message on a ragged matrix by numpy's.
+    """
+    return cast("npt.NDArray[np.float64]", value)
 
 
 def build(config: ScenarioConfig) -> BuiltScenario:
@@ -262,7 +275,8 @@ def sensor_model(config: ScenarioConfig) -> SensorModel:
     for name, unit in CHANNELS:
         keys = SensorChannel().config_keys(name, unit)
         channels.append(SensorChannel(**{f: getattr(section, k) for f, k in keys.items()}))
-    return SensorModel(*channels, seed=section.seed)
+    theta1, theta1_rate, contact_force, slip_velocity = channels  # CHANNELS' order
+    return SensorModel(theta1, theta1_rate, contact_force, slip_velocity, seed=section.seed)
 
 
 def _rename(message: str, names: dict[str, str]) -> str:
@@ -302,8 +316,8 @@ def _controller_model(
     with _section("controller_model"):
         try:
             model_constraints = CouplingConstraints(
-                matrix=[list(row) for row in (m.coupling_matrix or c.coupling.matrix)],
-                offset_rad=list(m.coupling_offset_rad or c.coupling.offset_rad),
+                matrix=_unconverted([list(r) for r in (m.coupling_matrix or c.coupling.matrix)]),
+                offset_rad=_unconverted(list(m.coupling_offset_rad or c.coupling.offset_rad)),
                 independent=(c.coupling.independent_joint,),
             )
         except ValueError as exc:

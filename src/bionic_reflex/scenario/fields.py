@@ -18,15 +18,25 @@ import types
 import typing
 from collections.abc import Iterable
 from dataclasses import dataclass, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 
 import numpy as np
 
 from bionic_reflex._validation import Range
 
+if TYPE_CHECKING:
+    from _typeshed import DataclassInstance
+
 
 class ConfigError(ValueError):
     """A scenario configuration is invalid; the message names the key and the value."""
+
+
+class Section(Protocol):
+    """What every section class (:func:`make_section`) has: its fields and its TOML note."""
+
+    note: ClassVar[str]
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
 
 
 @dataclass(frozen=True)
@@ -139,13 +149,13 @@ def make_section(
     *,
     note: str = "",
     namespace: dict[str, Any] | None = None,
-) -> type:
+) -> type[Any]:
     """The frozen section dataclass ``name`` with one field per key, in order.
 
     ``note`` is the comment :func:`~bionic_reflex.scenario.toml_io.to_toml` writes under the
     section's header (its class attribute ``note``). Each field's metadata holds its ``range``,
     ``doc`` and ``source`` (see :class:`Key`). The
-    class is placed in :mod:`bionic_reflex.scenario.schema`, where it is defined as a module
+    class is placed in :mod:`bionic_reflex.scenario.sections`, where it is defined as a module
     attribute, so that it pickles.
     """
     spec = []
@@ -157,7 +167,7 @@ def make_section(
     cls = dataclasses.make_dataclass(
         name, spec, frozen=True, namespace={"__doc__": doc, "note": note, **(namespace or {})}
     )
-    cls.__module__ = "bionic_reflex.scenario.schema"
+    cls.__module__ = "bionic_reflex.scenario.sections"
     return cls
 
 
@@ -216,7 +226,10 @@ def field_types(cls: type) -> dict[str, Any]:
     return typing.get_type_hints(cls)
 
 
-def apply_data(obj: Any, data: dict[str, Any], prefix: str) -> Any:
+_D = TypeVar("_D", bound="DataclassInstance")
+
+
+def apply_data(obj: _D, data: dict[str, Any], prefix: str) -> _D:
     """Return a copy of dataclass ``obj`` with the entries of ``data`` applied, strictly."""
     hints = field_types(type(obj))
     known = {f.name for f in fields(obj)}

@@ -1,7 +1,7 @@
 """Physical ranges of the config keys, derived from the sections' fields, and their check.
 
 Each numeric key's range is declared once, on the parameter class field it configures or on the
-section's own key (:mod:`.scenario.schema`); :data:`RANGES` collects them, so every numeric key
+section's own key (:mod:`.scenario.sections`); :data:`RANGES` collects them, so every numeric key
 has one (a test checks it) and the parameter classes refuse the same values at construction.
 """
 

@@ -147,7 +147,7 @@ def to_toml(config: ScenarioConfig, *, key_docs: bool = False) -> str:
     """The full config as TOML text, with units in the keys; :func:`from_dict` reads it back.
 
     Each section carries its note. With ``key_docs`` each key is preceded by its doc and its
-    physical range as comments (the fields' own, :mod:`.scenario.schema`); the values are the
+    physical range as comments (the fields' own, :mod:`.scenario.sections`); the values are the
     same either way.
     """
     lines = [
@@ -158,7 +158,7 @@ def to_toml(config: ScenarioConfig, *, key_docs: bool = False) -> str:
     for section in SECTIONS:
         lines.append("")
         lines.append(f"[{section}]")
-        if SECTIONS[section].note:  # the section's note, declared with its keys (schema.py)
+        if SECTIONS[section].note:  # the section's note, declared with its keys (sections.py)
             lines.append(f"# {SECTIONS[section].note}")
         obj = getattr(config, section)
         for f in fields(obj):
