@@ -1,8 +1,8 @@
 """Scenario configuration: complete, typed, TOML-serialisable descriptions of a run.
 
-The one import path of the config's public names. They live by role in
-:mod:`.scenario.sections` (the sections, derived from the parameter classes),
-:mod:`.scenario.schema` (:class:`ScenarioConfig`), :mod:`.scenario.fields` (how a key is declared and applied),
+The one import path of the config's public names. They live by role in :mod:`.scenario.sections`
+(the sections, derived from the parameter classes), :mod:`.scenario.schema`
+(:class:`ScenarioConfig`), :mod:`.scenario.fields` (how a key is declared and applied),
 :mod:`.scenario.ranges` (the physical ranges and their check) and :mod:`.scenario.toml_io`
 (reading and writing TOML). Every key carries its unit in its name; defaults are the paper's
 values. :func:`to_toml` writes a config that :func:`load_toml` reads back to an equal config.
