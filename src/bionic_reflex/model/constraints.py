@@ -16,12 +16,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 import scipy.linalg
 
 from bionic_reflex._validation import as_float_array, as_real_array
-from bionic_reflex.model.finger import PlanarFinger
+from bionic_reflex.model.finger import FloatArray, PlanarFinger
 
 
 @dataclass(frozen=True, eq=False)
@@ -48,12 +49,12 @@ class CouplingConstraints:
         ``q0``, the solution of ``A q0 = c`` with ``q0[independent] = 0`` (rad).
     """
 
-    matrix: np.ndarray
-    offset_rad: np.ndarray | None = None
+    matrix: FloatArray
+    offset_rad: FloatArray | None = None
     independent: Sequence[int] | None = None
     rtol: float = 1e-10
-    basis: np.ndarray = field(init=False, repr=False)
-    particular: np.ndarray = field(init=False, repr=False)
+    basis: FloatArray = field(init=False, repr=False)
+    particular: FloatArray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         a = as_float_array("matrix", self.matrix, 2)
@@ -137,19 +138,20 @@ class CouplingConstraints:
         """Number of independent coordinates ``n - m``."""
         return int(self.basis.shape[1])
 
-    def joint_angles(self, theta: object) -> np.ndarray:
+    def joint_angles(self, theta: object) -> FloatArray:
         """Full joint angles ``q = L theta + q0`` (rad) for independent coordinates ``theta``."""
-        th = np.atleast_1d(as_real_array("theta", theta))
+        th: FloatArray = np.atleast_1d(as_real_array("theta", theta))
         if th.shape != (self.n_independent,) or not np.all(np.isfinite(th)):
             raise ValueError(f"theta must hold {self.n_independent} finite value(s), got {theta!r}")
         return self.basis @ th + self.particular
 
-    def residual(self, q: object) -> np.ndarray:
+    def residual(self, q: object) -> FloatArray:
         """Constraint violation ``A q - c`` (rad)."""
-        q_ = as_float_array("q", q, 1)
+        q_: FloatArray = as_float_array("q", q, 1)
         if q_.shape[0] != self.n_joints:
             raise ValueError(f"q must have {self.n_joints} entries, got {q_.shape[0]}")
-        return self.matrix @ q_ - self.offset_rad
+        # __post_init__ sets offset_rad (zeros by default): never None once constructed.
+        return self.matrix @ q_ - cast("FloatArray", self.offset_rad)
 
     def reduce(self, finger: PlanarFinger) -> ReducedFinger:
         """Return ``finger`` reduced to the independent coordinate(s) of this coupling."""
@@ -175,7 +177,7 @@ class ReducedFinger:
         self.constraints = constraints
         self.basis = constraints.basis
 
-    def _theta(self, name: str, value: object) -> np.ndarray:
+    def _theta(self, name: str, value: object) -> FloatArray:
         th = np.atleast_1d(as_real_array(name, value))
         if th.shape != (self.constraints.n_independent,) or not np.all(np.isfinite(th)):
             raise ValueError(
@@ -183,63 +185,64 @@ class ReducedFinger:
             )
         return th
 
-    def joint_angles(self, theta: object) -> np.ndarray:
+    def joint_angles(self, theta: object) -> FloatArray:
         """Full joint angles ``q = L theta + q0`` (rad)."""
         return self.constraints.joint_angles(self._theta("theta", theta))
 
-    def joint_rates(self, dtheta: object) -> np.ndarray:
+    def joint_rates(self, dtheta: object) -> FloatArray:
         """Full joint rates ``dq = L dtheta`` (rad/s)."""
         return self.basis @ self._theta("dtheta", dtheta)
 
-    def inertia(self, theta: object) -> np.ndarray:
+    def inertia(self, theta: object) -> FloatArray:
         """Reduced inertia ``D' = L^T D(q) L`` (r, r), kg m^2."""
         return self.basis.T @ self.finger.mass_matrix(self.joint_angles(theta)) @ self.basis
 
-    def inertia_derivative(self, theta: object) -> np.ndarray:
+    def inertia_derivative(self, theta: object) -> FloatArray:
         """``dD'/dtheta_j = L^T (sum_m L[m, j] dD/dq_m) L``, shape (r, r, r) indexed ``[j]``.
 
         Exact (from the closed-form ``dD/dq``), kg m^2/rad.
         """
         dd = self.finger.mass_matrix_derivative(self.joint_angles(theta))
-        return np.einsum("mj,mkl,ka,lb->jab", self.basis, dd, self.basis, self.basis)
+        out: FloatArray = np.einsum("mj,mkl,ka,lb->jab", self.basis, dd, self.basis, self.basis)
+        return out
 
-    def velocity_matrix(self, theta: object, dtheta: object) -> np.ndarray:
+    def velocity_matrix(self, theta: object, dtheta: object) -> FloatArray:
         """Reduced velocity matrix ``C' = L^T C(q, L dtheta) L`` (r, r), kg m^2/s."""
         q = self.joint_angles(theta)
         dq = self.joint_rates(dtheta)
         return self.basis.T @ self.finger.coriolis_matrix(q, dq) @ self.basis
 
-    def velocity_torque(self, theta: object, dtheta: object) -> np.ndarray:
+    def velocity_torque(self, theta: object, dtheta: object) -> FloatArray:
         """Reduced velocity term ``C' dtheta`` (r,), N m."""
         return self.velocity_matrix(theta, dtheta) @ self._theta("dtheta", dtheta)
 
-    def gravity_torque(self, theta: object, gravity_m_s2: object) -> np.ndarray:
+    def gravity_torque(self, theta: object, gravity_m_s2: object) -> FloatArray:
         """Reduced gravity term ``G' = L^T G(q)`` (r,), N m."""
         return self.basis.T @ self.finger.gravity_torque(self.joint_angles(theta), gravity_m_s2)
 
-    def fingertip_position(self, theta: object) -> np.ndarray:
+    def fingertip_position(self, theta: object) -> FloatArray:
         """Fingertip position at ``q = L theta + q0`` (2,), m."""
         return self.finger.fingertip_position(self.joint_angles(theta))
 
-    def fingertip_jacobian(self, theta: object) -> np.ndarray:
+    def fingertip_jacobian(self, theta: object) -> FloatArray:
         """Fingertip Jacobian with respect to ``theta``, ``J L`` (2, r), m/rad."""
         return self.finger.fingertip_jacobian(self.joint_angles(theta)) @ self.basis
 
-    def actuation_gain(self, actuation_vector: object) -> np.ndarray:
+    def actuation_gain(self, actuation_vector: object) -> FloatArray:
         """Actuation mapping ``L^T r`` (r,): ``tau' = L^T r tau_a`` for ``tau = r tau_a``."""
-        r = as_float_array("actuation_vector", actuation_vector, 1)
+        r: FloatArray = as_float_array("actuation_vector", actuation_vector, 1)
         if r.shape[0] != self.finger.n_joints:
             raise ValueError(
                 f"actuation_vector must have {self.finger.n_joints} entries, got {r.shape[0]}"
             )
         return self.basis.T @ r
 
-    def contact_gain(self, theta: object, direction: object) -> np.ndarray:
+    def contact_gain(self, theta: object, direction: object) -> FloatArray:
         """Contact gain ``H = L^T J^T p`` (r,), m/rad, for a unit force direction ``p`` (Eq. (9)).
 
         ``H f`` is the generalised force of a fingertip force of magnitude ``f`` (N) along ``p``.
         """
-        p = as_float_array("direction", direction, 1)
+        p: FloatArray = as_float_array("direction", direction, 1)
         norm = float(np.linalg.norm(p))
         if p.shape[0] != 2 or abs(norm - 1.0) > 1e-9:
             raise ValueError(f"direction must be a unit 2-vector, got {direction!r}")
@@ -252,7 +255,7 @@ class ReducedFinger:
         tau: object,
         tip_force_n: object | None = None,
         gravity_m_s2: object | None = None,
-    ) -> np.ndarray:
+    ) -> FloatArray:
         """Accelerations of the independent coordinates (r,), rad/s^2, for joint torques ``tau``.
 
         Solves ``D' theta_dd = L^T (tau - C L dtheta - G - J^T f_e)``.
@@ -263,4 +266,5 @@ class ReducedFinger:
         # projecting D q_dd on L gives the reduced right-hand side.
         qdd_free = self.finger.forward_dynamics(q, dq, tau, tip_force_n, gravity_m_s2)
         rhs = self.finger.mass_matrix(q) @ qdd_free
-        return np.linalg.solve(self.inertia(theta), self.basis.T @ rhs)
+        # float64 in, float64 out: numpy's stubs type solve() as returning any floating dtype.
+        return cast("FloatArray", np.linalg.solve(self.inertia(theta), self.basis.T @ rhs))

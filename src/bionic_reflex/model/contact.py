@@ -115,7 +115,9 @@ class SpringContact:
 
 
 @njit(cache=True, inline="always")
-def spring_normal_force(penetration, rate, stiffness, damping):
+def spring_normal_force(
+    penetration: float, rate: float, stiffness: float, damping: float
+) -> float:
     """Spring-damper normal force (N): ``k delta + c delta_d`` while in contact, clipped at 0."""
     if penetration <= 0.0:
         return 0.0

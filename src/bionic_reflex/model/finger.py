@@ -12,11 +12,18 @@ finger counter-clockwise about +Z.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import cast
+
 import numpy as np
+import numpy.typing as npt
 
 from bionic_reflex._validation import as_float_array, as_real_array
 from bionic_reflex.model import finger_kernels as fk
 from bionic_reflex.model.params import FingerParams
+
+# The float64 arrays the finger's methods take and return.
+FloatArray = npt.NDArray[np.float64]
 
 
 class PlanarFinger:
@@ -47,7 +54,7 @@ class PlanarFinger:
         """Number of joints ``n``."""
         return self.params.n_links
 
-    def _vec(self, name: str, value: object) -> np.ndarray:
+    def _vec(self, name: str, value: object) -> FloatArray:
         arr = as_float_array(name, value, 1)
         if arr.shape[0] != self.n_joints:
             raise ValueError(
@@ -55,7 +62,7 @@ class PlanarFinger:
             )
         return arr
 
-    def _states(self, *named: tuple[str, object]) -> tuple[list[np.ndarray], bool]:
+    def _states(self, *named: tuple[str, object]) -> tuple[list[FloatArray], bool]:
         """Validate one state ``(n,)`` or a batch ``(m, n)`` per name; all of one batch size."""
         arrays = []
         for name, value in named:
@@ -75,10 +82,15 @@ class PlanarFinger:
         if len(sizes) > 1:
             names = ", ".join(n for n, _ in named)
             raise ValueError(f"{names} must hold the same number of states, got {sorted(sizes)}")
-        single = all(np.ndim(v) == 1 for _, v in named)
+        single = all(np.ndim(cast("npt.ArrayLike", v)) == 1 for _, v in named)  # checked above
         return arrays, single
 
-    def _each(self, kernel, fixed: tuple, *named: tuple[str, object]) -> np.ndarray:
+    def _each(
+        self,
+        kernel: Callable[..., FloatArray],
+        fixed: tuple[FloatArray, ...],
+        *named: tuple[str, object],
+    ) -> FloatArray:
         """``kernel(*fixed, *state)`` for one state or stacked over a batch of states."""
         arrays, single = self._states(*named)
         rows = [kernel(*fixed, *(a[i] for a in arrays)) for i in range(arrays[0].shape[0])]
@@ -87,12 +99,12 @@ class PlanarFinger:
             return np.empty((0, *shape))
         return rows[0] if single else np.stack(rows)
 
-    def joint_positions(self, q: object) -> np.ndarray:
+    def joint_positions(self, q: object) -> FloatArray:
         """Joint origins and fingertip in the base frame, shape (n + 1, 2), m."""
         origins, _ = fk.chain_points(self._lengths, self._coms, self._vec("q", q))
         return origins
 
-    def com_positions(self, q: object) -> np.ndarray:
+    def com_positions(self, q: object) -> FloatArray:
         """Link centres of mass in the base frame, shape (n, 2), m."""
         _, centres = fk.chain_points(self._lengths, self._coms, self._vec("q", q))
         return centres
@@ -100,30 +112,30 @@ class PlanarFinger:
     # The methods below take one state, shape (n,), or a batch, shape (m, n), and then return
     # the results stacked along a leading axis of length m.
 
-    def fingertip_position(self, q: object) -> np.ndarray:
+    def fingertip_position(self, q: object) -> FloatArray:
         """Fingertip position in the base frame, shape (2,) (or (m, 2)), m."""
         return self._each(fk.fingertip_position, (self._lengths,), ("q", q))
 
-    def fingertip_jacobian(self, q: object) -> np.ndarray:
+    def fingertip_jacobian(self, q: object) -> FloatArray:
         """Fingertip Jacobian ``J = d tip / d q``, shape (2, n) (or (m, 2, n)), m/rad."""
         return self._each(fk.fingertip_jacobian, (self._lengths,), ("q", q))
 
-    def mass_matrix(self, q: object) -> np.ndarray:
+    def mass_matrix(self, q: object) -> FloatArray:
         """Joint-space mass matrix ``D(q)``, shape (n, n) (or (m, n, n)), kg m^2.
 
         Symmetric; positive definite unless the geometry leaves a joint without inertia.
         """
         return self._each(fk.mass_matrix, self._inertial, ("q", q))
 
-    def mass_matrix_derivative(self, q: object) -> np.ndarray:
+    def mass_matrix_derivative(self, q: object) -> FloatArray:
         """Partial derivatives ``dD/dq_m``, shape (n, n, n) indexed ``[m, k, l]``, kg m^2/rad."""
         return self._each(fk.mass_matrix_derivative, self._inertial, ("q", q))
 
-    def coriolis_matrix(self, q: object, dq: object) -> np.ndarray:
+    def coriolis_matrix(self, q: object, dq: object) -> FloatArray:
         """Coriolis/centripetal matrix ``C(q, dq)`` in Christoffel form, (n, n), kg m^2/s."""
         return self._each(fk.coriolis_matrix, self._inertial, ("q", q), ("dq", dq))
 
-    def gravity_torque(self, q: object, gravity_m_s2: object) -> np.ndarray:
+    def gravity_torque(self, q: object, gravity_m_s2: object) -> FloatArray:
         """Gravity torque ``G(q)`` (n,) (or (m, n)), N m, for a gravity vector in the base frame.
 
         Parameters
@@ -139,7 +151,11 @@ class PlanarFinger:
             raise ValueError(f"gravity_m_s2 must have 2 or 3 entries, got {g.shape[0]}")
         fixed = (self._lengths, self._masses, self._coms)
         g_xy = np.ascontiguousarray(g[:2])
-        return self._each(lambda *a: fk.gravity_torque(*a, g_xy), fixed, ("q", q))
+        return self._each(
+            lambda lengths, masses, coms, q_: fk.gravity_torque(lengths, masses, coms, q_, g_xy),
+            fixed,
+            ("q", q),
+        )
 
     def kinetic_energy(self, q: object, dq: object) -> float:
         """Kinetic energy ``1/2 dq^T D(q) dq``, J."""
@@ -161,7 +177,7 @@ class PlanarFinger:
         tau: object,
         tip_force_n: object | None = None,
         gravity_m_s2: object | None = None,
-    ) -> np.ndarray:
+    ) -> FloatArray:
         """Joint accelerations of the unconstrained chain, (n,), rad/s^2.
 
         Solves ``D q_dd = tau - C dq - G - J^T f_e``.
@@ -187,4 +203,5 @@ class PlanarFinger:
             if f.shape[0] != 2:
                 raise ValueError(f"tip_force_n must have 2 entries (planar), got {f.shape[0]}")
             rhs = rhs - self.fingertip_jacobian(q_).T @ f
-        return np.linalg.solve(self.mass_matrix(q_), rhs)
+        # float64 in, float64 out: numpy's stubs type solve() as returning any floating dtype.
+        return cast("FloatArray", np.linalg.solve(self.mass_matrix(q_), rhs))

@@ -17,11 +17,16 @@ Notation (all in the base frame, the finger plane X-Y): ``phi[i]`` is the absolu
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 from numba import njit
+
+# numba ignores the annotations: they are for the type checker and the reader.
+_Array = npt.NDArray[np.float64]
+_Terms = tuple[float, float, float, float, float, float]
 
 
 @njit(cache=True)
-def chain_points(lengths, coms, q):
+def chain_points(lengths: _Array, coms: _Array, q: _Array) -> tuple[_Array, _Array]:
     """Joint origins (n + 1, 2) (the last row is the fingertip) and centres of mass (n, 2), m."""
     n = lengths.shape[0]
     origins = np.zeros((n + 1, 2))
@@ -39,7 +44,7 @@ def chain_points(lengths, coms, q):
 
 
 @njit(cache=True)
-def fingertip_position(lengths, q):
+def fingertip_position(lengths: _Array, q: _Array) -> _Array:
     """Fingertip position in the base frame (2,), m."""
     x = 0.0
     y = 0.0
@@ -52,7 +57,7 @@ def fingertip_position(lengths, q):
 
 
 @njit(cache=True)
-def fingertip_jacobian(lengths, q):
+def fingertip_jacobian(lengths: _Array, q: _Array) -> _Array:
     """Fingertip Jacobian d(tip)/dq (2, n), m/rad: column k is R (tip - o[k])."""
     n = lengths.shape[0]
     origins, _ = chain_points(lengths, lengths * 0.5, q)
@@ -66,7 +71,7 @@ def fingertip_jacobian(lengths, q):
 
 
 @njit(cache=True)
-def com_jacobians(lengths, coms, q):
+def com_jacobians(lengths: _Array, coms: _Array, q: _Array) -> _Array:
     """Linear-velocity Jacobians of the link centres of mass (n, 2, n), m/rad."""
     n = lengths.shape[0]
     origins, centres = chain_points(lengths, coms, q)
@@ -79,7 +84,9 @@ def com_jacobians(lengths, coms, q):
 
 
 @njit(cache=True)
-def mass_matrix(lengths, masses, coms, inertias, q):
+def mass_matrix(
+    lengths: _Array, masses: _Array, coms: _Array, inertias: _Array, q: _Array
+) -> _Array:
     """Joint-space mass matrix D(q) (n, n), kg m^2."""
     n = lengths.shape[0]
     origins, centres = chain_points(lengths, coms, q)
@@ -99,7 +106,9 @@ def mass_matrix(lengths, masses, coms, inertias, q):
 
 
 @njit(cache=True)
-def mass_matrix_derivative(lengths, masses, coms, inertias, q):
+def mass_matrix_derivative(
+    lengths: _Array, masses: _Array, coms: _Array, inertias: _Array, q: _Array
+) -> _Array:
     """Partial derivatives of the mass matrix, ``out[m] = dD/dq_m`` (n, n, n), kg m^2/rad.
 
     With ``a = p_c[i] - o[k]``, ``d a / d q_m = R (p_c[i] - o[max(m, k)])`` for ``m <= i`` (zero
@@ -134,7 +143,9 @@ def mass_matrix_derivative(lengths, masses, coms, inertias, q):
 
 
 @njit(cache=True)
-def coriolis_matrix(lengths, masses, coms, inertias, q, dq):
+def coriolis_matrix(
+    lengths: _Array, masses: _Array, coms: _Array, inertias: _Array, q: _Array, dq: _Array
+) -> _Array:
     """Coriolis/centripetal matrix C(q, dq) in Christoffel form (n, n), kg m^2/s.
 
     ``C[k, j] = sum_i 1/2 (dD[k,j]/dq_i + dD[k,i]/dq_j - dD[i,j]/dq_k) dq_i``, which makes
@@ -153,7 +164,9 @@ def coriolis_matrix(lengths, masses, coms, inertias, q, dq):
 
 
 @njit(cache=True)
-def gravity_torque(lengths, masses, coms, q, gravity_xy):
+def gravity_torque(
+    lengths: _Array, masses: _Array, coms: _Array, q: _Array, gravity_xy: _Array
+) -> _Array:
     """Joint torques that balance gravity, G(q) = -sum_i m_i Jv_i^T g (n,), N m."""
     jac = com_jacobians(lengths, coms, q)
     n = lengths.shape[0]
@@ -165,7 +178,10 @@ def gravity_torque(lengths, masses, coms, q, gravity_xy):
 
 
 @njit(cache=True, inline="always")
-def _link_sums(mass, com, inertia, length, w, c, s, px, py, vx, vy, ax, ay, dp, slope):
+def _link_sums(
+    mass: float, com: float, inertia: float, length: float, w: float, c: float, s: float,
+    px: float, py: float, vx: float, vy: float, ax: float, ay: float, dp: float, slope: float,
+) -> tuple[float, float, float, float, float, float, float, float]:  # fmt: skip
     """Add link i to the running sums of :func:`reduced_terms_1dof` (c, s: cos and sin phi_i)."""
     cvx = vx - com * w * s
     cvy = vy + com * w * c
@@ -183,7 +199,15 @@ def _link_sums(mass, com, inertia, length, w, c, s, px, py, vx, vy, ax, ay, dp, 
 
 
 @njit(cache=True, inline="always")
-def _reduced_terms_3(lengths, masses, coms, inertias, basis, offset, theta):
+def _reduced_terms_3(
+    lengths: _Array,
+    masses: _Array,
+    coms: _Array,
+    inertias: _Array,
+    basis: _Array,
+    offset: _Array,
+    theta: float,
+) -> _Terms:
     """:func:`reduced_terms_1dof` of a three-link chain, unrolled: the same arithmetic, bit for bit.
 
     The three angles' sines and cosines are taken first, so the running sums need not be saved
@@ -215,7 +239,15 @@ def _reduced_terms_3(lengths, masses, coms, inertias, basis, offset, theta):
 
 
 @njit(cache=True, inline="always")
-def reduced_terms_1dof(lengths, masses, coms, inertias, basis, offset, theta):
+def reduced_terms_1dof(
+    lengths: _Array,
+    masses: _Array,
+    coms: _Array,
+    inertias: _Array,
+    basis: _Array,
+    offset: _Array,
+    theta: float,
+) -> _Terms:
     """Allocation-free reduced terms of a chain with one independent coordinate.
 
     The simulation loop calls this at every integrator stage, so it computes in one O(n) pass,
@@ -246,7 +278,15 @@ def reduced_terms_1dof(lengths, masses, coms, inertias, basis, offset, theta):
 
 
 @njit(cache=True, inline="always")
-def _reduced_terms_chain(lengths, masses, coms, inertias, basis, offset, theta):
+def _reduced_terms_chain(
+    lengths: _Array,
+    masses: _Array,
+    coms: _Array,
+    inertias: _Array,
+    basis: _Array,
+    offset: _Array,
+    theta: float,
+) -> _Terms:
     """:func:`reduced_terms_1dof` of a chain of any length: one pass over the links."""
     phi = 0.0
     w = 0.0

@@ -57,7 +57,15 @@ class SlippingObject:
 
 
 @njit(cache=True, inline="always")
-def object_step(velocity, distance, force_start, force_end, mass_over_mu, gravity, dt):
+def object_step(
+    velocity: float,
+    distance: float,
+    force_start: float,
+    force_end: float,
+    mass_over_mu: float,
+    gravity: float,
+    dt: float,
+) -> tuple[float, float]:
     """Advance the object's slip over one step ``dt`` (s) with the normal force linear in time.
 
     Stick-slip is handled as an event: a sticking object starts to slip only when ``m g`` exceeds

@@ -58,8 +58,10 @@ class GraspPlant:
 
     finger: FingerParams
     constraints: CouplingConstraints
-    actuation_vector: tuple[float, ...] = param(range=Range(-1e3, 1e3))
-    torque_limit_n_m: float = param(range=OPEN_RATE)  # inf: no limit
+    # field(), not param(), for the fields without a default: a type checker takes any other
+    # call for a default. The metadata (range, doc) is param()'s.
+    actuation_vector: tuple[float, ...] = field(metadata=param(range=Range(-1e3, 1e3)).metadata)
+    torque_limit_n_m: float = field(metadata=param(range=OPEN_RATE).metadata)  # inf: no limit
     face: ContactFace | None
     contact: SpringContact
     grasped: SlippingObject

@@ -6,6 +6,7 @@ import itertools
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from numba import njit
 
 from bionic_reflex._validation import as_float_tuple
@@ -68,10 +69,13 @@ class Schedule:
 
 
 @njit(cache=True, inline="always")
-def schedule_value(times, values, t):
+def schedule_value(
+    times: npt.NDArray[np.float64], values: npt.NDArray[np.float64], t: float
+) -> float:
     """Value of a piecewise-constant schedule at time ``t`` (compiled)."""
     k = 0
     for i in range(times.shape[0]):
         if t >= times[i]:
             k = i
-    return values[k]
+    value: float = values[k]
+    return value
