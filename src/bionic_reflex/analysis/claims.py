@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -223,7 +224,7 @@ def fig4_5_force_tracking(result: SimulationResult) -> ClaimCheck:
     return ClaimCheck("Figs. 4-5", "force almost follows the input", tuple(bounds))
 
 
-def _reflex(result: SimulationResult) -> dict:
+def _reflex(result: SimulationResult) -> dict[str, Any]:
     return reflex_metrics(result, PAPER_MASS_OVER_MU, GRAVITY_M_S2)
 
 

@@ -13,6 +13,7 @@ lag, motor bandwidth and allowed overshoot (docs/robust-laws.md).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from typing import NamedTuple
 
 import numpy as np
@@ -82,7 +83,9 @@ def _force_steps(
     return steps
 
 
-def _windows(config: ScenarioConfig, result: SimulationResult, starts: list[float]):
+def _windows(
+    config: ScenarioConfig, result: SimulationResult, starts: list[float]
+) -> Iterator[tuple[float, float]]:
     end = float(result.time_s[-1]) + 1e-12
     edges = [*starts, end]
     for i, t0 in enumerate(starts):
