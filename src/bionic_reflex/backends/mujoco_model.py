@@ -52,7 +52,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal, cast
 
 import numpy as np
 import scipy.optimize
@@ -61,7 +61,10 @@ from bionic_reflex._extras import require
 from bionic_reflex.model.plant import GraspPlant
 from bionic_reflex.sim.result import atomic_writer
 
-mujoco = require("mujoco", "mujoco")
+if TYPE_CHECKING:
+    import mujoco
+else:
+    mujoco = require("mujoco", "mujoco")
 
 # Names of the generated elements, shared with the simulation loop and the tests.
 FINGERTIP_SITE = "fingertip"
@@ -216,6 +219,12 @@ def _fmt(values: object) -> str:
     return " ".join(repr(float(v)) for v in np.atleast_1d(np.asarray(values, dtype=float)))
 
 
+def independent_joint(plant: GraspPlant) -> int:
+    """The index of the plant's independent joint (theta1)."""
+    # CouplingConstraints holds its independent joints as a tuple once constructed.
+    return int(cast("tuple[int, ...]", plant.constraints.independent)[0])
+
+
 def _penetration(plant: GraspPlant, theta: float) -> float:
     """Plant penetration ``(tip - point) . normal`` (m) at ``theta1`` (rad)."""
     assert plant.face is not None
@@ -359,7 +368,7 @@ def _xml(
     n = fp.n_links
     lengths, masses, coms, inertias = fp.arrays()
     g = plant.grasped.gravity_m_s2
-    independent = int(cc.independent[0])
+    independent = independent_joint(plant)
     lines: list[str] = []
     add = lines.append
     add('<mujoco model="bionic_reflex_grasp">')

@@ -44,6 +44,7 @@ from bionic_reflex.backends.mujoco_model import (
     build_model,
     calibrate,
     check_timestep,
+    independent_joint,
     probe_contact,
     slip_tangent_index,
 )
@@ -88,7 +89,7 @@ class MujocoGrasp:
         joint_ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"j{j + 1}") for j in range(n)]
         self.finger_qpos = np.array([m.jnt_qposadr[j] for j in joint_ids])
         self.finger_dof = np.array([m.jnt_dofadr[j] for j in joint_ids])
-        ind = int(plant.constraints.independent[0])
+        ind = independent_joint(plant)
         self.theta_qpos = int(self.finger_qpos[ind])
         self.theta_dof = int(self.finger_dof[ind])
         self.site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, FINGERTIP_SITE)
@@ -128,11 +129,13 @@ class MujocoGrasp:
 
     def joint_angles(self) -> np.ndarray:
         """Finger joint angles (n,), rad."""
-        return self.data.qpos[self.finger_qpos].copy()
+        q: np.ndarray = self.data.qpos[self.finger_qpos].copy()
+        return q
 
     def fingertip_position(self) -> np.ndarray:
         """Fingertip site in the base (world) frame, (3,), m."""
-        return self.data.site_xpos[self.site].copy()
+        tip: np.ndarray = self.data.site_xpos[self.site].copy()
+        return tip
 
     def penetration_m(self) -> float:
         """Plant penetration ``(tip - point) . normal`` of the fingertip site (m)."""
@@ -360,7 +363,7 @@ def _simulate_mujoco(
     lagging = not math.isinf(plant.motor_bandwidth_hz)
     act_adr = int(model.actuator_actadr[grasp.actuator])
     use_reflex = controller.reflex is not None
-    ind = int(plant.constraints.independent[0])
+    ind = independent_joint(plant)
     coupled = [
         (int(grasp.finger_qpos[j]), float(grasp.basis[j]), float(grasp.particular[j]))
         for j in range(grasp.n_joints)
@@ -394,7 +397,7 @@ def _simulate_mujoco(
     wall = time.perf_counter()
     for k in range(n_periods):
         t = reached[0] = k * period
-        if report_every and k % report_every == 0:
+        if report_every and k % report_every == 0 and progress is not None:
             progress(min(t, duration), duration)
         while next_switch < len(switch_times) and t >= switch_times[next_switch] - 0.5 * dt:
             grasp.set_mass_over_mu(float(schedule(switch_times[next_switch])))
