@@ -14,6 +14,7 @@ import shutil
 import subprocess
 from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -167,14 +168,21 @@ class CController:
 
     # --- compiled callers -------------------------------------------------------------------
 
-    def compiled_step(self) -> Callable:
-        """A numba function with :func:`~bionic_reflex.control.grip.grip_step`'s arguments.
+    def compiled_step(self) -> BoundStep:
+        """The C step for :func:`bionic_reflex.sim.simulate.simulate`'s ``controller_step``.
 
-        It ignores the kernel parameters (the C library has its own), runs the C step on the
-        packed state and the measurement, and writes the state back: pass it as
-        ``controller_step`` to :func:`bionic_reflex.sim.simulate.simulate`.
+        Returns the module's one compiled C step (:func:`c_grip_step`) bound to this library:
+        the pair ``(function, leading arguments)``. The simulation loop passes the leading
+        arguments where it would pass the Python controller's kernel parameters; the C step
+        reads this library's step function and parameters from the first of them, ignores the
+        rest (the C library has its own parameters), runs the C step on the packed state and
+        the measurement, and writes the state back. Since the function is the same for every
+        library and precision, and the arguments have the same types, the loop is compiled
+        once per process for all exported controllers.
         """
-        return _numba_step(self.raw_step, self.params_address, self.real_dtype, self.n_state)
+        leading = self.python_controller.kernel_args()
+        target = (self.raw_step, self.params_address, self.precision == "float", self.n_state)
+        return BoundStep(c_grip_step, (target, *leading[1:]))
 
     def replay(self, measurements: np.ndarray, in_contact: bool = False) -> tuple[np.ndarray, ...]:
         """Step the C controller through ``measurements`` (n, 5), from its initial state.
@@ -186,26 +194,55 @@ class CController:
         return _replay_c(self.raw_step, self.params_address, meas, state, self.n_state)
 
 
-def _numba_step(raw_step: Callable, params_address: int, dtype: type, n_state: int) -> Callable:
-    @njit
-    def c_grip_step(*args):
-        state = args[-6]
-        c_state = np.empty(n_state, dtype)
-        for i in range(n_state):
-            c_state[i] = state[i]
-        meas = np.empty(5, dtype)
-        meas[0] = args[-5]
-        meas[1] = args[-4]
-        meas[2] = args[-3]
-        meas[3] = args[-2]
-        meas[4] = args[-1]
-        cmd = np.zeros(3, dtype)
-        raw_step(params_address, c_state.ctypes.data, meas.ctypes.data, cmd.ctypes.data)
-        for i in range(n_state):
-            state[i] = c_state[i]
-        return np.float64(cmd[0]), np.float64(cmd[1]), np.float64(cmd[2])
+class BoundStep(NamedTuple):
+    """A compiled controller step bound to the leading arguments it takes.
 
-    return c_grip_step
+    They stand where :func:`~bionic_reflex.control.grip.grip_step` takes its kernel parameters.
+    """
+
+    function: Callable
+    leading_args: tuple
+
+
+@njit
+def _run_c(raw_step, params_address, n_state, dtype, state, t, theta, dtheta, force, velocity):
+    """One C step in ``dtype`` on the float64 packed ``state``; returns the command in float64."""
+    c_state = np.empty(n_state, dtype)
+    for i in range(n_state):
+        c_state[i] = state[i]
+    meas = np.empty(5, dtype)
+    meas[0] = t
+    meas[1] = theta
+    meas[2] = dtheta
+    meas[3] = force
+    meas[4] = velocity
+    cmd = np.zeros(3, dtype)
+    raw_step(params_address, c_state.ctypes.data, meas.ctypes.data, cmd.ctypes.data)
+    for i in range(n_state):
+        state[i] = c_state[i]
+    return np.float64(cmd[0]), np.float64(cmd[1]), np.float64(cmd[2])
+
+
+@njit
+def c_grip_step(*args):
+    """:func:`~bionic_reflex.control.grip.grip_step`'s arguments, run through an exported C step.
+
+    ``args[0]`` is ``(C step function, parameters' address, whether the build is float, state
+    length)`` (:meth:`CController.compiled_step`); the step function is a ctypes pointer passed
+    at run time, so one compiled loop serves every library. The other kernel parameters are
+    ignored; the last six arguments are the packed state and the measurement.
+    """
+    raw_step, params_address, single, n_state = args[0]
+    state = args[-6]
+    if single:
+        return _run_c(
+            raw_step, params_address, n_state, np.float32, state,
+            args[-5], args[-4], args[-3], args[-2], args[-1],
+        )  # fmt: skip
+    return _run_c(
+        raw_step, params_address, n_state, np.float64, state,
+        args[-5], args[-4], args[-3], args[-2], args[-1],
+    )  # fmt: skip
 
 
 @njit

@@ -429,11 +429,12 @@ def simulate(
     controller : GripController
         Stepped once per ``controller.control_period_s`` with what ``sensors`` measure.
     options : SimulationOptions
-    controller_step : numba-compiled function, optional
+    controller_step : numba-compiled function, or (function, leading arguments), optional
         Replaces the compiled controller step :func:`~bionic_reflex.control.grip.grip_step` in
         the same loop (same arguments, same return value, updates the packed state in place);
-        the exported C controller drives the plant this way. The loop is then compiled once per
-        function, uncached.
+        the exported C controller drives the plant this way. A pair passes its leading
+        arguments in place of ``controller.kernel_args()`` (one compiled function serves many
+        controllers so). The loop is then compiled once per function, uncached.
     sensors : SensorModel, optional
         What the controller measures; default: ideal sensors (the true state).
 
@@ -474,6 +475,9 @@ def simulate(
     motor_lag = np.array(
         _motor_lag_factors(plant.motor_bandwidth_hz, period / options.integration_substeps)
     )
+    step_args = controller.kernel_args()
+    if isinstance(controller_step, tuple):  # a shared step bound to its own leading arguments
+        controller_step, step_args = controller_step
     kernel = simulate_kernel if controller_step is None else _kernel_with(controller_step)
     # A replacement step computes its own model terms; so does a controller whose model or angle
     # reading differs from the plant's.
@@ -494,7 +498,7 @@ def simulate(
     status, period_index, quantity, value = call_interruptibly(
         kernel,
         stop,
-        controller.kernel_args(),
+        step_args,
         state,
         lengths,
         masses,
