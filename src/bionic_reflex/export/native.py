@@ -204,7 +204,7 @@ class BoundStep(NamedTuple):
     leading_args: tuple
 
 
-@njit
+@njit(cache=True)
 def _run_c(raw_step, params_address, n_state, dtype, state, t, theta, dtheta, force, velocity):
     """One C step in ``dtype`` on the float64 packed ``state``; returns the command in float64."""
     c_state = np.empty(n_state, dtype)
@@ -223,7 +223,7 @@ def _run_c(raw_step, params_address, n_state, dtype, state, t, theta, dtheta, fo
     return np.float64(cmd[0]), np.float64(cmd[1]), np.float64(cmd[2])
 
 
-@njit
+@njit(cache=True)
 def c_grip_step(*args):
     """:func:`~bionic_reflex.control.grip.grip_step`'s arguments, run through an exported C step.
 
@@ -245,7 +245,7 @@ def c_grip_step(*args):
     )  # fmt: skip
 
 
-@njit
+@njit(cache=True)
 def _replay_kernel(raw_step, params_address, meas, state, n_state):
     n = meas.shape[0]
     commands = np.zeros((n, 3))
