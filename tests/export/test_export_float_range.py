@@ -31,8 +31,16 @@ def _reading() -> Measurement:
 
 
 def _controller(force_max_n: float):
+    """slip-reflex's controller with the force limit set to ``force_max_n`` N.
+
+    The config and MeasurementLimits refuse a limit above 10 kN, so a value beyond float's range
+    only reaches an export through an object edited after validation, as a hand-written
+    parameter set does; the C side must refuse it all the same.
+    """
     built = build(REGISTRY["slip-reflex"])
-    return dataclasses.replace(built.controller, limits=MeasurementLimits(force_max_n=force_max_n))
+    limits = MeasurementLimits()
+    object.__setattr__(limits, "force_max_n", force_max_n)
+    return dataclasses.replace(built.controller, limits=limits)
 
 
 def _compiled(controller, precision, tmp_path):

@@ -2,10 +2,11 @@
 
 Independent of the controller: small numba kernels use each construct the translator accepts
 (tuple returns and ``_`` targets, ``a.shape[0]``, ``range(start, stop)``, integer division by
-``/``, chained comparisons, ``and``/``or``/``not``, ``x if c else y``, ``elif``, augmented
-assignment, writes to an array parameter, ``abs``, ``float``, ``np.exp/cos/sin/sqrt``). The C is
-compiled with the strict flags and must give the numba kernel's result bit for bit on random
-inputs, so a future change of the law that uses these constructs is translated faithfully.
+``/``, annotated assignment, chained comparisons, ``and``/``or``/``not``, ``x if c else y``,
+``elif``, augmented assignment, writes to an array parameter, ``abs``, ``float``,
+``np.exp/cos/sin/sqrt``). The C is compiled with the strict flags and must give the numba
+kernel's result bit for bit on random inputs, so a future change of the law that uses these
+constructs is translated faithfully.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ def _kernel(values, out, x, y, flag):
     """Every construct of the subset at once."""
     s, _ = _pair(x, y)
     k = _count_above(values, x)
-    half = k / 2
+    half: float = k / 2  # an annotated assignment is a plain one in C
     m = 0.0
     for i in range(1, values.shape[0]):
         m += values[i] * values[i - 1]
@@ -135,6 +136,13 @@ def _mixes_types(x):
     return flag
 
 
+def _annotated_mix(x):
+    flag: bool = x > 0.0
+    count: int  # noqa: F842 - a bare annotation, which declares nothing
+    flag = 0.5
+    return flag
+
+
 def _two_shapes(x):
     if x > 0.0:
         return x, x
@@ -157,4 +165,7 @@ def test_translator_refuses_what_it_cannot_keep_exact(func):
 def test_a_bool_that_becomes_real_is_typed_real():
     """Type inference joins bool < int < real, so a reassigned flag is a C real."""
     kernel = Translator().add(_mixes_types, {"x": REAL})
+    assert kernel.local_types == {"flag": REAL}
+    # An annotation does not fix the C type (inference does), and a bare one declares nothing.
+    kernel = Translator().add(_annotated_mix, {"x": REAL})
     assert kernel.local_types == {"flag": REAL}

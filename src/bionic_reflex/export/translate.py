@@ -57,6 +57,18 @@ _BINOPS = {ast.Add: "+", ast.Sub: "-", ast.Mult: "*", ast.Div: "/"}
 _CMPOPS = {ast.Lt: "<", ast.LtE: "<=", ast.Gt: ">", ast.GtE: ">=", ast.Eq: "==", ast.NotEq: "!="}
 
 
+
+class _AnnotationsDropped(ast.NodeTransformer):
+    """``x: T = e`` read as ``x = e``; a bare ``x: T`` declares nothing and is dropped.
+
+    An annotation is for the type checker: C takes the type the translator infers from ``e``.
+    """
+
+    def visit_AnnAssign(self, node: ast.AnnAssign) -> ast.stmt | None:
+        if node.value is None:
+            return None
+        return ast.copy_location(ast.Assign(targets=[node.target], value=node.value), node)
+
 class TranslationError(ValueError):
     """A kernel uses Python outside the translatable subset; the message names where."""
 
@@ -119,7 +131,7 @@ class Translator:
                 )
             return known
         source = textwrap.dedent(inspect.getsource(py_func))
-        tree = ast.parse(source).body[0]
+        tree = _AnnotationsDropped().visit(ast.parse(source).body[0])
         if not isinstance(tree, ast.FunctionDef):  # pragma: no cover - getsource of a function
             raise TranslationError(f"{py_func.__qualname__} is not a function definition")
         args = tree.args
