@@ -23,13 +23,10 @@ from __future__ import annotations
 
 import math
 import os
-import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import numpy as np
 
 from bionic_reflex._extras import require
 from bionic_reflex.scenario.config import ConfigError
@@ -43,20 +40,31 @@ from bionic_reflex.study.sweep import (
     run_batch,
     simulate_builtin,
 )
-from bionic_reflex.study.sweep_store import _atomic_write
+from bionic_reflex.study.tune_outputs import (
+    TRADE_OFF,
+    best_trial,
+    importances,
+    is_feasible,
+    pareto_front,
+    summarize,
+    trials_table,
+    write_outputs,
+)
 from bionic_reflex.study.tune_plan import (
     BASE_TRIAL,
     FAILED,
     base_values,
     failed_constraints,
-    failure_summary,
+)
+from bionic_reflex.study.tune_scores import (
+    criterion_value,
+    pooled,
+    statistic,
+    trial_scores,
 )
 from bionic_reflex.study.tune_spec import (
-    FRACTIONS,
-    QUANTITIES,
     Criterion,
     TuneSpec,
-    best_config_toml,
     resolved_constraints,
     trial_sweep,
     validate,
@@ -76,7 +84,6 @@ from bionic_reflex.study.tune_storage import (
     storage_url,
 )
 
-TRADE_OFF = ("peak_force_n", "grip_overshoot_pct", "force_over_holding")
 # Records -> (objective, {label: value}); the objective for tests and user-defined scores.
 ScoreFn = Callable[[list[dict[str, Any]]], float]
 
@@ -117,75 +124,6 @@ def make_sampler(spec: TuneSpec, seed: int) -> Any:
     if spec.sampler == "cmaes":
         return optuna.samplers.CmaEsSampler(seed=seed)
     return optuna.samplers.RandomSampler(seed=seed)
-
-
-def statistic(values: np.ndarray, name: str) -> float:
-    """``mean``, ``median``, ``max``, ``min`` or ``pNN`` of the finite values (NaN if none)."""
-    finite = values[np.isfinite(values)]
-    if finite.size == 0:
-        return math.nan
-    if name == "mean":
-        return float(np.mean(finite))
-    if name == "median":
-        return float(np.median(finite))
-    if name == "max":
-        return float(np.max(finite))
-    if name == "min":
-        return float(np.min(finite))
-    return float(np.percentile(finite, float(name[1:])))
-
-
-def pooled(records: list[dict[str, Any]], metric: str) -> np.ndarray:
-    """The values of a quantity over a trial's runs (one per run and matching metric key)."""
-    if metric in FRACTIONS:
-        return np.array([float(r["status"] == FRACTIONS[metric]) for r in records])
-    patterns = [re.compile(p) for p in QUANTITIES.get(metric, (re.escape(metric),))]
-    values = [
-        float(v)
-        for r in records
-        for k, v in r.items()
-        if k.startswith("metrics.")
-        and any(p.fullmatch(k[8:]) for p in patterns)
-        and isinstance(v, (int, float))
-        and not isinstance(v, bool)
-    ]
-    return np.array(values, dtype=float)
-
-
-def criterion_value(records: list[dict[str, Any]], c: Criterion) -> float:
-    """The statistic of a criterion's quantity over the records (NaN if it has no values)."""
-    return statistic(pooled(records, c.metric), c.statistic)
-
-
-def trial_scores(
-    records: list[dict[str, Any]], spec: TuneSpec, constraints: tuple[Criterion, ...]
-) -> tuple[float, dict[str, float], list[float]]:
-    """``(objective, attributes, constraint values)`` of a trial's run records.
-
-    The objective is the statistic of the objective's quantity (or its distance to the target);
-    a constraint value is ``min - value`` or ``value - max`` (Optuna's convention: feasible when
-    ``<= 0``), the larger of the two for a range, and ``+inf`` when the quantity has no value.
-    The attributes hold every criterion's value and the trade-off quantities' maxima.
-    """
-    objective = criterion_value(records, spec.objective)
-    attrs = {spec.objective.label: objective}
-    if spec.objective.target is not None and math.isfinite(objective):
-        objective = abs(objective - spec.objective.target)
-    values: list[float] = []
-    for c in constraints:
-        v = criterion_value(records, c)
-        attrs[c.label] = v
-        slack = []
-        if c.minimum is not None:
-            slack.append(c.minimum - v)
-        if c.maximum is not None:
-            slack.append(v - c.maximum)
-        values.append(max(slack) if math.isfinite(v) else math.inf)
-    for name in TRADE_OFF:
-        attrs[f"max({name})"] = statistic(pooled(records, name), "max")
-    for name in FRACTIONS:
-        attrs.setdefault(name, statistic(pooled(records, name), "mean"))
-    return objective, attrs, values
 
 
 def _suggest(trial: Any, spec: TuneSpec) -> dict[str, Any]:
@@ -433,146 +371,6 @@ def _status_counts(records: list[dict[str, Any]]) -> dict[str, int]:
     for r in records:
         out[r["status"]] = out.get(r["status"], 0) + 1
     return out
-
-
-def is_feasible(trial: Any) -> bool:
-    """Whether a completed trial meets every constraint."""
-    return all(c <= 0.0 for c in trial.user_attrs.get("constraint_values", []))
-
-
-def best_trial(study: Any) -> Any:
-    """The best feasible completed trial (None if there is none)."""
-    import optuna
-
-    trials = [
-        t
-        for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
-        if is_feasible(t)
-    ]
-    if not trials:
-        return None
-    sign = -1.0 if study.direction == optuna.study.StudyDirection.MAXIMIZE else 1.0
-    return min(trials, key=lambda t: (sign * t.value, t.number))
-
-
-def trials_table(study: Any, spec: TuneSpec) -> Any:
-    """One row per completed trial: number, parameters, objective, feasibility, attributes."""
-    import optuna
-
-    pd = require("tune", "pandas")
-
-    rows = []
-    for t in study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,)):
-        row: dict[str, Any] = {"trial": t.number, **t.params, "objective": t.value}
-        row["feasible"] = is_feasible(t)
-        for k, v in t.user_attrs.items():
-            if isinstance(v, (int, float)) or v is None:
-                row[k] = math.nan if v is None else v
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def pareto_front(table: Any, x: str, y: str = "objective") -> Any:
-    """The feasible trials no other feasible trial beats in both ``x`` and ``y``, by ``x``.
-
-    Both columns are minimised.
-    """
-    if table.empty or x not in table.columns:
-        return table.iloc[0:0]
-    sub = table[table["feasible"] & np.isfinite(table[x]) & np.isfinite(table[y])]
-    sub = sub.sort_values([x, y], kind="mergesort")
-    keep, best_y = [], math.inf
-    for idx, row in sub.iterrows():
-        if row[y] < best_y:
-            keep.append(idx)
-            best_y = row[y]
-    return sub.loc[keep]
-
-
-def importances(study: Any) -> dict[str, float]:
-    """Parameter importances by PED-ANOVA (no scikit-learn); empty when too few trials."""
-    import optuna
-    from optuna.importance import PedAnovaImportanceEvaluator
-
-    complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
-    if len(complete) < 4 or not complete[0].params:
-        return {}
-    if len(complete[0].params) == 1:
-        return {next(iter(complete[0].params)): 1.0}
-    try:
-        return dict(
-            optuna.importance.get_param_importances(study, evaluator=PedAnovaImportanceEvaluator())
-        )
-    except (RuntimeError, ValueError, ZeroDivisionError):
-        return {}
-
-
-def write_outputs(study: Any, spec: TuneSpec, out: Path) -> list[Path]:
-    """Write the best config, the trials, the Pareto fronts and the importances into ``out``.
-
-    Files: ``best.toml`` (for ``run --config``; absent if no trial is feasible), ``trials.csv``,
-    ``pareto-NAME.csv`` per trade-off quantity the trials report, ``importances.csv``, and the
-    figures of :mod:`bionic_reflex.plots.tune` are the top layer's.
-    """
-    paths = []
-    table = trials_table(study, spec)
-    path = out / "trials.csv"
-    _atomic_write(path, (table.to_csv(index=False)).encode())
-    paths.append(path)
-    best = best_trial(study)
-    if best is not None:
-        path = out / "best.toml"
-        _atomic_write(path, (best_config_toml(spec, dict(best.params))).encode())
-        paths.append(path)
-    for name in TRADE_OFF:
-        column = f"max({name})"
-        if column in table.columns and np.isfinite(table[column]).any():
-            path = out / f"pareto-{name}.csv"
-            _atomic_write(path, (pareto_front(table, column).to_csv(index=False)).encode())
-            paths.append(path)
-    imp = importances(study)
-    path = out / "importances.csv"
-    _atomic_write(
-        path, ("parameter,importance\n" + "".join(f"{k},{v!r}\n" for k, v in imp.items())).encode()
-    )
-    paths.append(path)
-    return paths
-
-
-def summarize(study: Any, spec: TuneSpec) -> list[str]:
-    """Console lines: trials, feasible trials, the best trial, its values and the importances."""
-    import optuna
-
-    complete = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.COMPLETE,))
-    failed = study.get_trials(deepcopy=False, states=(optuna.trial.TrialState.FAIL,))
-    feasible = [t for t in complete if is_feasible(t)]
-    lines = [
-        f"{len(complete)} trials completed ({len(feasible)} feasible, {len(failed)} failed), "
-        f"{spec.runs_per_trial} runs each"
-    ]
-    best = best_trial(study)
-    if best is None:
-        lines.append("no trial met every constraint: no best config")
-        lines += ["  " + line for line in failure_summary(complete)]
-        return lines
-    value = best.user_attrs.get(spec.objective.label, best.value)
-    target = spec.objective.target
-    lines.append(
-        f"best trial {best.number}: {spec.objective.label} = {value:.4g}"
-        + (f" (target {target:.4g})" if target is not None else "")
-    )
-    lines.append("  " + ", ".join(f"{k} = {v:.4g}" for k, v in best.params.items()))
-    others = [
-        f"{k} = {v:.4g}"
-        for k, v in best.user_attrs.items()
-        if isinstance(v, float) and k != spec.objective.label
-    ]
-    if others:
-        lines.append("  " + ", ".join(others))
-    imp = importances(study)
-    if imp:
-        lines.append("importances: " + ", ".join(f"{k} {v:.2f}" for k, v in imp.items()))
-    return lines
 
 
 __all__ = [
