@@ -27,173 +27,86 @@ combination; with the paper's laws it runs exactly the paper's arithmetic.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
 from bionic_reflex._validation import positive
 from bionic_reflex.control.base import Measurement
+from bionic_reflex.control.grip_state import (
+    GRIP_STATE,
+    LIMITS,
+    N_STATE,
+    GripCommand,
+    GripState,
+    MeasurementLimits,
+    pack_state,
+    unpack_state,
+)
 from bionic_reflex.control.impedance import (
-    N_IMPEDANCE_PARAMS,
+    PAPER_IMPEDANCE_PARAMS,
     ForceTrackingImpedance,
-    ImpedanceState,
     impedance_law,
 )
+from bionic_reflex.control.layout import Layout
 from bionic_reflex.control.reflex import (
-    N_REFLEX_PARAMS,
-    REFLEX_GRASP_TIME,
+    PAPER_REFLEX_PARAMS,
     BionicReflex,
     ReflexParams,
     ReflexState,
     reflex_step,
 )
 from bionic_reflex.control.robust_force import (
+    ROBUST_FORCE_PARAMS,
+    ROBUST_FORCE_STATE,
     RobustForceControl,
-    RobustForceState,
     robust_force_law,
 )
 from bionic_reflex.control.robust_reflex import (
-    HISTORY_LENGTH,
+    ROBUST_REFLEX_PARAMS,
+    ROBUST_REFLEX_STATE,
     RobustReflex,
-    RobustReflexState,
     robust_reflex_step,
 )
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 from bionic_reflex.model.schedule import Schedule, schedule_value
 
-# Layout of the packed state that compiled code updates in place.
-_IN_CONTACT, _A_HAT, _V_PREV, _U_FILT, _F_FILT, _PRIMED = range(6)
-# Fault handling: the flag (1: the last measurement was rejected) and the last safe command.
-_FAULT, _TAU_SAFE, _FD_SAFE, _SP_SAFE = range(6, 10)
-# Which laws the state holds (0: paper, 1: robust), for unpacking; the kernels do not read them.
-_IMP_LAW, _REFLEX_LAW = range(10, 12)
-# The robust force law's state, then the robust reflex's (its estimate in use is at _A_HAT).
-_R_REF, _R_REF_RATE, _R_INT, _R_FF, _R_RM, _R_PRIMED = range(12, 18)
+__all__ = [
+    "GRIP_STATE",
+    "LIMITS",
+    "N_STATE",
+    "GripCommand",
+    "GripController",
+    "GripState",
+    "MeasurementLimits",
+    "grip_law",
+    "grip_step",
+    "measurement_ok",
+]
+
+# Offsets into the packed state (GRIP_STATE) and parameters, as compile-time constants.
+_IN_CONTACT, _A_HAT, _V_PREV, _U_FILT, _F_FILT, _PRIMED = GRIP_STATE.offsets(
+    "in_contact", "a_hat", "v_prev", "u_filt", "f_filt", "primed"
+)
+_FAULT, _TAU_SAFE, _FD_SAFE, _SP_SAFE = GRIP_STATE.offsets(
+    "fault", "tau_safe", "fd_safe", "sp_safe"
+)
+_R_REF, _R_REF_RATE, _R_INT, _R_FF, _R_RM, _R_PRIMED = GRIP_STATE.offsets(*ROBUST_FORCE_STATE.names)
 (
     _X_COMMIT, _X_CONFIRMED, _X_WINDOW, _X_SF, _X_ST, _X_VS, _X_VP, _X_FP, _X_POS, _X_SUM,
-    _X_PRIMED,
-) = range(18, 29)  # fmt: skip
-_X_HISTORY = 29
-N_STATE = _X_HISTORY + HISTORY_LENGTH
+    _X_PRIMED, _X_HISTORY,
+) = GRIP_STATE.offsets(*ROBUST_REFLEX_STATE.names)  # fmt: skip
 # Where each packed parameter vector carries its law's id (0: paper, 1: robust).
-IMPEDANCE_LAW_INDEX = N_IMPEDANCE_PARAMS
-REFLEX_LAW_INDEX = N_REFLEX_PARAMS
+IMPEDANCE_LAW_INDEX = PAPER_IMPEDANCE_PARAMS.offset("law")
+REFLEX_LAW_INDEX = PAPER_REFLEX_PARAMS.offset("law")
+REFLEX_GRASP_TIME = PAPER_REFLEX_PARAMS.offset("t_grasp")
 STATE_IN_CONTACT = _IN_CONTACT
 STATE_A_HAT = _A_HAT
 STATE_FAULT = _FAULT
-# Layout of the packed measurement limits.
-_ANGLE_LIM, _RATE_LIM, _FORCE_MIN, _FORCE_MAX, _SLIP_LIM = range(5)
+_ANGLE_LIM, _RATE_LIM, _FORCE_MIN, _FORCE_MAX, _SLIP_LIM = LIMITS.offsets(*LIMITS.names)
 # Without a reflex the state still carries a reflex part, unused (it reads m_hat = 1 kg).
 _NO_REFLEX = ReflexState(a_hat_per_kg=-1.0)
-
-
-@dataclass(frozen=True)
-class MeasurementLimits:
-    """Ranges of plausible measurements; a reading outside them is a sensor fault.
-
-    Parameters
-    ----------
-    angle_limit_rad : float
-        Largest ``|theta1|`` (rad) a finger joint can reach (> 0).
-    rate_limit_rad_s : float
-        Largest ``|theta1_dot|`` (rad/s) (> 0).
-    force_min_n, force_max_n : float
-        Range of the contact-force reading (N); slightly negative readings (sensor noise around
-        zero) are plausible, so the default lower bound is -1 N.
-    slip_velocity_limit_m_s : float
-        Largest ``|v|`` of the slip sensor (m/s) (> 0).
-    """
-
-    angle_limit_rad: float = math.pi
-    rate_limit_rad_s: float = 1.0e3
-    force_min_n: float = -1.0
-    force_max_n: float = 1.0e3
-    slip_velocity_limit_m_s: float = 10.0
-
-    def __post_init__(self) -> None:
-        for name in ("angle_limit_rad", "rate_limit_rad_s", "slip_velocity_limit_m_s"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value > 0.0):
-                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        lo, hi = self.force_min_n, self.force_max_n
-        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(
-                f"force_min_n ({lo!r}) and force_max_n ({hi!r}) must be finite with "
-                "force_min_n < force_max_n"
-            )
-
-    def packed(self) -> np.ndarray:
-        """Parameter vector for compiled code."""
-        return np.array(
-            [
-                self.angle_limit_rad,
-                self.rate_limit_rad_s,
-                self.force_min_n,
-                self.force_max_n,
-                self.slip_velocity_limit_m_s,
-            ]
-        )
-
-
-class GripCommand(NamedTuple):
-    """Output of one control period.
-
-    Attributes
-    ----------
-    actuator_torque_n_m : float
-        ``tau_a`` (N m); the joint torques are ``r tau_a``.
-    desired_force_n : float
-        Grip force demanded at this period (N).
-    setpoint_rad : float
-        Free-space position set-point at this period (rad).
-    """
-
-    actuator_torque_n_m: float
-    desired_force_n: float
-    setpoint_rad: float
-
-
-# The safe command before any measurement has been accepted: no torque, no force.
-_NO_COMMAND = GripCommand(0.0, 0.0, 0.0)
-
-
-class GripState(NamedTuple):
-    """Explicit state of :class:`GripController`: the states of its two parts and of its faults.
-
-    Attributes
-    ----------
-    impedance : ImpedanceState or RobustForceState
-        Phase (and memory) of the force law.
-    reflex : ReflexState or RobustReflexState
-        Estimate and memory of the reflex (kept, unused, when the reflex is off).
-    fault : bool
-        True if the last measurement was rejected (non-finite or out of range).
-    safe_command : GripCommand
-        The command of the last accepted measurement, held while measurements are rejected.
-    """
-
-    impedance: ImpedanceState | RobustForceState
-    reflex: ReflexState | RobustReflexState
-    fault: bool = False
-    safe_command: GripCommand = _NO_COMMAND
-
-    @property
-    def in_contact(self) -> bool:
-        """Phase of the impedance law (True: contact, K = 0)."""
-        return self.impedance.in_contact
-
-    @property
-    def a_hat_per_kg(self) -> float:
-        """Reflex estimate ``a_hat = -1/m_hat`` (1/kg)."""
-        return self.reflex.a_hat_per_kg
-
-    @property
-    def mass_over_mu_estimate_kg(self) -> float:
-        """``m_hat = -1/a_hat`` (kg)."""
-        return self.reflex.mass_over_mu_estimate_kg
 
 
 @njit(cache=True, inline="always")
@@ -342,7 +255,7 @@ class GripController:
     desired_force_n: Schedule
     reflex: BionicReflex | RobustReflex | None
     control_period_s: float
-    limits: MeasurementLimits = MeasurementLimits()
+    limits: MeasurementLimits = MeasurementLimits()  # noqa: RUF009 (frozen)
 
     def __post_init__(self) -> None:
         positive("control_period_s", self.control_period_s)
@@ -387,74 +300,29 @@ class GripController:
 
     @staticmethod
     def packed_state(state: GripState) -> np.ndarray:
-        """The state as the float vector compiled code updates in place."""
-        out = np.zeros(N_STATE)
-        imp = state.impedance
-        out[_IN_CONTACT] = float(imp.in_contact)
-        if isinstance(imp, RobustForceState):
-            out[_IMP_LAW] = 1.0
-            out[_R_REF : _R_PRIMED + 1] = imp[1:]
-        rx = state.reflex
-        out[_A_HAT] = rx.a_hat_per_kg
-        if isinstance(rx, RobustReflexState):
-            out[_REFLEX_LAW] = 1.0
-            out[_X_COMMIT : _X_FP + 1] = rx[1:9]
-            out[_X_HISTORY:] = rx.force_history_n
-            out[_X_POS] = rx.force_history_position
-            out[_X_SUM] = rx.force_history_sum_n
-            out[_X_PRIMED] = float(rx.primed)
-        else:
-            out[_V_PREV : _PRIMED + 1] = rx[1:]
-        out[_FAULT] = float(state.fault)
-        out[_TAU_SAFE : _SP_SAFE + 1] = state.safe_command
-        return out
+        """The state as the float vector compiled code updates in place (:data:`GRIP_STATE`)."""
+        return pack_state(state)
 
     @staticmethod
     def unpack_state(packed: np.ndarray) -> GripState:
         """Inverse of :meth:`packed_state`."""
-        in_contact = bool(packed[_IN_CONTACT] > 0.5)
-        imp: ImpedanceState | RobustForceState = ImpedanceState(in_contact)
-        if packed[_IMP_LAW] > 0.5:
-            imp = RobustForceState(
-                in_contact,
-                float(packed[_R_REF]),
-                float(packed[_R_REF_RATE]),
-                float(packed[_R_INT]),
-                float(packed[_R_FF]),
-                float(packed[_R_RM]),
-                bool(packed[_R_PRIMED] > 0.5),
-            )
-        reflex: ReflexState | RobustReflexState = ReflexState(
-            a_hat_per_kg=float(packed[_A_HAT]),
-            previous_velocity_m_s=float(packed[_V_PREV]),
-            filtered_slip_accel_m_s2=float(packed[_U_FILT]),
-            filtered_force_n=float(packed[_F_FILT]),
-            primed=bool(packed[_PRIMED] > 0.5),
+        return unpack_state(packed)
+
+    def kernel_layouts(self) -> dict[str, Layout]:
+        """The layout of each packed vector, by :func:`grip_step`'s parameter name.
+
+        The parameter vectors among :meth:`kernel_args` (``imp``, ``reflex``, ``limits``) and
+        the state (``state``).
+        """
+        imp = (
+            ROBUST_FORCE_PARAMS
+            if isinstance(self.impedance, RobustForceControl)
+            else (PAPER_IMPEDANCE_PARAMS)
         )
-        if packed[_REFLEX_LAW] > 0.5:
-            reflex = RobustReflexState(
-                a_hat_per_kg=float(packed[_A_HAT]),
-                committed_estimate_kg=float(packed[_X_COMMIT]),
-                confirmed=bool(packed[_X_CONFIRMED] > 0.5),
-                in_window=bool(packed[_X_WINDOW] > 0.5),
-                force_integral_n_s=float(packed[_X_SF]),
-                window_time_s=float(packed[_X_ST]),
-                start_velocity_m_s=float(packed[_X_VS]),
-                previous_velocity_m_s=float(packed[_X_VP]),
-                previous_force_n=float(packed[_X_FP]),
-                force_history_n=tuple(float(v) for v in packed[_X_HISTORY:]),
-                force_history_position=float(packed[_X_POS]),
-                force_history_sum_n=float(packed[_X_SUM]),
-                primed=bool(packed[_X_PRIMED] > 0.5),
-            )
-        return GripState(
-            imp,
-            reflex,
-            fault=bool(packed[_FAULT] > 0.5),
-            safe_command=GripCommand(
-                float(packed[_TAU_SAFE]), float(packed[_FD_SAFE]), float(packed[_SP_SAFE])
-            ),
+        reflex = (
+            ROBUST_REFLEX_PARAMS if isinstance(self.reflex, RobustReflex) else (PAPER_REFLEX_PARAMS)
         )
+        return {"imp": imp, "reflex": reflex, "limits": LIMITS, "state": GRIP_STATE}
 
     def step(self, state: GripState, measurement: Measurement) -> tuple[GripCommand, GripState]:
         """One control period: read ``measurement``, return the command and the next state."""

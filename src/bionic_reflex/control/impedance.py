@@ -52,6 +52,7 @@ from numba import njit
 
 from bionic_reflex._validation import non_negative, positive
 from bionic_reflex.control.base import Measurement
+from bionic_reflex.control.layout import LAW_ID, Layout, Slot
 from bionic_reflex.model.constraints import ReducedFinger
 from bionic_reflex.model.contact import ContactFace
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
@@ -59,9 +60,23 @@ from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 GainUnits = Literal["contact-normal", "joint-n-mm", "joint-si"]
 GAIN_UNITS: tuple[str, ...] = typing.get_args(GainUnits)
 
-# Layout of the packed parameter vector passed to compiled code.
-_M, _B, _K, _F_ON, _F_OFF, _TAU_MAX, _ACT_GAIN, _THETA_E = range(8)
-N_IMPEDANCE_PARAMS = 8
+# The packed parameter vector passed to compiled code.
+IMPEDANCE_PARAMS = Layout(
+    Slot("m", unit="kg m^2", doc="joint-space desired inertia M_j"),
+    Slot("b", unit="N m s/rad", doc="joint-space desired damping B_j"),
+    Slot("k", unit="N m/rad", doc="joint-space desired stiffness K_j (free space)"),
+    Slot("f_on", unit="N", doc="touch threshold that enters contact"),
+    Slot("f_off", unit="N", doc="release threshold that leaves contact"),
+    Slot("tau_max", unit="N m", doc="actuator torque limit"),
+    Slot("act_gain", doc="L^T r, the actuation vector on the coupled finger"),
+    Slot("theta_e", unit="rad", doc="object angle theta1e"),
+)
+_M, _B, _K, _F_ON, _F_OFF, _TAU_MAX, _ACT_GAIN, _THETA_E = IMPEDANCE_PARAMS.offsets(
+    *IMPEDANCE_PARAMS.names
+)
+N_IMPEDANCE_PARAMS = IMPEDANCE_PARAMS.size
+# The grip controller's view: the law's id after the paper's parameters (0: paper, 1: robust).
+PAPER_IMPEDANCE_PARAMS = IMPEDANCE_PARAMS.extend(LAW_ID)
 
 
 @dataclass(frozen=True)
@@ -198,6 +213,10 @@ def impedance_law(
     return tau_a, in_contact
 
 
+# The law's part of the grip controller's packed state.
+IMPEDANCE_STATE = Layout(Slot("in_contact", doc="phase flag: 1 contact (K = 0), 0 free space"))
+
+
 class ImpedanceState(NamedTuple):
     """State of :class:`ForceTrackingImpedance`: the phase (True: contact, K = 0)."""
 
@@ -248,10 +267,13 @@ class ForceTrackingImpedance:
         lever = float(self.reduced.contact_gain([self.object_angle_rad], self.face.normal)[0])
         m_j, b_j, k_j = self.gains.joint_space(abs(lever))
         packed = np.array(
-            [
-                m_j, b_j, k_j, self.gains.contact_on_force_n, self.gains.contact_off_force_n,
-                self.torque_limit_n_m, act_gain, self.object_angle_rad,
-            ]
+            IMPEDANCE_PARAMS.pack(
+                {
+                    "m": m_j, "b": b_j, "k": k_j, "f_on": self.gains.contact_on_force_n,
+                    "f_off": self.gains.contact_off_force_n, "tau_max": self.torque_limit_n_m,
+                    "act_gain": act_gain, "theta_e": self.object_angle_rad,
+                }
+            )
         )  # fmt: skip
         lengths, masses, coms, inertias = self.reduced.finger.params.arrays()
         c = self.reduced.constraints

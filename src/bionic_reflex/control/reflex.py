@@ -46,9 +46,29 @@ from numba import njit
 
 from bionic_reflex._validation import non_negative, positive
 from bionic_reflex.control.base import Measurement
+from bionic_reflex.control.layout import LAW_ID, Layout, Slot
 
-_ALPHA, _B, _G, _M_MIN, _M_MAX, _V_TH, _TAU_F, _DT, _MARGIN, _T_GRASP, _F_CEIL, _T_LEAD = range(12)
-N_REFLEX_PARAMS = 12
+# The packed parameter vector passed to compiled code.
+REFLEX_PARAMS = Layout(
+    Slot("alpha", unit="1/(N^2 s)", doc="adaptive gain"),
+    Slot("b", unit="1/s", doc="slip gain"),
+    Slot("g", unit="m/s^2", doc="gravity compensated"),
+    Slot("m_min", unit="kg", doc="lower bound of m_hat"),
+    Slot("m_max", unit="kg", doc="upper bound of m_hat"),
+    Slot("v_th", unit="m/s", doc="slip threshold of adaptation"),
+    Slot("tau_f", unit="s", doc="derivative filter time constant"),
+    Slot("dt", unit="s", doc="control period"),
+    Slot("margin", doc="safety margin on the grip force"),
+    Slot("t_grasp", unit="s", doc="time of the grasp command"),
+    Slot("f_ceil", unit="N", doc="force ceiling (0: none)"),
+    Slot("t_lead", unit="s", doc="anticipation of the ceiling"),
+)
+_ALPHA, _B, _G, _M_MIN, _M_MAX, _V_TH, _TAU_F, _DT, _MARGIN, _T_GRASP, _F_CEIL, _T_LEAD = (
+    REFLEX_PARAMS.offsets(*REFLEX_PARAMS.names)
+)
+N_REFLEX_PARAMS = REFLEX_PARAMS.size
+# The grip controller's view: the law's id after the paper's parameters (0: paper, 1: robust).
+PAPER_REFLEX_PARAMS = REFLEX_PARAMS.extend(LAW_ID)
 # Index of the grasp time in the packed parameters (read by the grip controller's compiled step).
 REFLEX_GRASP_TIME = _T_GRASP
 
@@ -132,20 +152,21 @@ class ReflexParams:
 
     def packed(self, control_period_s: float) -> np.ndarray:
         """Parameter vector for compiled code."""
-        out = np.zeros(N_REFLEX_PARAMS)
-        out[_ALPHA] = self.adaptive_gain_per_n2_s
-        out[_B] = self.slip_gain_per_s
-        out[_G] = self.gravity_m_s2
-        out[_M_MIN] = self.estimate_min_kg
-        out[_M_MAX] = self.estimate_max_kg
-        out[_V_TH] = self.slip_threshold_m_s
-        out[_TAU_F] = self.derivative_filter_time_s
-        out[_DT] = positive("control_period_s", control_period_s)
-        out[_MARGIN] = self.safety_margin
-        out[_T_GRASP] = self.grasp_time_s
-        out[_F_CEIL] = self.force_ceiling_n
-        out[_T_LEAD] = self.ceiling_lead_s
-        return out
+        values = {
+            "alpha": self.adaptive_gain_per_n2_s,
+            "b": self.slip_gain_per_s,
+            "g": self.gravity_m_s2,
+            "m_min": self.estimate_min_kg,
+            "m_max": self.estimate_max_kg,
+            "v_th": self.slip_threshold_m_s,
+            "tau_f": self.derivative_filter_time_s,
+            "dt": positive("control_period_s", control_period_s),
+            "margin": self.safety_margin,
+            "t_grasp": self.grasp_time_s,
+            "f_ceil": self.force_ceiling_n,
+            "t_lead": self.ceiling_lead_s,
+        }
+        return np.array(REFLEX_PARAMS.pack(values))
 
 
 @njit(cache=True, inline="always")
@@ -189,6 +210,23 @@ def reflex_step(params, a_hat, v_prev, u_filt, f_filt, primed, velocity, force):
         if f_d < 0.0:
             f_d = 0.0
     return f_d, a_hat, velocity, u_filt, f_filt, True
+
+
+# The law's part of the grip controller's packed state, by field of ReflexState.
+REFLEX_STATE = Layout(
+    Slot("a_hat", unit="1/kg", doc="estimate a_hat = -1/m_hat in use"),
+    Slot("v_prev", unit="m/s", doc="last measured slip velocity"),
+    Slot("u_filt", unit="m/s^2", doc="low-passed u = v_d - g"),
+    Slot("f_filt", unit="N", doc="low-passed contact force"),
+    Slot("primed", doc="flag: 0 until the first sample"),
+)
+REFLEX_STATE_FIELDS = {
+    "a_hat": "a_hat_per_kg",
+    "v_prev": "previous_velocity_m_s",
+    "u_filt": "filtered_slip_accel_m_s2",
+    "f_filt": "filtered_force_n",
+    "primed": "primed",
+}
 
 
 class ReflexState(NamedTuple):

@@ -57,21 +57,46 @@ from numba import njit
 from bionic_reflex._validation import non_negative, positive
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.impedance import (
-    _ACT_GAIN,
-    _TAU_MAX,
-    N_IMPEDANCE_PARAMS,
+    PAPER_IMPEDANCE_PARAMS,
     ForceTrackingImpedance,
     impedance_law,
 )
+from bionic_reflex.control.layout import Layout, Slot
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 
-# Layout of the packed parameters: the paper's impedance parameters (free space and the phase
-# switch), then the law's id, then this law's parameters.
-LAW_INDEX = N_IMPEDANCE_PARAMS
+# The packed parameters: the paper's impedance parameters (free space and the phase switch),
+# then the law's id, then this law's parameters.
+ROBUST_FORCE_PARAMS = PAPER_IMPEDANCE_PARAMS.extend(
+    Slot("lambda", unit="1/s", doc="integral rate"),
+    Slot("b_d", unit="N m s/rad", doc="rate damping"),
+    Slot("dz", unit="N", doc="dead zone of the force integrator"),
+    Slot("z_max", unit="N", doc="bound of the force integral"),
+    Slot("beta", doc="force low-pass factor per period"),
+    Slot("a11", doc="reference filter A[0][0]"),
+    Slot("a12", unit="s", doc="reference filter A[0][1]"),
+    Slot("a21", unit="1/s", doc="reference filter A[1][0]"),
+    Slot("a22", doc="reference filter A[1][1]"),
+    Slot("b1", doc="reference filter b[0]"),
+    Slot("b2", unit="1/s", doc="reference filter b[1]"),
+    Slot("dt", unit="s", doc="control period"),
+    Slot("ki_pos", unit="N m/(rad s)", doc="free-space position integral gain"),
+    Slot("dz_pos", unit="rad", doc="dead zone of the position integrator"),
+    Slot("f_comp", unit="N m", doc="friction compensation"),
+    Slot("f_comp_rate", unit="N/s", doc="reference rate of half the compensation"),
+    Slot("gamma", doc="reference lag factor per period"),
+    Slot("p11", doc="position filter A[0][0]"),
+    Slot("p12", unit="s", doc="position filter A[0][1]"),
+    Slot("p21", unit="1/s", doc="position filter A[1][0]"),
+    Slot("p22", doc="position filter A[1][1]"),
+    Slot("pb1", doc="position filter b[0]"),
+    Slot("pb2", unit="1/s", doc="position filter b[1]"),
+)
+LAW_INDEX = ROBUST_FORCE_PARAMS.offset("law")
+_ACT_GAIN, _TAU_MAX = ROBUST_FORCE_PARAMS.offsets("act_gain", "tau_max")
 (
     _LAMBDA, _B_D, _DZ, _Z_MAX, _BETA, _A11, _A12, _A21, _A22, _B1, _B2, _DT, _KI_POS, _DZ_POS,
     _F_COMP, _F_COMP_RATE, _GAMMA, _P11, _P12, _P21, _P22, _PB1, _PB2,
-) = range(LAW_INDEX + 1, LAW_INDEX + 24)  # fmt: skip
+) = ROBUST_FORCE_PARAMS.offsets(*ROBUST_FORCE_PARAMS.names[LAW_INDEX + 1 :])  # fmt: skip
 IMPEDANCE_LAWS: tuple[str, ...] = ("paper", "robust")
 
 
@@ -158,24 +183,32 @@ class RobustForceGains:
         ``+ [1 - e (1 + w T), w^2 T e] f_d``.
         """
         dt = positive("control_period_s", control_period_s)
-        a11, a12, a21, a22, b1, b2 = _critically_damped(self.reference_filter_hz, dt)
-        p11, p12, p21, p22, pb1, pb2 = _critically_damped(self.position_filter_hz, dt)
+        reference = _critically_damped(self.reference_filter_hz, dt)
+        position = _critically_damped(self.position_filter_hz, dt)
         beta = (
             1.0
             if math.isinf(self.force_filter_hz)
             else -math.expm1(-2.0 * math.pi * self.force_filter_hz * dt)
         )
-        return np.array(
-            [
-                self.integral_rate_per_s, self.rate_damping_n_m_s_per_rad,
-                self.integral_dead_zone_n, self.integral_limit_n, beta,
-                a11, a12, a21, a22, b1, b2, dt,
-                self.position_integral_gain_n_m_per_rad_s, self.position_dead_zone_rad,
-                self.friction_compensation_n_m, self.friction_compensation_rate_n_s,
-                -math.expm1(-dt / self.reference_lag_s) if self.reference_lag_s > 0.0 else 1.0,
-                p11, p12, p21, p22, pb1, pb2,
-            ]
-        )  # fmt: skip
+        values = {
+            "lambda": self.integral_rate_per_s,
+            "b_d": self.rate_damping_n_m_s_per_rad,
+            "dz": self.integral_dead_zone_n,
+            "z_max": self.integral_limit_n,
+            "beta": beta,
+            **dict(zip(("a11", "a12", "a21", "a22", "b1", "b2"), reference, strict=True)),
+            "dt": dt,
+            "ki_pos": self.position_integral_gain_n_m_per_rad_s,
+            "dz_pos": self.position_dead_zone_rad,
+            "f_comp": self.friction_compensation_n_m,
+            "f_comp_rate": self.friction_compensation_rate_n_s,
+            "gamma": (
+                -math.expm1(-dt / self.reference_lag_s) if self.reference_lag_s > 0.0 else 1.0
+            ),
+            **dict(zip(("p11", "p12", "p21", "p22", "pb1", "pb2"), position, strict=True)),
+        }
+        own = ROBUST_FORCE_PARAMS.pack(values)
+        return np.array(own[LAW_INDEX + 1 :])
 
 
 def _critically_damped(natural_hz: float, dt: float) -> tuple[float, ...]:
@@ -304,6 +337,26 @@ def robust_force_law(
     elif tau_a < -limit:
         tau_a = -limit
     return tau_a, True, r, r_dot, integral, filtered_force, model_reference, True
+
+
+# The law's part of the grip controller's packed state (beyond the phase), by field of
+# RobustForceState.
+ROBUST_FORCE_STATE = Layout(
+    Slot("r_ref", unit="N", doc="filtered reference r (rad in free space)"),
+    Slot("r_ref_rate", unit="N/s", doc="its rate r_dot (rad/s in free space)"),
+    Slot("r_int", unit="N", doc="integral z (N m in free space)"),
+    Slot("r_ff", unit="N", doc="low-passed measured force f_f"),
+    Slot("r_rm", unit="N", doc="reference through the loop's lag"),
+    Slot("r_primed", doc="flag: 0 until the first sample"),
+)
+ROBUST_FORCE_STATE_FIELDS = {
+    "r_ref": "reference_force_n",
+    "r_ref_rate": "reference_rate_n_s",
+    "r_int": "integral_n",
+    "r_ff": "filtered_force_n",
+    "r_rm": "model_reference_n",
+    "r_primed": "primed",
+}
 
 
 class RobustForceState(NamedTuple):

@@ -48,21 +48,26 @@ from numba import njit
 
 from bionic_reflex._validation import non_negative, positive
 from bionic_reflex.control.base import Measurement, whole_periods
-
-# The paper reflex's parameters this law reads, in their layout of ReflexParams.packed.
-from bionic_reflex.control.reflex import (
-    _DT,
-    _G,
-    _M_MAX,
-    _M_MIN,
-    _MARGIN,
-    N_REFLEX_PARAMS,
-    ReflexParams,
-)
+from bionic_reflex.control.layout import Layout, Slot
+from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, ReflexParams
 
 # This law's parameters follow the paper's block and the law's id.
-LAW_INDEX = N_REFLEX_PARAMS
-_V_DETECT, _K_V, _RELAX, _D_MIN, _ALIGN, _FF_MAX = range(LAW_INDEX + 1, LAW_INDEX + 7)
+ROBUST_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
+    Slot("v_detect", unit="m/s", doc="slip detection threshold v_th"),
+    Slot("k_v", unit="N s/m", doc="slip feed-forward gain"),
+    Slot("relax", unit="1/s", doc="relaxation rate of an unconfirmed estimate"),
+    Slot("d_min", unit="m/s", doc="least window denominator g t_min"),
+    Slot("align", doc="force alignment in control periods (whole number)"),
+    Slot("ff_max", doc="feed-forward bound per holding force"),
+)
+# The paper reflex's parameters this law reads, then its own.
+_DT, _G, _M_MAX, _M_MIN, _MARGIN = ROBUST_REFLEX_PARAMS.offsets(
+    "dt", "g", "m_max", "m_min", "margin"
+)
+LAW_INDEX = ROBUST_REFLEX_PARAMS.offset("law")
+_V_DETECT, _K_V, _RELAX, _D_MIN, _ALIGN, _FF_MAX = ROBUST_REFLEX_PARAMS.offsets(
+    "v_detect", "k_v", "relax", "d_min", "align", "ff_max"
+)
 # Longest alignment of the force with the slip channel, in control periods, and the length of
 # the force history that holds it.
 MAX_ALIGNMENT_PERIODS = 64
@@ -134,16 +139,15 @@ class RobustReflexParams:
 
     def packed(self, shared: ReflexParams, control_period_s: float) -> np.ndarray:
         """The law's block of the packed parameters (after the law's id)."""
-        return np.array(
-            [
-                self.detection_threshold_m_s(shared),
-                self.slip_feedforward_n_s_per_m,
-                self.relaxation_rate_per_s,
-                shared.gravity_m_s2 * self.min_window_s,
-                float(self.alignment_periods(control_period_s)),
-                self.feedforward_limit,
-            ]
-        )
+        values = {
+            "v_detect": self.detection_threshold_m_s(shared),
+            "k_v": self.slip_feedforward_n_s_per_m,
+            "relax": self.relaxation_rate_per_s,
+            "d_min": shared.gravity_m_s2 * self.min_window_s,
+            "align": float(self.alignment_periods(control_period_s)),
+            "ff_max": self.feedforward_limit,
+        }
+        return np.array(ROBUST_REFLEX_PARAMS.pack(values)[LAW_INDEX + 1 :])
 
 
 @njit(cache=True, inline="always")
@@ -250,6 +254,38 @@ def robust_reflex_step(
         f_d, m_used, m_committed, confirmed, in_window, force_integral, window_time,
         start_velocity, velocity, aligned, history_position, history_sum, True,
     )  # fmt: skip
+
+
+# The law's part of the grip controller's packed state (beyond the estimate in use, the paper
+# reflex's a_hat), by field of RobustReflexState.
+ROBUST_REFLEX_STATE = Layout(
+    Slot("x_commit", unit="kg", doc="committed estimate"),
+    Slot("x_confirmed", doc="flag: a slip window has set the estimate"),
+    Slot("x_window", doc="flag: in a slip window"),
+    Slot("x_sf", unit="N s", doc="force integral over the window"),
+    Slot("x_st", unit="s", doc="length of the window"),
+    Slot("x_vs", unit="m/s", doc="slip velocity at the window's start"),
+    Slot("x_vp", unit="m/s", doc="last measured slip velocity"),
+    Slot("x_fp", unit="N", doc="last aligned force"),
+    Slot("x_pos", doc="the force ring's next slot (whole number)"),
+    Slot("x_sum", unit="N", doc="sum of the last D forces"),
+    Slot("x_primed", doc="flag: 0 until the first sample"),
+    Slot("x_history", size=HISTORY_LENGTH, unit="N", doc="ring of the last measured forces"),
+)
+ROBUST_REFLEX_STATE_FIELDS = {
+    "x_commit": "committed_estimate_kg",
+    "x_confirmed": "confirmed",
+    "x_window": "in_window",
+    "x_sf": "force_integral_n_s",
+    "x_st": "window_time_s",
+    "x_vs": "start_velocity_m_s",
+    "x_vp": "previous_velocity_m_s",
+    "x_fp": "previous_force_n",
+    "x_pos": "force_history_position",
+    "x_sum": "force_history_sum_n",
+    "x_primed": "primed",
+    "x_history": "force_history_n",
+}
 
 
 class RobustReflexState(NamedTuple):

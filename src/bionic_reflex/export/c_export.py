@@ -5,7 +5,10 @@ The C functions are generated from the compiled Python kernels by
 impedance law, the reflex with its 1 ms low-passes on ``f_e`` and on the slip acceleration, the
 fault check). The parameter struct holds the kernels' packed parameter vectors, filled from the
 controller built from a config and written exactly (``%.17g``); the state struct is the packed state
-vector the kernels update in place. Nothing else is hand-written except the three entry points
+vector the kernels update in place. The state's slot macros, the arrays' sizes and the index
+comments of the parameter arrays are generated from the layouts the laws declare
+(:mod:`bionic_reflex.control.layout`, :meth:`GripController.kernel_layouts`), so they cannot
+disagree with what the kernels index. Nothing else is hand-written except the three entry points
 ``bionic_reflex_init``, ``bionic_reflex_step`` and ``bionic_reflex_fault``, which pass the structs'
 fields to the generated functions in the kernel's parameter order.
 
@@ -24,13 +27,8 @@ from pathlib import Path
 import numpy as np
 
 from bionic_reflex.control.base import Measurement
-from bionic_reflex.control.grip import (
-    STATE_FAULT,
-    STATE_IN_CONTACT,
-    GripCommand,
-    GripController,
-    grip_step,
-)
+from bionic_reflex.control.grip import GripCommand, GripController, grip_step
+from bionic_reflex.control.layout import Layout
 from bionic_reflex.export.translate import (
     ARRAY,
     BOOL,
@@ -87,7 +85,9 @@ class Field:
     value : tuple of float
         The exported values.
     labels : dict of int to str
-        Names of the kernel's index constants, by index (arrays only).
+        Names of the slots of the array's layout, by offset (arrays with a layout only).
+    layout : Layout or None
+        The array's declared layout (:mod:`bionic_reflex.control.layout`), if it has one.
     """
 
     name: str
@@ -95,6 +95,7 @@ class Field:
     length: int
     value: tuple[float, ...]
     labels: dict[int, str]
+    layout: Layout | None = None
 
 
 @dataclass(frozen=True)
@@ -108,7 +109,7 @@ class ExportedController:
     params : tuple of Field
         Fields of ``bionic_reflex_params`` in order.
     state_labels : dict of int to str
-        Meaning of each slot of the state vector.
+        Name of each slot of the state vector, by offset (from its layout).
     n_state : int
         Length of the state vector.
     measurement_fields, command_fields : tuple of str
@@ -155,9 +156,26 @@ def _macro(name: str) -> str:
     return "BIONIC_REFLEX_" + name.upper()
 
 
-def _state_macro(label: str) -> str:
-    """Macro of a state slot from the kernel's index constant (``_A_HAT``: ``..._STATE_A_HAT``)."""
-    return _macro("STATE_" + label.strip("_"))
+def _state_macro(name: str) -> str:
+    """Macro of a state slot from its layout name (``a_hat``: ``BIONIC_REFLEX_STATE_A_HAT``)."""
+    return _macro("STATE_" + name)
+
+
+def _labels(layout: Layout) -> dict[int, str]:
+    return {offset: slot.name for offset, slot in layout.entries()}
+
+
+def _check_layout(name: str, layout: Layout, size: int) -> None:
+    """The array holds what its declared layout says.
+
+    (The kernels index past a paper law's layout in the robust law's branch, which its law id
+    never takes, so the indices they use are not checked against it.)
+    """
+    if size != layout.size:
+        raise ExportError(
+            f"controller parameter {name!r} holds {size} values; its layout declares "
+            f"{layout.size} ({', '.join(layout.names)})"
+        )
 
 
 def _c_number(value: float) -> str:
@@ -241,36 +259,46 @@ def export_controller(
         )
 
     initial = controller.packed_state(controller.init(False))
+    layouts = controller.kernel_layouts()
+    state_layout = layouts["state"]
     fields = []
     for name, value in zip(arg_names, kernel_args, strict=True):
-        labels = entry.index_names.get(name, {})
+        layout = layouts.get(name)
         if types[name] == ARRAY:
-            fields.append(Field(name, ARRAY, value.size, tuple(map(float, value)), labels))
+            labels = {}
+            if layout is not None:
+                _check_layout(name, layout, value.size)
+                labels = _labels(layout)
+            fields.append(Field(name, ARRAY, value.size, tuple(map(float, value)), labels, layout))
         elif types[name] == REAL:
             fields.append(Field(name, REAL, 1, (float(value),), {}))
         else:
             fields.append(Field(name, INT, 1, (float(int(value)),), {}))
-    state_labels = entry.index_names.get(state_name, {})
+    _check_layout(state_name, state_layout, initial.size)
+    state_labels = _labels(state_layout)
     fields.append(
-        Field("initial_state", ARRAY, initial.size, tuple(map(float, initial)), state_labels)
+        Field(
+            "initial_state",
+            ARRAY,
+            initial.size,
+            tuple(map(float, initial)),
+            state_labels,
+            state_layout,
+        )
     )
     for f in fields:
         for i, v in enumerate(f.value):
             where = f"params.{f.name}"
             if f.kind == ARRAY:
-                where += f"[{i}]" + (f" ({f.labels[i].strip('_')})" if i in f.labels else "")
+                where += f"[{i}]" + (f" ({f.labels[i]})" if i in f.labels else "")
             if math.isnan(v):
                 raise ExportError(f"cannot export: {where} is NaN")
             if precision == "float" and f.kind != INT:
                 _check_float(where, v)
 
-    n_state = int(initial.size)
-    exported_header = _header(
-        controller, scenario, version, precision, fields, state_labels, n_state
-    )
-    exported_source = _source(
-        scenario, version, fields, body, entry, arg_names, state_name, n_state
-    )
+    n_state = state_layout.size
+    exported_header = _header(controller, scenario, version, precision, fields, state_layout)
+    exported_source = _source(scenario, version, fields, body, entry, arg_names, state_name)
     return ExportedController(
         header=exported_header,
         source=exported_source,
@@ -303,8 +331,7 @@ def _header(
     version: str,
     precision: str,
     fields: list[Field],
-    state_labels: dict[int, str],
-    n_state: int,
+    state_layout: Layout,
 ) -> str:
     out = _banner(scenario, version, HEADER_NAME)
     meas_fields = Measurement._fields
@@ -331,19 +358,16 @@ def _header(
         "/* Period at which bionic_reflex_step must be called (s). */",
         f"#define BIONIC_REFLEX_CONTROL_PERIOD_S {_c_number(controller.control_period_s)}",
         "",
-        "/* Slots of the state vector. */",
-        f"#define BIONIC_REFLEX_N_STATE {n_state}",
     ]
-    out += [f"#define {_state_macro(name)} {i}" for i, name in sorted(state_labels.items())]
+    out += _state_defines(state_layout)
     out.append("")
     out.append("/* Lengths of the parameter arrays. */")
     out += [f"#define {_macro('N_' + f.name)} {f.length}" for f in fields if f.kind == ARRAY]
     out += ["", "/* Parameters: the packed vectors of the Python controller, in its units (SI). */"]
     out.append("typedef struct {")
     for f in fields:
-        if f.labels:
-            labels = ", ".join(f"[{i}] {n.strip('_')}" for i, n in sorted(f.labels.items()))
-            out.append(f"    /* {labels} */")
+        if f.layout is not None:
+            out += _layout_comment(f.layout)
         if f.kind == ARRAY:
             out.append(f"    bionic_reflex_real {f.name}[{_macro('N_' + f.name)}];")
         elif f.kind == REAL:
@@ -398,6 +422,28 @@ def _header(
     return "\n".join(out)
 
 
+def _state_defines(layout: Layout) -> list[str]:
+    """The state vector's size and each slot's offset (and a block's size), from its layout."""
+    out = [
+        "/* Slots of the state vector (offsets into bionic_reflex_state.x). */",
+        f"#define BIONIC_REFLEX_N_STATE {layout.size}",
+    ]
+    for offset, slot in layout.entries():
+        about = ", ".join(part for part in (slot.unit, slot.doc) if part)
+        out.append(
+            f"#define {_state_macro(slot.name)} {offset}" + (f" /* {about} */" if about else "")
+        )
+        if slot.size > 1:
+            out.append(f"#define {_state_macro(slot.name)}_SIZE {slot.size}")
+    return out
+
+
+def _layout_comment(layout: Layout) -> list[str]:
+    """A struct field's comment: one line per slot of its layout, ``[i] NAME (unit): doc``."""
+    lines = [layout.describe(offset, slot) for offset, slot in layout.entries()]
+    return ["    /* " + lines[0], *(f"     * {line}" for line in lines[1:]), "     */"]
+
+
 def _source(
     scenario: str,
     version: str,
@@ -406,7 +452,6 @@ def _source(
     entry: Kernel,
     arg_names: list[str],
     state_name: str,
-    n_state: int,
 ) -> str:
     out = _banner(scenario, version, SOURCE_NAME)
     out += [
@@ -437,9 +482,8 @@ def _source(
         call.append("BIONIC_REFLEX_N_STATE")
     call += [f"m->{field}" for field in Measurement._fields]
     call += [f"&c->{field}" for field in GripCommand._fields]
-    labels = entry.index_names[state_name]
-    in_contact = _state_macro(labels[STATE_IN_CONTACT])
-    fault = _state_macro(labels[STATE_FAULT])
+    in_contact = _state_macro("in_contact")
+    fault = _state_macro("fault")
     out += [
         "void bionic_reflex_init(const bionic_reflex_params *p, bionic_reflex_state *s,"
         " int in_contact)",
