@@ -12,7 +12,8 @@ import re
 
 import pytest
 
-from bionic_reflex.export.c_export import export_controller
+from bionic_reflex.control.layout import Slot
+from bionic_reflex.export.c_export import ExportError, export_controller
 from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.registry import resolve
 
@@ -83,3 +84,16 @@ def test_header_comments_and_sizes_match_the_layouts(scenario: str) -> None:
         # The comment's slots tile the array: no gap, no overlap, nothing past its end.
         covered = [i for first, last, _ in comments[name] for i in range(first, last + 1)]
         assert covered == list(range(layout.size)), name
+
+
+def test_the_parser_sees_a_wrong_comment_and_export_rejects_a_wrong_layout(monkeypatch) -> None:
+    controller = build(resolve("slip-reflex")).controller
+    exported = export_controller(controller, "slip-reflex", "test")
+    good = _array_comments(exported.header)["imp"]
+    moved = exported.header.replace("* [3] F_ON", "* [4] F_ON")
+    assert _array_comments(moved)["imp"] != good
+    layouts = controller.kernel_layouts()
+    wrong = dict(layouts, limits=layouts["limits"].extend(Slot("extra")))
+    monkeypatch.setattr(type(controller), "kernel_layouts", lambda self: wrong)
+    with pytest.raises(ExportError, match="'limits' holds 5 values; its layout declares 6"):
+        export_controller(controller, "slip-reflex", "test")
