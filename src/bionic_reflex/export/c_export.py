@@ -290,7 +290,7 @@ def export_controller(
         for i, v in enumerate(f.value):
             where = f"params.{f.name}"
             if f.kind == ARRAY:
-                where += f"[{i}]" + (f" ({f.labels[i]})" if i in f.labels else "")
+                where += f"[{i}]" + (f" ({f.labels[i].upper()})" if i in f.labels else "")
             if math.isnan(v):
                 raise ExportError(f"cannot export: {where} is NaN")
             if precision == "float" and f.kind != INT:
