@@ -42,8 +42,8 @@ print(spec.n_runs, "runs")
 # Run it
 # ------
 # ``LocalExecutor(1)`` runs in this process; ``LocalExecutor()`` uses every core. The
-# directory keeps finished runs in chunks: running the same spec into it again runs only the
-# missing ones.
+# directory keeps finished runs in its SQLite store, ``sweep.db``: running the same spec into
+# it again runs only the missing ones.
 with tempfile.TemporaryDirectory() as out:
     outcome = run_sweep(spec, out, executor=LocalExecutor(1), progress=False)
 table = outcome.table
