@@ -126,7 +126,7 @@ def _stored(out: Path) -> int:
 
 
 def _stop_after_chunks(proc: subprocess.Popen, out: Path, n: int, sig: int) -> int:
-    deadline = time.monotonic() + 120.0
+    deadline = time.monotonic() + 600.0  # a hang guard, not a speed bound
     while _stored(out) < 2 * n:
         assert proc.poll() is None, "the sweep ended before it could be interrupted"
         assert time.monotonic() < deadline

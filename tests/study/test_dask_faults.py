@@ -8,6 +8,7 @@ one line; the finished tasks are stored, and the same command on a new cluster r
 from __future__ import annotations
 
 import signal
+import sqlite3
 import subprocess
 import sys
 import time
@@ -85,6 +86,17 @@ def test_a_bad_wait_is_refused_in_one_line(wait, tmp_path, capsys) -> None:
     assert len(err) == 1 and "--wait-workers" in err[0]
 
 
+def _stored(out: Path) -> int:
+    """Runs committed to the sweep's store (0 before it exists)."""
+    if not (out / "sweep.db").exists():
+        return 0
+    with sqlite3.connect(out / "sweep.db", timeout=30) as db:
+        try:
+            return int(db.execute("SELECT count(*) FROM runs").fetchone()[0])
+        except sqlite3.OperationalError:  # the table is not made yet
+            return 0
+
+
 def test_a_cluster_killed_mid_sweep_fails_in_one_line_and_a_rerun_resumes(tmp_path) -> None:
     """Fails on the 61-line traceback a lost scheduler gave, or on a rerun that starts over."""
     spec = _write(tmp_path)
@@ -101,7 +113,7 @@ def test_a_cluster_killed_mid_sweep_fails_in_one_line_and_a_rerun_resumes(tmp_pa
             text=True,
         )
         deadline = time.monotonic() + 300.0
-        while len(list(out.rglob("chunk-*"))) < 2:
+        while _stored(out) < 2:
             assert sweep.poll() is None, sweep.stderr.read()
             assert time.monotonic() < deadline, "no task finished"
             time.sleep(0.1)
@@ -113,7 +125,7 @@ def test_a_cluster_killed_mid_sweep_fails_in_one_line_and_a_rerun_resumes(tmp_pa
         assert len(err) == 1 and "lost the Dask cluster" in err[0] and "resume" in err[0], (
             "\n".join(err)
         )
-        stored = len(list(out.rglob("chunk-*")))
+        stored = _stored(out)
         assert 2 <= stored < 24
         cluster, address = _cluster(2)
         rerun = subprocess.run(

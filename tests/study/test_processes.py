@@ -48,7 +48,7 @@ n_samples = 2
 [params]
 "impedance.desired_stiffness" = { low = 200.0, high = 400.0 }
 [objective]
-metric = "grip_overshoot_pct"
+metric = "step.overshoot_pct"  # a metric of the step response
 statistic = "max"
 """
 

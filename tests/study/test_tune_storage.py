@@ -43,7 +43,11 @@ statistic = "p95"
 
 
 def _states(url: str) -> dict[str, int]:
-    study = optuna.load_study(study_name=STUDY_NAME, storage=url)
+    """Trials per state ({} while the first process has made the database but not the study)."""
+    try:
+        study = optuna.load_study(study_name=STUDY_NAME, storage=url)
+    except KeyError:
+        return {}
     out: dict[str, int] = {}
     for t in study.get_trials(deepcopy=False):
         out[t.state.name] = out.get(t.state.name, 0) + 1
