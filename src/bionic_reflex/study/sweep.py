@@ -4,25 +4,8 @@
 output directory does not hold yet (in tasks of about a second, on an executor), stores each
 finished task atomically, and writes the table (one row per run) with :mod:`sweep_store`.
 
-A row holds the run's id, its replicate, the swept values (columns named by their keys), a
-``status`` and ``message``, the headline metrics and every metric of
-:func:`~bionic_reflex.analysis.metrics.scenario_metrics`, flattened (``metrics.`` + the dotted path,
-list positions as numbers, e.g. ``metrics.reflex.load_steps.0.slip_arrest_time_s``; the unit is
-the name's suffix). Status:
-
-* ``diverged``: the simulation stopped (``message`` says when and what); no metrics;
-* ``held`` / ``creeping`` / ``dropped`` / ``crushed``: a run whose metrics report whether the
-  object was held: the grasp outcome if there is one (``creeping``: not dropped, but an interval
-  was never arrested or crept after its arrest), else every yes/no metric named ``held*`` (see
-  :func:`run_status`); the ``message`` names the intervals not held (not arrested, or creeping
-  after the arrest) and says "crushed";
-* ``ok``: a run without such metrics (a step or force-tracking scenario).
-
-Headline metrics, looked up by name so that new or missing metrics do not break a sweep:
-``worst_arrest_time_s`` (largest slip-arrest time over the load steps that slipped; ``inf`` if
-one was never arrested), ``mean_slip_per_event_m`` (mean slip distance per load step) and
-``worst_force_settling_s`` (largest 2 % settling time over the force steps; ``inf`` if one never
-settled); the held fraction of a set of runs is the share of status ``held``.
+A row of the table is a run's record (:mod:`~bionic_reflex.study.record` says what it holds:
+the swept values, the status, the headline metrics and every metric, flattened).
 """
 
 from __future__ import annotations
