@@ -10,8 +10,9 @@ are all computed from these declarations.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple, cast
 
 import numpy as np
 
@@ -171,7 +172,7 @@ class GripState(NamedTuple):
 def pack_state(state: GripState) -> np.ndarray:
     """``state`` as the float vector (:data:`GRIP_STATE`) compiled code updates in place."""
     imp = state.impedance
-    values: dict[str, object] = {"in_contact": float(imp.in_contact)}
+    values: dict[str, float | tuple[float, ...]] = {"in_contact": float(imp.in_contact)}
     if isinstance(imp, RobustForceState):
         values["imp_law"] = 1.0
         values.update({s: float(getattr(imp, f)) for s, f in ROBUST_FORCE_STATE_FIELDS.items()})
@@ -187,22 +188,30 @@ def pack_state(state: GripState) -> np.ndarray:
         values[slot] = value if isinstance(value, tuple) else float(value)
     values["fault"] = float(state.fault)
     values.update(zip(("tau_safe", "fd_safe", "sp_safe"), state.safe_command, strict=True))
-    return np.array(GRIP_STATE.pack(values))  # type: ignore[arg-type]
+    return np.array(GRIP_STATE.pack(values))
 
 
-def _read(value: float | tuple[float, ...], like: object) -> object:
-    """A packed value as the type of the state field it fills (flags are stored 0.0 or 1.0)."""
+def _scalar(value: float | tuple[float, ...]) -> float:
+    """The value of a slot of size 1 (:meth:`Layout.unpack` gives it as a float)."""
+    return cast(float, value)
+
+
+def _read(value: float | tuple[float, ...], like: object) -> Any:
+    """A packed value as the type of the state field it fills (flags are stored 0.0 or 1.0).
+
+    ``Any``: the type depends on the field (a bool, a float or a tuple of floats).
+    """
     if isinstance(like, bool):
-        return bool(value > 0.5)  # type: ignore[operator]
+        return bool(_scalar(value) > 0.5)
     return value
 
 
 def unpack_state(packed: np.ndarray) -> GripState:
     """Inverse of :func:`pack_state`."""
-    v = GRIP_STATE.unpack(packed)
-    in_contact = bool(v["in_contact"] > 0.5)  # type: ignore[operator]
+    v = GRIP_STATE.unpack(cast(Sequence[float], packed))  # indexed and sliced like a sequence
+    in_contact = bool(_scalar(v["in_contact"]) > 0.5)
     imp: ImpedanceState | RobustForceState = ImpedanceState(in_contact)
-    if v["imp_law"] > 0.5:  # type: ignore[operator]
+    if _scalar(v["imp_law"]) > 0.5:
         imp = RobustForceState(
             in_contact,
             **{
@@ -210,11 +219,13 @@ def unpack_state(packed: np.ndarray) -> GripState:
                 for s, f in ROBUST_FORCE_STATE_FIELDS.items()
             },
         )
-    if v["reflex_law"] > 0.5:  # type: ignore[operator]
+    like: object
+    if _scalar(v["reflex_law"]) > 0.5:
         like = RobustReflexState(0.0, 0.0)
         fields = ROBUST_REFLEX_STATE_FIELDS
         reflex: ReflexState | RobustReflexState = RobustReflexState(
-            a_hat_per_kg=v["a_hat"], **{f: _read(v[s], getattr(like, f)) for s, f in fields.items()}
+            a_hat_per_kg=_scalar(v["a_hat"]),
+            **{f: _read(v[s], getattr(like, f)) for s, f in fields.items()},
         )
     else:
         like = ReflexState(0.0)
@@ -224,6 +235,8 @@ def unpack_state(packed: np.ndarray) -> GripState:
     return GripState(
         imp,
         reflex,
-        fault=bool(v["fault"] > 0.5),  # type: ignore[operator]
-        safe_command=GripCommand(v["tau_safe"], v["fd_safe"], v["sp_safe"]),  # type: ignore[arg-type]
+        fault=bool(_scalar(v["fault"]) > 0.5),
+        safe_command=GripCommand(
+            _scalar(v["tau_safe"]), _scalar(v["fd_safe"]), _scalar(v["sp_safe"])
+        ),
     )

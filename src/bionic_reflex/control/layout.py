@@ -16,6 +16,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 _NAME = re.compile(r"[a-z][a-z0-9_]*")
 
@@ -56,6 +57,9 @@ class Layout:
     """
 
     slots: tuple[Slot, ...]
+    if TYPE_CHECKING:  # derived in __init__; not dataclass fields (no repr, eq or hash)
+        _offsets: dict[str, int]
+        _size: int
 
     def __init__(self, *slots: Slot) -> None:
         offsets: dict[str, int] = {}
