@@ -44,8 +44,8 @@ fingertip's path length per radian at the object, m/rad):
 from __future__ import annotations
 
 import typing
-from dataclasses import dataclass
-from typing import Literal, NamedTuple
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -55,12 +55,19 @@ from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.layout import LAW_ID, Layout, Slot
 from bionic_reflex.model.constraints import ReducedFinger
 from bionic_reflex.model.contact import ContactFace
+from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 
 GainUnits = Literal["contact-normal", "joint-n-mm", "joint-si"]
 GAIN_UNITS: tuple[str, ...] = typing.get_args(GainUnits)
 
 # The packed parameter vector passed to compiled code.
+# (lengths, masses, coms, inertias, basis, offset, direction): the controller's model, as the
+# compiled step takes it.
+ModelArrays = tuple[
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray
+]
+
 IMPEDANCE_PARAMS = Layout(
     Slot("m", unit="kg m^2", doc="joint-space desired inertia M_j"),
     Slot("b", unit="N m s/rad", doc="joint-space desired damping B_j"),
@@ -162,9 +169,11 @@ class ImpedanceGains:
 
 @njit(cache=True, inline="always")
 def impedance_step(
-    params, lengths, masses, coms, inertias, basis, offset, direction,
-    theta, dtheta, force, setpoint, desired_force, in_contact,
-):  # fmt: skip
+    params: FloatArray, lengths: FloatArray, masses: FloatArray, coms: FloatArray,
+    inertias: FloatArray, basis: FloatArray, offset: FloatArray, direction: FloatArray,
+    theta: float, dtheta: float, force: float, setpoint: float, desired_force: float,
+    in_contact: bool,
+) -> tuple[float, bool]:  # fmt: skip
     """One period of the two-phase force-tracking impedance law (compiled).
 
     Returns ``(tau_a, in_contact)``: the actuator torque (N m) and the phase after the switch.
@@ -181,8 +190,9 @@ def impedance_step(
 
 @njit(cache=True, inline="always")
 def impedance_law(
-    params, dp, slope, h, theta, dtheta, force, setpoint, desired_force, in_contact
-):  # fmt: skip
+    params: FloatArray, dp: float, slope: float, h: float, theta: float, dtheta: float,
+    force: float, setpoint: float, desired_force: float, in_contact: bool,
+) -> tuple[float, bool]:  # fmt: skip
     """:func:`impedance_step` given the model's terms at ``theta``.
 
     ``dp``, ``slope`` and ``h`` are ``D'`` (kg m^2), ``dD'/dtheta`` (kg m^2/rad) and the lever
@@ -250,6 +260,10 @@ class ForceTrackingImpedance:
     gains: ImpedanceGains
     actuation_vector: tuple[float, ...]
     torque_limit_n_m: float = float("inf")
+    if TYPE_CHECKING:  # derived in __post_init__; declared for the type checker only
+        _packed: FloatArray = field(init=False)
+        _model: ModelArrays = field(init=False)
+        _lever_arm: float = field(init=False)
 
     def __post_init__(self) -> None:
         if not self.torque_limit_n_m > 0.0:
@@ -305,7 +319,7 @@ class ForceTrackingImpedance:
         """Parameter vector for compiled code (a copy)."""
         return self._packed.copy()
 
-    def model_arrays(self) -> tuple[np.ndarray, ...]:
+    def model_arrays(self) -> ModelArrays:
         """(lengths, masses, coms, inertias, basis, offset, direction) for compiled code."""
         return self._model
 

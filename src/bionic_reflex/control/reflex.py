@@ -38,8 +38,8 @@ Choices the paper leaves open, made explicit here:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import NamedTuple
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -47,6 +47,7 @@ from numba import njit
 from bionic_reflex._validation import TIME, Range, check_field_ranges, non_negative, param, positive
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.layout import LAW_ID, Layout, Slot
+from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.friction import GRAVITY_RANGE, STANDARD_GRAVITY_M_S2
 
 # The packed parameter vector passed to compiled code.
@@ -172,7 +173,10 @@ class ReflexParams:
 
 
 @njit(cache=True, inline="always")
-def reflex_step(params, a_hat, v_prev, u_filt, f_filt, primed, velocity, force):
+def reflex_step(
+    params: FloatArray, a_hat: float, v_prev: float, u_filt: float, f_filt: float, primed: bool,
+    velocity: float, force: float,
+) -> tuple[float, float, float, float, float, bool]:  # fmt: skip
     """One period of the reflex (compiled).
 
     Returns ``(f_d, a_hat, v_prev, u_filt, f_filt, primed)``: the desired grip force (N) and the
@@ -273,6 +277,8 @@ class BionicReflex:
 
     params: ReflexParams
     control_period_s: float
+    if TYPE_CHECKING:  # derived in __post_init__; declared for the type checker only
+        _packed: FloatArray = field(init=False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_packed", self.params.packed(self.control_period_s))

@@ -48,8 +48,8 @@ resets them. A grasp that starts in contact (``primed`` false) starts with ``r =
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import NamedTuple
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -66,9 +66,11 @@ from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.impedance import (
     PAPER_IMPEDANCE_PARAMS,
     ForceTrackingImpedance,
+    ModelArrays,
     impedance_law,
 )
 from bionic_reflex.control.layout import Layout, Slot
+from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 
 # The packed parameters: the paper's impedance parameters (free space and the phase switch),
@@ -236,7 +238,7 @@ def _critically_damped(natural_hz: float, dt: float) -> tuple[float, ...]:
 
 
 @njit(cache=True, inline="always")
-def dead_zone(error, width):
+def dead_zone(error: float, width: float) -> float:
     """``error`` with the band ``[-width, width]`` taken out: 0 inside, shifted toward 0 outside.
 
     Keeps the integrators from winding on noise and on the stiction band (units of ``error``).
@@ -250,10 +252,12 @@ def dead_zone(error, width):
 
 @njit(cache=True, inline="always")
 def robust_force_step(
-    params, lengths, masses, coms, inertias, basis, offset, direction,
-    theta, dtheta, force, setpoint, desired_force, in_contact,
-    reference, reference_rate, integral, filtered_force, model_reference, primed,
-):  # fmt: skip
+    params: FloatArray, lengths: FloatArray, masses: FloatArray, coms: FloatArray,
+    inertias: FloatArray, basis: FloatArray, offset: FloatArray, direction: FloatArray,
+    theta: float, dtheta: float, force: float, setpoint: float, desired_force: float,
+    in_contact: bool, reference: float, reference_rate: float, integral: float,
+    filtered_force: float, model_reference: float, primed: bool,
+) -> tuple[float, bool, float, float, float, float, float, bool]:  # fmt: skip
     """One period of the robust force law (compiled).
 
     Returns ``(tau_a, in_contact, reference, reference_rate, integral, filtered_force,
@@ -275,9 +279,11 @@ def robust_force_step(
 
 @njit(cache=True, inline="always")
 def robust_force_law(
-    params, dp, slope, h, theta, dtheta, force, setpoint, desired_force, in_contact,
-    reference, reference_rate, integral, filtered_force, model_reference, primed,
-):  # fmt: skip
+    params: FloatArray, dp: float, slope: float, h: float, theta: float, dtheta: float,
+    force: float, setpoint: float, desired_force: float, in_contact: bool, reference: float,
+    reference_rate: float, integral: float, filtered_force: float, model_reference: float,
+    primed: bool,
+) -> tuple[float, bool, float, float, float, float, float, bool]:  # fmt: skip
     """:func:`robust_force_step` given the model's terms at ``theta``.
 
     ``dp``, ``slope`` and ``h``: ``D'``, ``dD'/dtheta`` and the lever arm ``H``, as for
@@ -414,6 +420,8 @@ class RobustForceControl:
     paper: ForceTrackingImpedance
     gains: RobustForceGains
     control_period_s: float
+    if TYPE_CHECKING:  # derived in __post_init__; declared for the type checker only
+        _packed: FloatArray = field(init=False)
 
     def __post_init__(self) -> None:
         packed = np.concatenate(
@@ -435,7 +443,7 @@ class RobustForceControl:
         """Parameters for compiled code (a copy): the paper's, the law's id (1), the law's own."""
         return self._packed.copy()
 
-    def model_arrays(self) -> tuple[np.ndarray, ...]:
+    def model_arrays(self) -> ModelArrays:
         """(lengths, masses, coms, inertias, basis, offset, direction) for compiled code."""
         return self.paper.model_arrays()
 

@@ -40,8 +40,8 @@ delay common to ``v`` and ``f_e`` does not bias it. Why each piece:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import NamedTuple
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -50,6 +50,7 @@ from bionic_reflex._validation import Range, check_field_ranges, non_negative, p
 from bionic_reflex.control.base import Measurement, whole_periods
 from bionic_reflex.control.layout import Layout, Slot
 from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, ReflexParams
+from bionic_reflex.model.finger import FloatArray
 
 # This law's parameters follow the paper's block and the law's id.
 ROBUST_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
@@ -153,10 +154,13 @@ class RobustReflexParams:
 
 @njit(cache=True, inline="always")
 def robust_reflex_step(
-    params, history, history_start, m_used, m_committed, confirmed, in_window, force_integral,
-    window_time, start_velocity, previous_velocity, previous_force, history_position,
-    history_sum, primed, velocity, force,
-):  # fmt: skip
+    params: FloatArray, history: FloatArray, history_start: int, m_used: float,
+    m_committed: float, confirmed: bool, in_window: bool, force_integral: float,
+    window_time: float, start_velocity: float, previous_velocity: float, previous_force: float,
+    history_position: float, history_sum: float, primed: bool, velocity: float, force: float,
+) -> tuple[
+    float, float, float, bool, bool, float, float, float, float, float, float, float, bool
+]:  # fmt: skip
     """One period of the robust reflex (compiled); updates the force history in place.
 
     ``history[history_start + j]``, ``j`` in ``0 .. HISTORY_LENGTH - 1``, is a ring of the last
@@ -357,6 +361,8 @@ class RobustReflex:
     params: ReflexParams
     robust: RobustReflexParams
     control_period_s: float
+    if TYPE_CHECKING:  # derived in __post_init__; declared for the type checker only
+        _packed: FloatArray = field(init=False)
 
     def __post_init__(self) -> None:
         packed = np.concatenate(
