@@ -28,6 +28,7 @@ from numba import njit
 
 from bionic_reflex._validation import OPEN_RATE, TIME, Range, check_field_ranges, param, range_error
 from bionic_reflex.control.base import whole_periods
+from bionic_reflex.model.finger import FloatArray
 
 # The noise is drawn before the run (four float64 channels: 32 bytes a control period), so a run
 # with noise is bounded tighter than the loop's own bound: 1e7 periods are 320 MB.
@@ -249,7 +250,10 @@ class SensorModel:
 
 
 @njit(cache=True, inline="always")
-def sense(params, noise, k, filt, line, true_values, measured):
+def sense(
+    params: FloatArray, noise: FloatArray, k: int, filt: FloatArray, line: FloatArray,
+    true_values: FloatArray, measured: FloatArray,
+) -> None:  # fmt: skip
     """Measure the four channels at control period ``k`` (compiled); fills ``measured``.
 
     ``filt`` and ``line`` are the sensor memory (:meth:`SensorModel.memory`), updated in place;

@@ -27,7 +27,8 @@ combination; with the paper's laws it runs exactly the paper's arithmetic.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numba import njit
@@ -69,6 +70,7 @@ from bionic_reflex.control.robust_reflex import (
     RobustReflex,
     robust_reflex_step,
 )
+from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 from bionic_reflex.model.schedule import Schedule, schedule_value
 
@@ -107,15 +109,23 @@ STATE_FAULT = _FAULT
 _ANGLE_LIM, _RATE_LIM, _FORCE_MIN, _FORCE_MAX, _SLIP_LIM = LIMITS.offsets(*LIMITS.names)
 # Without a reflex the state still carries a reflex part, unused (it reads m_hat = 1 kg).
 _NO_REFLEX = ReflexState(a_hat_per_kg=-1.0)
+# grip_step's fixed leading arguments: imp, reflex, use_reflex, the model (lengths .. direction),
+# the two schedules (times, values) and the limits.
+GripKernelArgs = tuple[
+    FloatArray, FloatArray, bool, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+    FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray,
+]  # fmt: skip
 
 
 @njit(cache=True, inline="always")
-def measurement_ok(limits, t, theta, dtheta, force, velocity):
+def measurement_ok(
+    limits: FloatArray, t: float, theta: float, dtheta: float, force: float, velocity: float
+) -> bool:
     """True if every measurement is finite and within its range (compiled).
 
     NaN fails every comparison, and the limits are finite, so NaN and inf are rejected too.
     """
-    return (
+    ok: bool = (
         np.isfinite(t)
         and abs(theta) <= limits[_ANGLE_LIM]
         and abs(dtheta) <= limits[_RATE_LIM]
@@ -123,13 +133,17 @@ def measurement_ok(limits, t, theta, dtheta, force, velocity):
         and force <= limits[_FORCE_MAX]
         and abs(velocity) <= limits[_SLIP_LIM]
     )
+    return ok
 
 
 @njit(cache=True, inline="always")
 def grip_step(
-    imp, reflex, use_reflex, lengths, masses, coms, inertias, basis, offset, direction,
-    sp_times, sp_values, fd_times, fd_values, limits, state, t, theta, dtheta, force, velocity,
-):  # fmt: skip
+    imp: FloatArray, reflex: FloatArray, use_reflex: bool, lengths: FloatArray,
+    masses: FloatArray, coms: FloatArray, inertias: FloatArray, basis: FloatArray,
+    offset: FloatArray, direction: FloatArray, sp_times: FloatArray, sp_values: FloatArray,
+    fd_times: FloatArray, fd_values: FloatArray, limits: FloatArray, state: FloatArray,
+    t: float, theta: float, dtheta: float, force: float, velocity: float,
+) -> tuple[float, float, float]:  # fmt: skip
     """One control period of the grip controller (compiled); updates ``state`` in place.
 
     Returns ``(tau_a, f_d, setpoint)`` in N m, N and rad. A rejected measurement returns the last
@@ -148,9 +162,11 @@ def grip_step(
 
 @njit(cache=True, inline="always")
 def grip_law(
-    imp, reflex, use_reflex, sp_times, sp_values, fd_times, fd_values, limits, state,
-    t, theta, dtheta, force, velocity, dp, slope, h,
-):  # fmt: skip
+    imp: FloatArray, reflex: FloatArray, use_reflex: bool, sp_times: FloatArray,
+    sp_values: FloatArray, fd_times: FloatArray, fd_values: FloatArray, limits: FloatArray,
+    state: FloatArray, t: float, theta: float, dtheta: float, force: float, velocity: float,
+    dp: float, slope: float, h: float,
+) -> tuple[float, float, float]:  # fmt: skip
     """:func:`grip_step` given the controller model's terms at ``theta``.
 
     ``dp``, ``slope`` and ``h`` are ``D'`` (kg m^2), ``dD'/dtheta`` (kg m^2/rad) and the lever
@@ -256,6 +272,8 @@ class GripController:
     reflex: BionicReflex | RobustReflex | None
     control_period_s: float
     limits: MeasurementLimits = MeasurementLimits()  # noqa: RUF009 (frozen)
+    if TYPE_CHECKING:  # derived in __post_init__; declared for the type checker only
+        _kernel_args: GripKernelArgs = field(init=False)
 
     def __post_init__(self) -> None:
         positive("control_period_s", self.control_period_s)
@@ -289,8 +307,12 @@ class GripController:
         )
         object.__setattr__(self, "_kernel_args", args)
 
-    def kernel_args(self) -> tuple:
-        """The fixed leading arguments of :func:`grip_step`, for compiled loops."""
+    def kernel_args(self) -> tuple[Any, ...]:
+        """The fixed leading arguments of :func:`grip_step`, for compiled loops.
+
+        Typed loosely on purpose: callers take the values by position, as arrays or the flag
+        (:data:`GripKernelArgs` is the exact type).
+        """
         return self._kernel_args
 
     def init(self, in_contact: bool = False) -> GripState:
