@@ -110,7 +110,6 @@ class MeasurementLimits:
         )
 
 
-
 class GripCommand(NamedTuple):
     """Output of one control period.
 
