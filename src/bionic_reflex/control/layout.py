@@ -16,7 +16,7 @@ from __future__ import annotations
 import re
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 _NAME = re.compile(r"[a-z][a-z0-9_]*")
 
@@ -128,10 +128,10 @@ class Layout:
         for name, value in values.items():
             start = self.offset(name)
             size = self.slot(name).size
-            if size == 1:
-                out[start] = float(value)  # type: ignore[arg-type]
+            if size == 1:  # the slot's size says which of the two types the value has
+                out[start] = float(cast(float, value))
                 continue
-            block = [float(v) for v in value]  # type: ignore[union-attr]
+            block = [float(v) for v in cast(Sequence[float], value)]
             if len(block) != size:
                 raise ValueError(f"slot {name!r} holds {size} values, got {len(block)}")
             out[start : start + size] = block
