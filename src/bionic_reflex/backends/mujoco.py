@@ -13,15 +13,14 @@ Examples
 
 from __future__ import annotations
 
+from bionic_reflex.backends.mujoco_contact import ContactCalibration, touch_angle
 from bionic_reflex.backends.mujoco_model import (
     MAX_TIMESTEP_S,
     BuiltModel,
-    ContactCalibration,
     MujocoSettings,
     build_model,
     export_mjcf,
     mjcf_xml,
-    touch_angle,
 )
 from bionic_reflex.backends.mujoco_sim import (
     MujocoGrasp,

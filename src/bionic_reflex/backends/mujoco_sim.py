@@ -30,6 +30,13 @@ from dataclasses import asdict
 import numpy as np
 
 from bionic_reflex._extras import require
+from bionic_reflex.backends.mujoco_contact import (
+    PAD_GEOM,
+    angle_for_penetration,
+    independent_joint,
+    probe_contact,
+    slip_tangent_index,
+)
 from bionic_reflex.backends.mujoco_model import (
     ACTUATOR,
     CONTACT_PAIR,
@@ -37,16 +44,11 @@ from bionic_reflex.backends.mujoco_model import (
     MAX_TIMESTEP_S,
     OBJECT_BODY,
     OBJECT_JOINT,
-    PAD_GEOM,
     BuiltModel,
     MujocoSettings,
-    angle_for_penetration,
     build_model,
     calibrate,
     check_timestep,
-    independent_joint,
-    probe_contact,
-    slip_tangent_index,
 )
 from bionic_reflex.conditions.sensors import SensorModel, sense
 from bionic_reflex.control import GripController, Measurement
