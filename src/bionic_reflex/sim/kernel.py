@@ -9,16 +9,29 @@ integrator's model terms, or :func:`~bionic_reflex.control.grip.grip_step`).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 import numpy as np
 from numba import njit
 
 from bionic_reflex.conditions.sensors import sense
 from bionic_reflex.control.grip import STATE_A_HAT, STATE_IN_CONTACT, grip_law, grip_step
 from bionic_reflex.model.contact import spring_normal_force
+from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 from bionic_reflex.model.friction import object_step
 from bionic_reflex.model.schedule import schedule_value
+from bionic_reflex.sim.records import (
+    ActuationRecord,
+    ControllerRecord,
+    PlantRecord,
+    RecordingRecord,
+    SensorRecord,
+)
 from bionic_reflex.sim.result import COLUMNS
+
+if TYPE_CHECKING:
+    from numba.core.decorators import _JITWrapper
 
 # Rows of the recorded output: the CSV columns, in their order (compile-time constants).
 RESULT_ROWS = tuple(COLUMNS)
@@ -50,7 +63,18 @@ RUNAWAY_ANGLE_RAD = 2.0 * np.pi
 
 
 @njit(cache=True, inline="always")
-def _plant_terms(lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta):
+def _plant_terms(
+    lengths: FloatArray,
+    masses: FloatArray,
+    coms: FloatArray,
+    inertias: FloatArray,
+    basis: FloatArray,
+    offset: FloatArray,
+    face: FloatArray,
+    contact: FloatArray,
+    theta: float,
+    dtheta: float,
+) -> tuple[float, float, float, float, float, float]:
     """Reduced plant at one state: ``(D', C' dtheta + H f_e, f_e, dD'/dtheta, (J L)_x, (J L)_y)``.
 
     The acceleration is ``(tau' - rest) / D'``; ``tau'`` is left out so that the terms at the end
@@ -74,11 +98,20 @@ def _plant_terms(lengths, masses, coms, inertias, basis, offset, face, contact, 
 # inlined controller step cost an atomic increment and decrement every control period, which
 # took half the loop's time (numba issues #2345 and #2350; benchmarks/bench_slip.py). The loop
 # therefore allocates nothing: its scratch arrays are arguments.
-_LOOP_OPTIONS = {"nogil": True, "_nrt": False}
+# Typed loosely: ``_nrt`` is a private option numba's stubs do not list; the decorator it makes
+# is then typed by hand.
+_LOOP_OPTIONS: dict[str, Any] = {"nogil": True, "_nrt": False}
+_loop_jit: _JITWrapper = njit(cache=True, **_LOOP_OPTIONS)
 
 
-@njit(cache=True, **_LOOP_OPTIONS)
-def simulate_kernel(plant, actuation, sensors, controller, recording):
+@_loop_jit
+def simulate_kernel(
+    plant: PlantRecord,
+    actuation: ActuationRecord,
+    sensors: SensorRecord,
+    controller: ControllerRecord,
+    recording: RecordingRecord,
+) -> tuple[int, int, int, float]:
     """Run the loop; fill ``recording.out`` (rows in the order of :data:`RESULT_ROWS`).
 
     The arguments are the named records of :mod:`bionic_reflex.sim.records`. ``sensors`` is

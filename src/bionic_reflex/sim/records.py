@@ -8,7 +8,7 @@ fields to a record, not arguments to the loop.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -112,7 +112,7 @@ class ControllerRecord(NamedTuple):
         the model terms the integrator computed instead of having the step compute them again.
     """
 
-    args: tuple
+    args: tuple[Any, ...]
     state: np.ndarray
     share_terms: bool
 

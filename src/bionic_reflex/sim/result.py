@@ -12,7 +12,8 @@ import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from types import TracebackType
+from typing import IO, Any
 
 import numpy as np
 
@@ -92,7 +93,7 @@ class SimulationResult:
     def __len__(self) -> int:
         return int(self.time_s.shape[0])
 
-    def to_pandas(self):  # -> pandas.DataFrame (imported lazily: pandas is slow to import)
+    def to_pandas(self) -> Any:  # a pandas.DataFrame (imported lazily: pandas is slow to import)
         """The run as a :class:`pandas.DataFrame`, one column per quantity (SI)."""
         pd = require("sweep", "pandas")
 
@@ -133,7 +134,7 @@ TARGET_ERRNOS = frozenset(
     if hasattr(errno, name)
 )  # fmt: skip
 
-_REASONS = {
+_REASONS: dict[int | None, str] = {
     errno.ENAMETOOLONG: "file name too long",
     errno.EISDIR: "it is a directory",
     errno.ENOTDIR: "a parent of it is not a directory",
@@ -215,7 +216,7 @@ class atomic_writer:  # noqa: N801 - used as a context manager, like open()
         self.path = Path(path)
         self.mode = mode
 
-    def __enter__(self):
+    def __enter__(self) -> IO[Any]:
         check_replaceable(self.path)
         try:
             # A short prefix: the temporary name must fit wherever the final name fits.
@@ -236,7 +237,12 @@ class atomic_writer:  # noqa: N801 - used as a context manager, like open()
             raise
         return self._handle
 
-    def __exit__(self, exc_type, exc, tb) -> None:
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
         try:
             self._handle.close()
             if exc_type is None:

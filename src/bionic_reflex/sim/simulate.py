@@ -23,6 +23,7 @@ import threading
 import types
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -156,13 +157,13 @@ class SimulationOptions:
 
 
 @njit
-def _unused_grip_law(*args):
+def _unused_grip_law(*args: object) -> tuple[float, float, float]:
     """Stands in for grip_law in a loop whose controller step is replaced (never called)."""
     return 0.0, 0.0, 0.0
 
 
 @functools.cache
-def _kernel_with(controller_step: Callable) -> Callable:
+def _kernel_with(controller_step: Callable[..., Any]) -> Callable[..., Any]:
     """:func:`simulate_kernel` compiled anew with ``controller_step`` in place of ``grip_step``.
 
     The loop's code is the same object, so every change to the loop applies to both.
@@ -206,7 +207,7 @@ def simulate(
     plant: GraspPlant,
     controller: GripController,
     options: SimulationOptions,
-    controller_step: Callable | None = None,
+    controller_step: Callable[..., Any] | None = None,
     sensors: SensorModel | None = None,
 ) -> SimulationResult:
     """Simulate ``plant`` under ``controller`` and return the recorded run.
@@ -357,7 +358,7 @@ _POLL_S = 0.05
 _STOP_WAIT_S = 0.4
 
 
-def call_interruptibly(kernel, stop: np.ndarray, *args):
+def call_interruptibly(kernel: Callable[..., Any], stop: np.ndarray, *args: Any) -> Any:
     """Call a compiled loop that releases the GIL in a worker thread, so that Ctrl-C stops it.
 
     The calling (main) thread waits in short waits, where a KeyboardInterrupt can arrive; it then
