@@ -21,6 +21,7 @@ from __future__ import annotations
 import inspect
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -139,7 +140,7 @@ class ExportedController:
             Naming the file that could not be written.
         """
 
-        def text(content: str):
+        def text(content: str) -> Callable[[Path], None]:
             def write(path: Path) -> None:
                 with atomic_writer(path) as handle:
                     handle.write(content)

@@ -14,15 +14,20 @@ import shutil
 import subprocess
 from collections.abc import Callable
 from pathlib import Path
-from typing import NamedTuple
+from typing import Any, NamedTuple, cast
 
 import numpy as np
+import numpy.typing as npt
 from numba import njit
 
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.grip import STATE_FAULT, GripCommand, GripController, GripState
 from bionic_reflex.export.c_export import PRECISIONS, SOURCE_NAME, ExportedController, ExportError
 from bionic_reflex.export.translate import ARRAY, REAL
+from bionic_reflex.model.finger import FloatArray
+
+# The packed state in the build's real type (float32 or float64).
+RealArray = npt.NDArray[np.floating[Any]]
 
 STRICT_FLAGS: tuple[str, ...] = ("-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic")
 
@@ -58,7 +63,7 @@ def compile_shared(
     return library
 
 
-def _real(precision: str) -> type:
+def _real(precision: str) -> type[ctypes.c_float] | type[ctypes.c_double]:
     return ctypes.c_float if precision == "float" else ctypes.c_double
 
 
@@ -96,7 +101,7 @@ class CController:
         self.python_controller = controller
         real = _real(precision)
         self.real_dtype = np.float32 if precision == "float" else np.float64
-        fields = []
+        fields: list[tuple[str, type[Any]]] = []
         for f in exported.params:
             if f.kind == ARRAY:
                 fields.append((f.name, real * f.length))
@@ -105,7 +110,10 @@ class CController:
             else:
                 fields.append((f.name, ctypes.c_int))
         self.n_state = exported.n_state
-        self.params_type = type("bionic_reflex_params", (ctypes.Structure,), {"_fields_": fields})
+        self.params_type = cast(
+            "type[ctypes.Structure]",
+            type("bionic_reflex_params", (ctypes.Structure,), {"_fields_": fields}),
+        )
         self.state_type = type(
             "bionic_reflex_state", (ctypes.Structure,), {"_fields_": [("x", real * self.n_state)]}
         )
@@ -200,12 +208,23 @@ class BoundStep(NamedTuple):
     They stand where :func:`~bionic_reflex.control.grip.grip_step` takes its kernel parameters.
     """
 
-    function: Callable
-    leading_args: tuple
+    function: Callable[..., Any]
+    leading_args: tuple[Any, ...]
 
 
 @njit(cache=True)
-def _run_c(raw_step, params_address, n_state, dtype, state, t, theta, dtheta, force, velocity):
+def _run_c(
+    raw_step: Callable[[int, int, int, int], None],
+    params_address: int,
+    n_state: int,
+    dtype: type[np.float32] | type[np.float64],
+    state: FloatArray,
+    t: float,
+    theta: float,
+    dtheta: float,
+    force: float,
+    velocity: float,
+) -> tuple[float, float, float]:
     """One C step in ``dtype`` on the float64 packed ``state``; returns the command in float64."""
     c_state = np.empty(n_state, dtype)
     for i in range(n_state):
@@ -224,7 +243,7 @@ def _run_c(raw_step, params_address, n_state, dtype, state, t, theta, dtheta, fo
 
 
 @njit(cache=True)
-def c_grip_step(*args):
+def c_grip_step(*args: Any) -> tuple[float, float, float]:
     """:func:`~bionic_reflex.control.grip.grip_step`'s arguments, run through an exported C step.
 
     ``args[0]`` is ``(C step function, parameters' address, whether the build is float, state
@@ -246,7 +265,13 @@ def c_grip_step(*args):
 
 
 @njit(cache=True)
-def _replay_kernel(raw_step, params_address, meas, state, n_state):
+def _replay_kernel(
+    raw_step: Callable[[int, int, int, int], None],
+    params_address: int,
+    meas: FloatArray,
+    state: RealArray,
+    n_state: int,
+) -> tuple[FloatArray, FloatArray]:
     n = meas.shape[0]
     commands = np.zeros((n, 3))
     states = np.zeros((n, n_state))
@@ -263,7 +288,13 @@ def _replay_kernel(raw_step, params_address, meas, state, n_state):
     return commands, states
 
 
-def _replay_c(raw_step, params_address, meas, state, n_state):
+def _replay_c(
+    raw_step: Callable[[int, int, int, int], None],
+    params_address: int,
+    meas: FloatArray,
+    state: RealArray,
+    n_state: int,
+) -> tuple[FloatArray, npt.NDArray[np.bool_], FloatArray]:
     commands, states = _replay_kernel(raw_step, params_address, meas, state, n_state)
     return commands, states[:, STATE_FAULT] > 0.5, states
 

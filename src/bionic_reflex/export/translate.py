@@ -31,7 +31,7 @@ import math
 import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -85,7 +85,7 @@ def _join(a: str | None, b: str) -> str:
 class Kernel:
     """One translated function: its signature, inferred types and C text."""
 
-    py_func: Callable
+    py_func: Callable[..., Any]
     tree: ast.FunctionDef
     params: list[str]
     param_types: dict[str, str]
@@ -119,7 +119,7 @@ class Translator:
 
     # --- analysis ------------------------------------------------------------------------
 
-    def add(self, func: Callable, param_types: dict[str, str]) -> Kernel:
+    def add(self, func: Callable[..., Any], param_types: dict[str, str]) -> Kernel:
         """Analyse ``func`` (a numba dispatcher or a plain function) with the given types."""
         py_func = getattr(func, "py_func", func)
         if py_func in self.kernels:
@@ -323,7 +323,8 @@ class Translator:
             types[name] = tp
         callee = self.add(target, types)
         for name, arg in zip(callee_params, node.args, strict=True):
-            if types[name] == ARRAY and arg.id in kernel.param_types:
+            # An array argument is a Name (checked above).
+            if types[name] == ARRAY and isinstance(arg, ast.Name) and arg.id in kernel.param_types:
                 if name in callee.mutable:
                     kernel.mutable.add(arg.id)
                 if name in callee.needs_length:
@@ -477,6 +478,7 @@ class Translator:
         out: list[str] = []
         for node in ast.walk(kernel.tree):
             if isinstance(node, ast.Assign) and isinstance(node.targets[0], ast.Tuple):
+                assert isinstance(node.value, ast.Call)
                 callee = self.kernels[self._global(kernel, node.value.func).py_func]
                 assert callee.return_types is not None
                 for elt, tp in zip(node.targets[0].elts, callee.return_types, strict=True):
@@ -513,8 +515,8 @@ class Translator:
             return [f"{pad}{self._expr(kernel, target)} = {self._expr(kernel, stmt.value)};"]
         if isinstance(stmt, ast.AugAssign):
             op = _BINOPS[type(stmt.op)]
-            target = self._expr(kernel, stmt.target)
-            return [f"{pad}{target} = ({target} {op} {self._expr(kernel, stmt.value)});"]
+            lvalue = self._expr(kernel, stmt.target)
+            return [f"{pad}{lvalue} = ({lvalue} {op} {self._expr(kernel, stmt.value)});"]
         if isinstance(stmt, ast.If):
             out = [f"{pad}if ({self._cond(kernel, stmt.test)}) {{"]
             out += self._emit_block(kernel, stmt.body, depth + 1)
@@ -570,7 +572,7 @@ class Translator:
                 return "1" if node.value else "0"
             if isinstance(node.value, int):
                 return str(node.value)
-            return _real_literal(node.value)
+            return _real_literal(cast(float, node.value))
         if isinstance(node, ast.Name):
             if self._var_type(kernel, node.id) is not None:
                 return node.id
@@ -599,12 +601,12 @@ class Translator:
             return "(" + op.join(self._expr(kernel, v) for v in node.values) + ")"
         if isinstance(node, ast.Compare):
             terms = []
-            left = node.left
-            for op, right in zip(node.ops, node.comparators, strict=True):
+            lhs = node.left
+            for cmp, rhs in zip(node.ops, node.comparators, strict=True):
                 terms.append(
-                    f"({self._expr(kernel, left)} {_CMPOPS[type(op)]} {self._expr(kernel, right)})"
+                    f"({self._expr(kernel, lhs)} {_CMPOPS[type(cmp)]} {self._expr(kernel, rhs)})"
                 )
-                left = right
+                lhs = rhs
             return terms[0] if len(terms) == 1 else "(" + " && ".join(terms) + ")"
         if isinstance(node, ast.IfExp):
             return (
