@@ -46,7 +46,9 @@ class Executor(Protocol):
         """Number of tasks that run at once."""
         ...
 
-    def map_unordered(self, fn: Callable[..., Any], tasks: Sequence[Task]) -> Iterator[tuple]:
+    def map_unordered(
+        self, fn: Callable[..., Any], tasks: Sequence[Task]
+    ) -> Iterator[tuple[int, Any]]:
         """Yield ``(i, fn(*tasks[i]))`` in the order the tasks finish."""
         ...
 
@@ -85,7 +87,9 @@ class LocalExecutor:
         """Number of worker processes."""
         return self._workers
 
-    def map_unordered(self, fn: Callable[..., Any], tasks: Sequence[Task]) -> Iterator[tuple]:
+    def map_unordered(
+        self, fn: Callable[..., Any], tasks: Sequence[Task]
+    ) -> Iterator[tuple[int, Any]]:
         """Yield ``(i, fn(*tasks[i]))`` as tasks finish.
 
         On Ctrl-C, tasks not started are cancelled, the running ones finish and are yielded,
@@ -104,7 +108,9 @@ class LocalExecutor:
             initializer=worker_init,
             initargs=(os.getpid(),),
         )
-        pending: dict[Future, int] = {self._pool.submit(fn, *a): i for i, a in enumerate(tasks)}
+        pending: dict[Future[Any], int] = {
+            self._pool.submit(fn, *a): i for i, a in enumerate(tasks)
+        }
         try:
             while pending:
                 done, _ = wait(pending, return_when=FIRST_COMPLETED)
@@ -197,7 +203,8 @@ class DaskExecutor:
     @property
     def n_workers(self) -> int:
         """Total worker threads of the cluster (at least 1)."""
-        return max(1, sum(self._client.nthreads().values()))
+        nthreads: dict[str, int] = self._client.nthreads()
+        return max(1, sum(nthreads.values()))
 
     def _no_worker(self, what: str) -> str:
         return (
@@ -211,7 +218,9 @@ class DaskExecutor:
             reason = "the connection to the scheduler was lost"
         return f"lost the Dask cluster at {self._address!r} ({reason}); {RESUME}"
 
-    def map_unordered(self, fn: Callable[..., Any], tasks: Sequence[Task]) -> Iterator[tuple]:
+    def map_unordered(
+        self, fn: Callable[..., Any], tasks: Sequence[Task]
+    ) -> Iterator[tuple[int, Any]]:
         """Yield ``(i, fn(*tasks[i]))`` as tasks finish; on Ctrl-C cancel the rest and re-raise.
 
         A lost scheduler, a worker that died running a task, or no worker left for
@@ -276,7 +285,7 @@ def _cluster_faults() -> tuple[type[BaseException], ...]:
     """Exceptions that mean the cluster, not the task, failed."""
     from concurrent.futures import CancelledError
 
-    from distributed.comm import CommClosedError
+    from distributed.comm.core import CommClosedError
     from distributed.scheduler import KilledWorker
 
     return (CancelledError, CommClosedError, KilledWorker, OSError, TimeoutError)

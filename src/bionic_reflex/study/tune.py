@@ -85,7 +85,7 @@ from bionic_reflex.study.tune_storage import (
 )
 
 # Records -> (objective, {label: value}); the objective for tests and user-defined scores.
-ScoreFn = Callable[[list[dict[str, Any]]], float]
+ScoreFn = Callable[[dict[str, Any]], float]
 
 
 class TuneInterrupted(KeyboardInterrupt):
@@ -176,6 +176,7 @@ def _run_trial(
 
     study = trial.study
     values = _suggest(trial, spec)
+    attrs: dict[str, float]
     if score_fn is not None:
         objective, attrs, cvals = float(score_fn(values)), {}, [0.0] * len(constraints)
     else:

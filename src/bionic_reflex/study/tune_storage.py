@@ -23,7 +23,7 @@ import sys
 import threading
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from bionic_reflex.scenario.config import ConfigError
 from bionic_reflex.study.sweep import package_version
@@ -110,7 +110,9 @@ def open_study(spec: TuneSpec, url: str) -> Any:
     import sqlalchemy.exc
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    direction = "maximize" if spec.objective.direction == "maximize" else "minimize"
+    direction: Literal["minimize", "maximize"] = (
+        "maximize" if spec.objective.direction == "maximize" else "minimize"
+    )
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)

@@ -87,7 +87,8 @@ def _set_parent_death_signal() -> bool:
         return False
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or None, use_errno=True)
-        return libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0
+        status: int = libc.prctl(PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        return status == 0
     except (OSError, AttributeError):
         return False
 
@@ -128,7 +129,9 @@ def worker_init(parent_pid: int) -> None:
     try:
         import numba
 
-        numba.config.NUMBA_NUM_THREADS = 1  # read when (if ever) numba starts its threads
+        # Read when (if ever) numba starts its threads. numba.config sets its attributes at
+        # run time, so its stub does not list them.
+        numba.config.NUMBA_NUM_THREADS = 1  # type: ignore[attr-defined]
     except ImportError:  # pragma: no cover - numba is a dependency
         pass
     signal.signal(signal.SIGINT, signal.SIG_IGN)
