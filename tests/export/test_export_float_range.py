@@ -114,3 +114,18 @@ def test_a_nan_command_from_the_step_raises_the_fault_flag(tmp_path) -> None:
     c._step(ctypes.byref(bad), ctypes.byref(state), ctypes.byref(m), ctypes.byref(cmd))
     assert c._fault(ctypes.byref(state)) == 1
     assert all(float(getattr(cmd, f[0])) == 0.0 for f in c.command_type._fields_)
+
+
+def test_the_fault_stays_through_the_controller_protocol(tmp_path) -> None:
+    """Through ``CController.init``/``step`` (MuJoCo's path), whose state round-trips through a
+    ``GripState`` with a bool fault flag, the float build still commands zero at every step.
+
+    Fails where only ``bionic_reflex_init`` checked the parameters: the sticky value 2 became
+    ``True``, came back as 1, and the first good measurement cleared it.
+    """
+    c, _ = _compiled(_controller(1e39), "float", tmp_path)
+    state = c.init(in_contact=True)
+    for _ in range(3):
+        command, state = c.step(state, _reading())
+        assert command == (0.0, 0.0, 0.0)
+        assert c.fault(state)

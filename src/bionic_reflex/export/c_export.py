@@ -428,8 +428,9 @@ def _range_check(fields: list[Field]) -> list[str]:
 
     A double export compiled with ``-DBIONIC_REFLEX_FLOAT`` whose value exceeds float becomes
     infinite in the build; so does a NaN or infinity written into the parameters at run time.
-    ``bionic_reflex_init`` then raises the fault flag (value :c:macro:`BR_PARAMS_FAULT`, sticky)
-    and every step commands zero.
+    ``bionic_reflex_init`` and every ``bionic_reflex_step`` check it (a loop over about a hundred
+    values): the fault flag is raised (value ``BR_PARAMS_FAULT``, sticky) and the step commands
+    zero.
     """
     out = [
         "/* Fault value of a state whose parameters are out of range (bionic_reflex_init). */",
@@ -537,7 +538,11 @@ def _source(
         "void bionic_reflex_step(const bionic_reflex_params *p, bionic_reflex_state *s,",
         "                        const bionic_reflex_measurement *m, bionic_reflex_command *c)",
         "{",
-        f"    if (s->x[{fault}] == BR_PARAMS_FAULT) {{ /* sticky: no command from bad params */",
+        # Checked at every step too: parameters written after init, and a state that went
+        # through a conversion (a bool fault flag) that lost the sticky value, are still caught.
+        f"    if (s->x[{fault}] == BR_PARAMS_FAULT || !br_params_in_range(p)) {{",
+        "        /* sticky: no command from bad parameters */",
+        f"        s->x[{fault}] = BR_PARAMS_FAULT;",
         *zero,
         "        return;",
         "    }",

@@ -25,6 +25,7 @@ renamed into place.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import json
@@ -276,7 +277,8 @@ class SweepStore:
             db.execute("COMMIT")
         except sqlite3.DatabaseError as exc:
             if db.in_transaction:
-                db.execute("ROLLBACK")
+                with contextlib.suppress(sqlite3.Error):  # the first error is the one to report
+                    db.execute("ROLLBACK")
             raise self._error(exc) from None
 
     def close(self) -> None:

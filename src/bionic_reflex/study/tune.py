@@ -280,8 +280,13 @@ def run_tune(
     if storage is None:
         check_study_file(out / STUDY_FILE)
     study = open_study(spec, url)
+    storage_errors = (optuna.exceptions.StorageInternalError, sqlalchemy.exc.SQLAlchemyError)
     if base_trial:
-        _enqueue_base(study, spec, progress)
+        try:
+            fail_stale(study)  # a base trial whose process died is queued anew
+            _enqueue_base(study, spec, progress)
+        except storage_errors as exc:
+            raise storage_failure(exc, url) from None
     executor = executor if executor is not None else LocalExecutor()
     if score_fn is None and isinstance(executor, LocalExecutor):
         _warm_up(base_config(spec.sweep), simulate_fn)
@@ -300,15 +305,18 @@ def run_tune(
                 )
             study.sampler = make_sampler(spec, spec.sweep.seed + evaluated + running)
             trial = ask(study)
-            with Heartbeat(study, trial):
-                try:
+            try:
+                # The heartbeat's first beat is inside the try: a trial that fails to start
+                # beating (a locked store, a Ctrl-C) is failed here, not left running unbeaten,
+                # which no process would ever find stale.
+                with Heartbeat(study, trial):
                     scored = _run_trial(
                         trial, spec, executor, simulate_fn, score_fn, constraints, progress
                     )
-                except BaseException:
-                    # Interrupted or a lost worker: failed, not evaluated; the draw is made again.
-                    study.tell(trial, state=optuna.trial.TrialState.FAIL)
-                    raise
+            except BaseException:
+                # Interrupted or a lost worker: failed, not evaluated; the draw is made again.
+                study.tell(trial, state=optuna.trial.TrialState.FAIL)
+                raise
             if scored is None:
                 continue
             objective, values, _ = scored
@@ -327,22 +335,24 @@ def run_tune(
         executor.close()
         done = len(study.get_trials(deepcopy=False, states=(complete,)))
         raise TuneInterrupted(done, spec.n_trials, redact(url)) from None
-    except (optuna.exceptions.StorageInternalError, sqlalchemy.exc.SQLAlchemyError) as exc:
+    except storage_errors as exc:
         raise storage_failure(exc, url) from None
     finally:
         if not isinstance(executor, LocalExecutor):
             executor.close()
-    best = best_trial(study)
-    paths: list[Path] = []
-    if write:
-        paths = write_outputs(study, spec, out)
+    try:
+        best = best_trial(study)
+        paths: list[Path] = write_outputs(study, spec, out) if write else []
+        summary = summarize(study, spec)
+    except storage_errors as exc:
+        raise storage_failure(exc, url) from None
     return TuneOutcome(
         study,
         dict(best.params) if best is not None else None,
         float(best.value) if best is not None else None,
         n_now,
         paths,
-        summarize(study, spec),
+        summary,
     )
 
 
