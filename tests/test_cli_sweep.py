@@ -91,12 +91,13 @@ def test_another_sweep_in_the_same_directory_is_refused(tmp_path, capsys) -> Non
     assert "holds the results of a different sweep" in capsys.readouterr().err
 
 
-# 40 runs of about 20 ms, two per chunk: a second or two of work, killed once chunks appear.
+# 40 runs of about 0.2 s, two per chunk: several seconds of work, stopped once chunks appear (long
+# enough that the pool cannot finish them all while the signal is handled).
 LONG = """
 base = "step-response"
 batch_runs = 2
 [set]
-"simulation.duration_s" = 3.0
+"simulation.duration_s" = 30.0
 [grid]
 "impedance.desired_damping" = { linspace = [150.0, 250.0, 20] }
 [random]
