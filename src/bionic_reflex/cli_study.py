@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import signal
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, TypeVar
 
@@ -22,10 +23,12 @@ from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.study.tune_spec import TuneSpec
 
 if TYPE_CHECKING:
+    from bionic_reflex.study.executors import Executor
     from bionic_reflex.study.sweep_spec import SweepSpec
 
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a process stopped by Ctrl-C
 _Parser = TypeVar("_Parser", bound=argparse.ArgumentParser)  # the CLI's own parser class
+_Outcome = TypeVar("_Outcome")  # what a sweep or a study returns
 
 
 def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
@@ -182,22 +185,20 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     print(f"sweep {args.spec} -> {out} ({args.executor}, {executor.n_workers} workers)", flush=True)
     if spec.backend == "builtin":
         compile_notice()
-    previous = signal.signal(signal.SIGTERM, _terminate)
-    try:
-        outcome = run_sweep(
+    outcome = _stoppable(
+        executor,
+        SweepInterrupted,
+        lambda: run_sweep(
             spec,
             out,
             executor=executor,
             confirm_large=args.yes,
             progress=not args.no_progress,
             extra_targets=[] if args.no_figures else _figure_names(spec),
-        )
-    except SweepInterrupted as exc:
-        print(f"bionic-reflex: {exc}; run the same command again to resume", file=sys.stderr)
+        ),
+    )
+    if outcome is None:
         return EXIT_INTERRUPTED
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        executor.close()
     paths = list(outcome.paths)
     if not args.no_figures:
         from bionic_reflex.plots.sweep import write_sweep_figures
@@ -267,22 +268,20 @@ def _run_tune(args: argparse.Namespace, spec: TuneSpec) -> int:
     )
     if spec.sweep.backend == "builtin":
         compile_notice()
-    previous = signal.signal(signal.SIGTERM, _terminate)
-    try:
-        outcome = run_tune(
+    outcome = _stoppable(
+        executor,
+        TuneInterrupted,
+        lambda: run_tune(
             spec,
             out,
             storage=args.storage,
             executor=executor,
             confirm_large=args.yes,
             progress=not args.quiet,
-        )
-    except TuneInterrupted as exc:
-        print(f"bionic-reflex: {exc}; run the same command again to resume", file=sys.stderr)
+        ),
+    )
+    if outcome is None:
         return EXIT_INTERRUPTED
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        executor.close()
     paths = list(outcome.paths)
     if not args.no_figures:
         from bionic_reflex.plots.tune import write_tune_figures
@@ -294,6 +293,25 @@ def _run_tune(args: argparse.Namespace, spec: TuneSpec) -> int:
         print(f"  {line}")
     print(f"  wrote {len(paths)} files in {out}: " + ", ".join(p.name for p in paths))
     return 0
+
+
+def _stoppable(
+    executor: Executor, interrupted: type[KeyboardInterrupt], run: Callable[[], _Outcome]
+) -> _Outcome | None:
+    """``run()`` with SIGTERM stopping it as Ctrl-C does; None if it was stopped.
+
+    A stopped study says on stderr (one line) that the same command resumes it. The executor is
+    closed either way, and the previous SIGTERM handler restored.
+    """
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        return run()
+    except interrupted as exc:
+        print(f"bionic-reflex: {exc}; run the same command again to resume", file=sys.stderr)
+        return None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        executor.close()
 
 
 def _terminate(signum: int, frame: object) -> None:
