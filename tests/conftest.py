@@ -5,16 +5,27 @@ then compile the same ``cache=True`` kernels at once on a first run. numba write
 file atomically, but its index update is a read-modify-write: two processes adding different
 signatures of one kernel at once can pair a signature with the other's machine code. Each
 index-and-data update (and each read) is therefore made under an exclusive lock on a file in
-the cache directory, held only for the file operations, never while compiling.
+the cache directory, held only for the file operations.
+
+A fresh tree has no machine code cached, and the workers' first tests compile the same kernels
+at once: each compilation of a cached kernel therefore holds one lock for the tree (outside the
+cache directories, so never the file-operation lock above), and a worker that waited for it
+loads what the other compiled from the cache instead of compiling it again. Kernels compiled at
+run time without a cache (the loop with a replaced controller step) take no lock.
+
+The slowest tests (marker ``slow``) are queued first, so that no worker starts one of them
+while the other has nothing left to do (pyproject: ``--dist loadgroup`` without reordering).
 """
 
 import contextlib
 import functools
+import hashlib
 import os
+import tempfile
 
 from hypothesis import settings
 
-import bionic_reflex  # noqa: F401  (sets numba's cache directory before numba is imported)
+import bionic_reflex  # (first: sets numba's cache directory before numba is imported)
 
 try:
     import fcntl
@@ -22,8 +33,16 @@ except ImportError:  # pragma: no cover - Windows: numba's own behaviour
     fcntl = None
 
 from numba.core import caching
+from numba.core.compiler_lock import global_compiler_lock
+from numba.core.dispatcher import Dispatcher
 
 LOCK_NAME = "bionic-reflex-cache.lock"
+# One compile lock per source tree (another checkout's suite compiles its own kernels).
+_TREE = os.path.dirname(os.path.abspath(bionic_reflex.__file__))
+COMPILE_LOCK = os.path.join(
+    tempfile.gettempdir(),
+    f"bionic-reflex-compile-{hashlib.sha256(_TREE.encode()).hexdigest()[:16]}.lock",
+)
 
 # On CI (CI=true) hypothesis draws the same examples every run, so a red build is reproducible
 # and never the luck of a new draw; locally it explores new examples each run.
@@ -33,16 +52,21 @@ if os.environ.get("CI"):
 
 
 @contextlib.contextmanager
-def _cache_lock(cache_path: str):
-    """An exclusive lock on ``cache_path``'s lock file (none if it cannot be made)."""
+def _file_lock(path: str):
+    """An exclusive lock on the file ``path`` (none if it cannot be made)."""
     try:
-        handle = open(os.path.join(cache_path, LOCK_NAME), "a")
+        handle = open(path, "a")
     except OSError:
         yield
         return
     with handle:
         fcntl.flock(handle, fcntl.LOCK_EX)
         yield  # closing the file releases the lock
+
+
+def _cache_lock(cache_path: str):
+    """An exclusive lock on ``cache_path``'s lock file (none if it cannot be made)."""
+    return _file_lock(os.path.join(cache_path, LOCK_NAME))
 
 
 def _locked(method):
@@ -58,3 +82,43 @@ def _locked(method):
 if fcntl is not None and not getattr(caching.IndexDataCacheFile.save, "bionic_reflex_locked", 0):
     caching.IndexDataCacheFile.save = _locked(caching.IndexDataCacheFile.save)
     caching.IndexDataCacheFile.load = _locked(caching.IndexDataCacheFile.load)
+
+
+
+_compile_depth = 0  # compiles nest (a kernel's callees); the lock is taken by the outermost
+
+
+def _locked_compile(method):
+    """Dispatcher.compile holding :data:`COMPILE_LOCK` while it loads or compiles the kernel.
+
+    numba's compiler lock is taken first, as the compilation itself would: one thread of a
+    process compiles at a time, and no thread waits for the file lock while holding numba's.
+    """
+
+    @functools.wraps(method)
+    def wrapper(self, sig):
+        global _compile_depth
+        if isinstance(self._cache, caching.NullCache):
+            return method(self, sig)
+        with global_compiler_lock:
+            outermost = _compile_depth == 0
+            _compile_depth += 1
+            try:
+                if not outermost:
+                    return method(self, sig)
+                with _file_lock(COMPILE_LOCK):
+                    return method(self, sig)
+            finally:
+                _compile_depth -= 1
+
+    wrapper.bionic_reflex_locked = True
+    return wrapper
+
+
+if fcntl is not None and not getattr(Dispatcher.compile, "bionic_reflex_locked", 0):
+    Dispatcher.compile = _locked_compile(Dispatcher.compile)
+
+
+def pytest_collection_modifyitems(config, items):
+    """The tests marked ``slow`` first, each group in collection order."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
