@@ -90,6 +90,9 @@ def _window(t: np.ndarray, start: float, stop: float) -> np.ndarray:
     return (t >= start) & (t < stop)
 
 
+# The four runs below are among the slowest tests: queued first (tests/conftest.py), and spread
+# over the workers (pyproject: --dist loadgroup; this module has no module fixture).
+@pytest.mark.slow
 @pytest.mark.parametrize("stiffness", [3_000.0, 10_000.0, 30_000.0], ids=lambda k: f"k={k:g}")
 def test_registered_force_tracking_on_mujoco_meets_figs_4_5(stiffness):
     """Figs. 4-5 on MuJoCo with the registered scenario, at 3, 10 and 30 kN/m, same gains:
@@ -110,6 +113,7 @@ def test_registered_force_tracking_on_mujoco_meets_figs_4_5(stiffness):
     assert np.all(res.contact_force_n[t >= 1.01] > 0.0)
 
 
+@pytest.mark.slow
 def test_cli_run_slip_reflex_on_mujoco_meets_figs_6_7(tmp_path):
     """`bionic-reflex run slip-reflex --backend mujoco` (the command of issue 4's "done when"):
     held before 5 s, slip below 1 mm/s within 300 ms of each load step and until the next,

@@ -25,6 +25,9 @@ from bionic_reflex.scenario.config import ConfigError, ScenarioConfig, from_dict
 from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY
 from bionic_reflex.sim.result import COLUMNS
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("config_cli")
+
 
 def _main(argv: list[str]) -> int:
     """Run ``cli.main``; an argparse exit (``--version``, usage errors) gives its status too."""

@@ -28,6 +28,9 @@ from scipy.optimize import brentq
 from bionic_reflex.analysis import claims
 from bionic_reflex.runner import ScenarioRun, run_scenario
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("paper_figures")
+
 BAND = 0.02  # 2 % settling band
 SLIP_ARRESTED_M_S = 1e-3  # "arrested": slip velocity below 1 mm/s
 FORCE_SETTLE_S = 0.3  # the 1 % band is entered within 300 ms of a step (10 and 30 kN/m)

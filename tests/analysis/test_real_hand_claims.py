@@ -18,6 +18,9 @@ from bionic_reflex.analysis import real_hand_claims as claims
 from bionic_reflex.runner import run_scenario
 from bionic_reflex.scenario.registry import REGISTRY, resolve
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("real_hand_claims")
+
 ROBUST = "slip-reflex-real-hand-robust"
 FORCE = "force-tracking-real-hand-robust"
 HOLD = {"object.mass_over_mu_times_s": [0.0]}

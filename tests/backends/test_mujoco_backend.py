@@ -45,6 +45,10 @@ from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.sim.result import COLUMNS, SimulationResult
 from bionic_reflex.sim.simulate import SimulationError, SimulationOptions, simulate
 
+# One worker runs this module (pyproject: --dist loadgroup), whose module fixtures are made
+# once; among the slowest, so it is queued first (tests/conftest.py).
+pytestmark = [pytest.mark.xdist_group("mujoco_backend"), pytest.mark.slow]
+
 T = 1e-4  # control period of the paper scenarios (s)
 R1 = (1.0, 0.0, 0.0)
 SLIP_ARRESTED_M_S = 1e-3
@@ -404,25 +408,27 @@ def test_a_supported_object_is_refused():
 
 def test_slip_reflex_when_z_is_the_first_contact_tangent():
     """Figs. 6-7's first load step with the object at 1.2 rad, where MuJoCo's contact frame puts
-    Z first: the object is held before 5 s and slip is arrested within 300 ms.
+    Z first: the object is held before the step and slip is arrested within 300 ms.
 
-    The friction coefficients are ordered by the probed frame, and noslip makes friction hard in
-    either order. Fails if the Z friction is soft in this frame order (without noslip the object
-    fell 0.1 m in 0.14 s) or the coefficients are swapped (Z nearly frictionless).
+    The grasp starts settled (the force that holds 50 g), so the step comes at 1 s rather than
+    Fig. 6's 5 s: a soft Z friction shows within 0.14 s. The friction coefficients are ordered
+    by the probed frame, and noslip makes friction hard in either order. Fails if the Z
+    friction is soft in this frame order (without noslip the object fell 0.1 m in 0.14 s) or
+    the coefficients are swapped (Z nearly frictionless).
     """
-    schedule = Schedule((0.0, 5.0), (0.05, 0.07))
+    schedule = Schedule((0.0, 1.0), (0.05, 0.07))
     plant = _plant(1.2, can_slip=True, schedule=schedule)
     ctrl = _controller(1.2, 1.2, Schedule.constant(0.0), reflex=True)
     theta0 = plant.angle_for_force(0.05 * 9.81, 1.2)
-    opts = SimulationOptions(duration_s=5.6, initial_angle_rad=theta0, initial_in_contact=True)
+    opts = SimulationOptions(duration_s=1.6, initial_angle_rad=theta0, initial_in_contact=True)
     built = build_model(plant)
     assert built.calibration is not None and built.calibration.friction == (1.0, 1e-5)
     res = simulate_mujoco(plant, ctrl, opts)
     v = res.slip_velocity_m_s
-    assert np.all(v[_window(res, 0.0, 5.0)] < SLIP_ARRESTED_M_S)
-    assert v[_window(res, 5.0, 5.05)].max() > 10 * SLIP_ARRESTED_M_S
-    assert np.all(v[_window(res, 5.3, 5.6 + 1e-3)] < SLIP_ARRESTED_M_S)
-    assert res.at(5.59)["m_over_mu_estimate_kg"] == pytest.approx(0.07, rel=0.03)
+    assert np.all(v[_window(res, 0.0, 1.0)] < SLIP_ARRESTED_M_S)
+    assert v[_window(res, 1.0, 1.05)].max() > 10 * SLIP_ARRESTED_M_S
+    assert np.all(v[_window(res, 1.3, 1.6 + 1e-3)] < SLIP_ARRESTED_M_S)
+    assert res.at(1.59)["m_over_mu_estimate_kg"] == pytest.approx(0.07, rel=0.03)
 
 
 def test_mujoco_agrees_with_the_builtin_model(runs):

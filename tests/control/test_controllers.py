@@ -32,6 +32,9 @@ from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.simulate import simulate
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("controllers")
+
 G = 9.81
 PERIOD = 1e-4
 

@@ -20,6 +20,9 @@ from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.config import ConfigError
 from bionic_reflex.scenario.registry import REGISTRY, resolve
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("faults")
+
 BAD = (math.nan, math.inf, -math.inf)
 
 

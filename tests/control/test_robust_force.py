@@ -23,6 +23,9 @@ from bionic_reflex.control.robust_force import (
 from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.registry import REGISTRY
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("robust_force")
+
 PERIOD = 1e-3
 
 

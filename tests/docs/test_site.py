@@ -21,6 +21,10 @@ from urllib.parse import unquote, urlparse
 import numpy as np
 import pytest
 
+# One worker runs this module (pyproject: --dist loadgroup), whose module fixtures are made
+# once; among the slowest, so it is queued first (tests/conftest.py).
+pytestmark = [pytest.mark.xdist_group("site"), pytest.mark.slow]
+
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"
 BUILT = DOCS / "_build" / "html"

@@ -36,7 +36,13 @@ from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.simulate import simulate
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no system C compiler")
+# One worker runs this module (pyproject: --dist loadgroup), whose module fixtures are made
+# once; among the slowest, so it is queued first (tests/conftest.py).
+pytestmark = [
+    pytest.mark.skipif(shutil.which("cc") is None, reason="no system C compiler"),
+    pytest.mark.xdist_group("export_c"),
+    pytest.mark.slow,
+]
 
 LIBM = {"cos", "sin", "sincos", "exp", "sqrt", "fabs", "cosf", "sinf", "sincosf", "expf", "sqrtf"}
 

@@ -25,7 +25,11 @@ from bionic_reflex.export.c_export import MATH_PRELUDE
 from bionic_reflex.export.native import STRICT_FLAGS
 from bionic_reflex.export.translate import ARRAY, BOOL, REAL, TranslationError, Translator
 
-pytestmark = pytest.mark.skipif(shutil.which("cc") is None, reason="no system C compiler")
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = [
+    pytest.mark.skipif(shutil.which("cc") is None, reason="no system C compiler"),
+    pytest.mark.xdist_group("translate"),
+]
 
 
 @njit

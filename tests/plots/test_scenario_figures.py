@@ -14,6 +14,9 @@ from bionic_reflex.plots.zoom import ZOOM_MARK
 from bionic_reflex.runner import run_scenario
 from bionic_reflex.scenario.registry import REGISTRY, resolve
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("scenario_figures")
+
 SLIP = resolve(
     "slip-reflex",
     **{"simulation.duration_s": 1.2, "object.mass_over_mu_times_s": (0.0, 0.3, 0.75)},

@@ -21,6 +21,9 @@ from bionic_reflex.scenario.config import ControllerModelSection
 from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.simulate import simulate
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("scenarios")
+
 # --------------------------------------------------------------------------------------------
 # Wrong initial estimates, paper's law (slip-reflex from a grasp settled at the estimate)
 # --------------------------------------------------------------------------------------------

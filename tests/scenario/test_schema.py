@@ -46,6 +46,9 @@ from bionic_reflex.scenario.config import (
 )
 from bionic_reflex.scenario.registry import REGISTRY, get_scenario
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("schema")
+
 BASELINE = json.loads(FIXTURE.read_text())
 
 

@@ -16,6 +16,11 @@ from bionic_reflex.scenario.registry import resolve
 from bionic_reflex.sim.result import COLUMNS
 from bionic_reflex.sim.simulate import simulate
 
+# One worker runs this module (pyproject: --dist loadgroup): both runs below use the loop compiled
+# with grip_step swapped in (compiled once per process, uncached); queued first, among the
+# slowest (tests/conftest.py).
+pytestmark = [pytest.mark.xdist_group("controller_step"), pytest.mark.slow]
+
 
 @njit
 def _wrong(state, t):

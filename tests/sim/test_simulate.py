@@ -33,6 +33,9 @@ from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, resolve
 from bionic_reflex.sim.result import COLUMNS
 from bionic_reflex.sim.simulate import SimulationError, SimulationOptions, simulate
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("simulate")
+
 RECORD_PERIOD_S = 1e-3  # registered scenarios record at 1 kHz
 
 # --------------------------------------------------------------------------------------------

@@ -97,6 +97,7 @@ def _stored(out: Path) -> int:
             return 0
 
 
+@pytest.mark.slow  # among the slowest: queued first (tests/conftest.py)
 def test_a_cluster_killed_mid_sweep_fails_in_one_line_and_a_rerun_resumes(tmp_path) -> None:
     """Fails on the 61-line traceback a lost scheduler gave, or on a rerun that starts over."""
     spec = _write(tmp_path)

@@ -19,6 +19,9 @@ from bionic_reflex.study.sweep import (
 from bionic_reflex.study.sweep_spec import SweepRun, parse_spec
 from bionic_reflex.study.sweep_store import METADATA_SPEC, METADATA_VERSION
 
+# One worker runs this module (pyproject: --dist loadgroup): its module fixtures are made once.
+pytestmark = pytest.mark.xdist_group("sweep")
+
 # 2 x 3 x 2 = 12 short runs; desired_inertia = 1e-4 diverges at once (0.2 ms).
 SPEC = """
 base = "step-response"

@@ -23,6 +23,10 @@ import pytest
 from bionic_reflex import cli
 from bionic_reflex.study.tune_storage import POSTGRES_DRIVER, STUDY_NAME, storage_url
 
+# One worker runs this module (pyproject: --dist loadgroup), whose module fixtures are made
+# once; among the slowest, so it is queued first (tests/conftest.py).
+pytestmark = [pytest.mark.xdist_group("tune_storage"), pytest.mark.slow]
+
 # The slip scenario with many integration steps per control period: trials of tens of seconds
 # (two runs each), so a process starts within one trial of the other.
 SPEC = """
