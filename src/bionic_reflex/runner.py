@@ -14,7 +14,8 @@ from typing import Any
 
 from bionic_reflex.analysis.metrics import scenario_metrics
 from bionic_reflex.scenario.build import build, sensor_model
-from bionic_reflex.scenario.config import ConfigError, ScenarioConfig, to_toml
+from bionic_reflex.scenario.config import ConfigError, ScenarioConfig, check_ranges, to_toml
+from bionic_reflex.scenario.derive import number
 from bionic_reflex.scenario.presets import preset_names
 from bionic_reflex.scenario.registry import REGISTRY, resolve
 from bionic_reflex.sim.result import (
@@ -145,12 +146,14 @@ def check_backend(config: ScenarioConfig, backend: str) -> None:
                 "model the support; run it on the builtin backend or set object.lift_time_s = 0"
             )
 
+        check_ranges(config)  # the derived plant step needs a rate in range
         sim = config.simulation
-        step = 1.0 / (sim.control_rate_hz * sim.integration_substeps)
+        substeps = int(number(config, "simulation.integration_substeps"))
+        step = 1.0 / (sim.control_rate_hz * substeps)
         if step > MAX_TIMESTEP_S:
             need = math.ceil(MAX_TIMESTEP_S**-1 / sim.control_rate_hz - 1e-9)
             raise ConfigError(
-                f"simulation.integration_substeps = {sim.integration_substeps} gives a MuJoCo "
+                f"simulation.integration_substeps = {substeps} gives a MuJoCo "
                 f"time step of {step:.3g} s, above {MAX_TIMESTEP_S} s where the fingertip "
                 f"passes through the object; use integration_substeps >= {need}"
             )

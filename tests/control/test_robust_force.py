@@ -181,13 +181,16 @@ def test_force_settles_in_100_ms_at_1_khz_with_ideal_sensors_at_every_stiffness(
     """
     from bionic_reflex.analysis.real_hand_claims import force_settling_claim
     from bionic_reflex.runner import run_scenario
-    from bionic_reflex.scenario.registry import resolve, robust_overrides
+    from bionic_reflex.scenario.derive import resolved
+    from bionic_reflex.scenario.registry import resolve
 
-    base = resolve("force-tracking", simulation={"control_rate_hz": 1000.0})
-    config = base.with_overrides(robust_overrides(base))
+    # The law key alone: the law derives the rest (control/tuning.py).
+    config = resolve(
+        "force-tracking", simulation={"control_rate_hz": 1000.0}, impedance={"law": "robust"}
+    )
     for stiffness in (3e3, 1e4, 3e4):
         c = config.with_overrides({"contact.stiffness_n_per_m": stiffness})
         check = force_settling_claim(c, run_scenario(c).result)
         assert check.met
         assert all(0.05 <= t <= 0.1 for t in check.measured), (stiffness, check)
-    assert np.isfinite(config.impedance.reference_filter_hz)
+    assert np.isfinite(resolved(config).impedance.reference_filter_hz)

@@ -17,7 +17,8 @@ from bionic_reflex.control.robust_force import RobustForceControl
 from bionic_reflex.control.robust_reflex import RobustReflex
 from bionic_reflex.scenario.build import build, sensor_model
 from bionic_reflex.scenario.config import from_dict, to_toml
-from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, robust_overrides
+from bionic_reflex.scenario.derive import resolved
+from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY
 
 
 def _main(argv: list[str]) -> int:
@@ -110,10 +111,13 @@ def test_slip_lag_is_the_difference_of_the_channels_step_response_lags(overrides
 
     Fails if the lag leaves out either channel's filter (1.6 ms off under real-hand) or delay.
     """
-    config = REGISTRY["slip-reflex-real-hand"].with_overrides(overrides)
+    config = REGISTRY["slip-reflex-real-hand-robust"].with_overrides(overrides)
     period = 1.0 / config.simulation.control_rate_hz
     sensors = sensor_model(config)
     expected = _mean_lag_s(sensors.slip_velocity, period) - _mean_lag_s(
         sensors.contact_force, period
     )
-    assert robust_overrides(config)["reflex.slip_lag_s"] == pytest.approx(expected, abs=1e-4)
+    assert config.reflex.slip_lag_s == "derive"
+    derived = resolved(config).reflex.slip_lag_s
+    assert derived == pytest.approx(expected, abs=1e-4)
+    assert build(config).controller.reflex.robust.slip_lag_s == derived

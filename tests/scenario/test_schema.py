@@ -26,6 +26,7 @@ from bionic_reflex.control.impedance import ImpedanceGains
 from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_force import RobustForceGains
 from bionic_reflex.control.robust_reflex import RobustReflexParams
+from bionic_reflex.control.tuning import DERIVE, RULES
 from bionic_reflex.model.contact import SpringContact
 from bionic_reflex.model.friction import SlippingObject
 from bionic_reflex.model.joint_friction import JointFriction
@@ -40,10 +41,12 @@ from bionic_reflex.scenario.config import (
     ConfigError,
     ScenarioConfig,
     check_ranges,
+    field_types,
     from_dict,
     numeric_keys,
     to_toml,
 )
+from bionic_reflex.scenario.fields import derived_number_type
 from bionic_reflex.scenario.registry import REGISTRY, get_scenario
 
 BASELINE = json.loads(FIXTURE.read_text())
@@ -104,7 +107,9 @@ def test_each_section_default_is_the_parameter_class_default():
     for key, f in _sourced_fields():
         cls, name = f.metadata["source"]
         own = next(g for g in dataclasses.fields(cls) if g.name == name).default
-        if key in OVERRIDDEN:
+        if key in RULES:  # derived: "derive", and the rule's paper value is the class default
+            assert f.default == DERIVE, key
+        elif key in OVERRIDDEN:
             assert f.default == OVERRIDDEN[key], key
             assert f.default != own, f"{key} is listed as overridden but equals {own!r}"
         else:
@@ -172,11 +177,12 @@ def _with_entry(current, value):
     return value
 
 
-CASES = [
-    (key, v)
-    for key in sorted(RANGES)
-    for v in _just_outside(key, isinstance(_field(key).default, int))
-]
+def _is_integer(key: str) -> bool:
+    tp = field_types(SECTIONS[key.split(".")[0]])[key.split(".")[1]]
+    return (derived_number_type(tp) or tp) is int
+
+
+CASES = [(key, v) for key in sorted(RANGES) for v in _just_outside(key, _is_integer(key))]
 
 
 @pytest.mark.parametrize(("key", "value"), CASES, ids=[f"{k}={v:g}" for k, v in CASES])

@@ -22,6 +22,7 @@ from bionic_reflex.analysis.metrics import SLIP_ARRESTED_M_S
 from bionic_reflex.model.friction import STANDARD_GRAVITY_M_S2
 from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.scenario.config import ScenarioConfig
+from bionic_reflex.scenario.derive import number
 from bionic_reflex.sim.result import SimulationResult
 
 # An object that slid this far, or is still slipping at the end, was dropped.
@@ -198,7 +199,8 @@ def grip_overshoot_claim(
         if z[-1] - z[0] > DROPPED_DISTANCE_M:
             over.append(math.inf)
             continue
-        holding = (1.0 + config.reflex.safety_margin) * ev.mass_kg * config.object.gravity_m_s2
+        margin = number(config, "reflex.safety_margin")
+        holding = (1.0 + margin) * ev.mass_kg * config.object.gravity_m_s2
         over.append(float(np.max(f) / holding - 1.0))
     met = max(over) <= limit
     return ClaimCheck("grip overshoot (fraction of holding)", tuple(over), limit, met)
@@ -281,7 +283,7 @@ def relaxation_claim(
     The object must be held; a grip that never enters the band counts as infinite.
     """
     m = _constant_object(config, result)
-    target = (1.0 + config.reflex.safety_margin) * m * config.object.gravity_m_s2
+    target = (1.0 + number(config, "reflex.safety_margin")) * m * config.object.gravity_m_s2
     f = result.contact_force_n
     outside = np.nonzero(np.abs(f - target) > band * target)[0]
     if not _held(result) or (outside.size and outside[-1] + 1 >= f.size):

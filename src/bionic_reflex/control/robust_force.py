@@ -153,18 +153,18 @@ class RobustForceGains:
         ``inf`` passes the set-point as the paper does.
     """
 
-    integral_rate_per_s: float = param(40.0, range=Range(0.0, 1e4, low_open=True))
-    rate_damping_n_m_s_per_rad: float = param(0.0, range=Range(0.0, 1e3))
-    reference_filter_hz: float = param(12.0, range=OPEN_RATE)
+    integral_rate_per_s: float = param(60.0, range=Range(0.0, 1e4, low_open=True))
+    rate_damping_n_m_s_per_rad: float = param(0.01, range=Range(0.0, 1e3))
+    reference_filter_hz: float = param(15.0, range=OPEN_RATE)
     force_filter_hz: float = param(50.0, range=OPEN_RATE)
     integral_dead_zone_n: float = param(0.0, range=Range(0.0, 1e3))
     integral_limit_n: float = param(2.0, range=Range(0.0, 1e3, low_open=True))
-    position_integral_gain_n_m_per_rad_s: float = param(0.0, range=Range(0.0, 1e4))
+    position_integral_gain_n_m_per_rad_s: float = param(6.0, range=Range(0.0, 1e4))
     position_dead_zone_rad: float = param(0.0, range=Range(0.0, math.pi))
     friction_compensation_n_m: float = param(0.0, range=Range(0.0, 10.0))
     friction_compensation_rate_n_s: float = param(1.0, range=Range(0.0, 1e6, low_open=True))
-    reference_lag_s: float = param(0.0, range=Range(0.0, 1.0))
-    position_filter_hz: float = param(math.inf, range=OPEN_RATE)
+    reference_lag_s: float = param(0.006, range=Range(0.0, 1.0))
+    position_filter_hz: float = param(3.0, range=OPEN_RATE)
 
     def __post_init__(self) -> None:
         positive("integral_rate_per_s", self.integral_rate_per_s)

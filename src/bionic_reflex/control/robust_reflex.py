@@ -105,11 +105,11 @@ class RobustReflexParams:
 
     slip_noise_rms_m_s: float = param(0.0, range=Range(0.0, 10.0))
     detection_sigmas: float = param(5.0, range=Range(0.0, 100.0, low_open=True))
-    slip_feedforward_n_s_per_m: float = param(10.0, range=Range(0.0, 1e6))
+    slip_feedforward_n_s_per_m: float = param(60.0, range=Range(0.0, 1e6))
     relaxation_rate_per_s: float = param(0.5, range=Range(0.0, 1e3))
     min_window_s: float = param(3e-3, range=Range(0.0, 10.0, low_open=True))
     slip_lag_s: float = param(0.0, range=Range(0.0, 1.0))  # and at most 64 control periods
-    feedforward_limit: float = param(0.25, range=Range(0.0, 100.0, low_open=True))
+    feedforward_limit: float = param(0.2, range=Range(0.0, 100.0, low_open=True))
 
     def __post_init__(self) -> None:
         non_negative("slip_noise_rms_m_s", self.slip_noise_rms_m_s)

@@ -41,24 +41,18 @@ from bionic_reflex.model.joint_friction import JointFriction
 from bionic_reflex.model.params import FingerParams
 from bionic_reflex.model.plant import GraspPlant
 from bionic_reflex.model.schedule import Schedule
+from bionic_reflex.scenario.checks import check_name, check_rates, check_reach
 from bionic_reflex.scenario.config import (
-    MAX_NAME_CHARS,
     SECTIONS,
     ConfigError,
     CouplingSection,
     ScenarioConfig,
-    SimulationSection,
     check_ranges,
 )
+from bionic_reflex.scenario.derive import resolved
 from bionic_reflex.scenario.sections import JOINT_FRICTION_KEYS
 from bionic_reflex.sim.result import SimulationResult
-from bionic_reflex.sim.simulate import (
-    MAX_CONTROL_PERIODS,
-    MAX_INTEGRATION_STEPS,
-    MAX_RECORDED_SAMPLES,
-    SimulationOptions,
-    simulate,
-)
+from bionic_reflex.sim.simulate import SimulationOptions, simulate
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
@@ -82,9 +76,6 @@ class BuiltScenario:
     def simulate(self) -> SimulationResult:
         """Run the scenario on the built-in model, with its sensors."""
         return simulate(self.plant, self.controller, self.options, sensors=self.sensors)
-
-
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
 @contextmanager
@@ -139,21 +130,18 @@ def _unconverted(value: object) -> npt.NDArray[np.float64]:
 
 
 def build(config: ScenarioConfig) -> BuiltScenario:
-    """Turn a config into plant, controller and options; ConfigError names the bad key."""
-    c = config
-    if not _NAME.fullmatch(c.name):
-        raise ConfigError(
-            f"name {c.name!r} must be letters, digits, '.', '_' or '-' (it names the output "
-            "files), starting with a letter or digit"
-        )
-    if len(c.name) > MAX_NAME_CHARS:
-        raise ConfigError(
-            f"name has {len(c.name)} characters, more than {MAX_NAME_CHARS} (it names the "
-            f"output files): {c.name[:20]}..."
-        )
+    """Turn a config into plant, controller and options; ConfigError names the bad key.
+
+    The built scenario's ``config`` is the resolved one: each ``"derive"`` key holds the number
+    its rule gave (:mod:`bionic_reflex.scenario.derive`), what the run used.
+    """
+    check_name(config.name)
+    check_ranges(config)
+    # The "derive" keys take their rules' numbers for this run; those are checked in turn.
+    c = resolved(config)
     check_ranges(c)
     sim = c.simulation
-    period = _check_rates(sim)
+    period = check_rates(sim)
     with _section("finger"):
         finger = _params(FingerParams, c.finger)
     with _section("coupling"):
@@ -167,7 +155,7 @@ def build(config: ScenarioConfig) -> BuiltScenario:
             f"{finger.n_links} links"
         )
     reduced = constraints.reduce(PlanarFinger(finger))
-    _check_reach(c, constraints)
+    check_reach(c, constraints)
     with _section("contact"):
         face = ContactFace.at_angle(reduced, c.contact.object_angle_rad)
         spring = _params(SpringContact, c.contact)
@@ -255,7 +243,7 @@ def build(config: ScenarioConfig) -> BuiltScenario:
     with _section("simulation"):
         options = SimulationOptions(
             duration_s=sim.duration_s,
-            integration_substeps=sim.integration_substeps,
+            integration_substeps=int(sim.integration_substeps),
             record_period_s=1.0 / sim.record_rate_hz,
             initial_angle_rad=initial_angle,
             initial_in_contact=initial_in_contact,
@@ -345,66 +333,6 @@ def _controller_model(
             )
         model_face = ContactFace.at_angle(model_reduced, angle)
     return model_reduced, model_face, angle
-
-
-def _check_rates(sim: SimulationSection) -> float:
-    """Check the record rate and the work of one run; return the control period (s).
-
-    The keys' ranges are checked already (:func:`~bionic_reflex.scenario.config.check_ranges`).
-    """
-    ratio = sim.control_rate_hz / sim.record_rate_hz
-    if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-        raise ConfigError(
-            f"simulation.record_rate_hz ({sim.record_rate_hz!r}) must divide control_rate_hz "
-            f"({sim.control_rate_hz!r}) a whole number of times"
-        )
-    periods = sim.duration_s * sim.control_rate_hz
-    samples = sim.duration_s * sim.record_rate_hz
-    for keys, count, what, limit in (
-        ("duration_s x control_rate_hz", periods, "control periods", MAX_CONTROL_PERIODS),
-        (
-            "duration_s x control_rate_hz x integration_substeps",
-            periods * sim.integration_substeps,
-            "integration steps",
-            MAX_INTEGRATION_STEPS,
-        ),
-        ("duration_s x record_rate_hz", samples, "recorded samples", MAX_RECORDED_SAMPLES),
-    ):
-        if count > limit:
-            raise ConfigError(
-                f"simulation.{keys} = {count:.3g} {what} exceeds the bound of {limit:.0e} "
-                "per run; shorten the run or lower the rates"
-            )
-    if samples < 1.0:
-        raise ConfigError(
-            f"simulation.duration_s ({sim.duration_s!r}) is shorter than one record period "
-            f"(1 / record_rate_hz = {1.0 / sim.record_rate_hz:.3g} s): the run would record "
-            "only its initial state"
-        )
-    return 1.0 / sim.control_rate_hz
-
-
-# theta1 keys that place the finger; each joint they give must stay within a half turn.
-_REACH_KEYS = ("contact.object_angle_rad", "command.setpoint_rad", "simulation.initial_angle_rad")
-
-
-def _check_reach(c: ScenarioConfig, constraints: CouplingConstraints) -> None:
-    """Keep every angle the config places the finger at within the finger's reach.
-
-    The reach is where every joint ``q = L theta1 + q0`` lies within ``[-pi, pi]``: beyond, a link
-    folds back through its neighbour, which no finger does.
-    """
-    for key in _REACH_KEYS:
-        section, name = key.split(".")
-        value = getattr(getattr(c, section), name)
-        for theta in value if isinstance(value, tuple) else (value,):
-            q = constraints.joint_angles([theta])
-            worst = int(np.argmax(np.abs(q)))
-            if abs(q[worst]) > math.pi:
-                raise ConfigError(
-                    f"{key} = {theta!r} rad is out of the finger's reach: it turns joint "
-                    f"{worst + 1} to {q[worst]:.4g} rad, beyond a half turn (pi rad)"
-                )
 
 
 def _initial_grasp(

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 import numpy as np
 
 from bionic_reflex._validation import Range
+from bionic_reflex.control.tuning import DERIVE
 
 if TYPE_CHECKING:
     from _typeshed import DataclassInstance
@@ -58,6 +59,34 @@ class Key:
 def own(name: str, tp: Any, default: Any, *, range: Range | None = None, doc: str) -> Key:
     """A key that no parameter class holds, declared once here."""
     return Key(name, tp, default, range, doc)
+
+
+def derived_number_type(tp: Any) -> Any:
+    """``int`` or ``float`` for a derived key's type (``int | str``, ``float | str``), else None."""
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        args = set(typing.get_args(tp))
+        for number in (int, float):
+            if args == {number, str}:
+                return number
+    return None
+
+
+def derived(section: str, keys: Iterable[Key], rules: Iterable[str]) -> list[Key]:
+    """``keys`` with each key a rule derives made a derived key.
+
+    ``rules`` holds ``section.key`` names. A derived key's type is ``T | str``, its default
+    ``"derive"``, and its doc says so.
+
+    The rule itself (:mod:`bionic_reflex.control.tuning`) computes its value at build time.
+    """
+    chosen = set(rules)
+    out = []
+    for key in keys:
+        if f"{section}.{key.name}" in chosen:
+            doc = f'{key.doc} "{DERIVE}" (default): computed from the run\'s sensors and rates.'
+            key = dataclasses.replace(key, type=key.type | str, default=DERIVE, doc=doc.strip())
+        out.append(key)
+    return out
 
 
 @functools.cache
@@ -193,6 +222,16 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
     elif isinstance(value, np.generic):
         value = value.item()
     origin = typing.get_origin(tp)
+    number = derived_number_type(tp)
+    if number is not None:
+        if value == DERIVE:
+            return DERIVE
+        if isinstance(value, str):
+            raise ConfigError(
+                f"{key} must be {'an integer' if number is int else 'a number'} or "
+                f'"{DERIVE}", got {value!r}'
+            )
+        return _coerce(value, number, key)
     if origin is tuple:
         if not isinstance(value, (list, tuple)):
             raise ConfigError(f"{key} must be a {_type_name(tp)}, got {value!r}")

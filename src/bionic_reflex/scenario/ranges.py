@@ -13,7 +13,8 @@ from dataclasses import fields
 from typing import Any
 
 from bionic_reflex._validation import Range, range_error
-from bionic_reflex.scenario.fields import ConfigError, field_types
+from bionic_reflex.control.tuning import DERIVE
+from bionic_reflex.scenario.fields import ConfigError, derived_number_type, field_types
 from bionic_reflex.scenario.schema import SECTIONS, ScenarioConfig
 
 # One range per numeric key, from the sections' fields (``section.key`` -> Range).
@@ -44,7 +45,7 @@ MAX_NAME_CHARS = 100
 
 
 def numeric_keys() -> list[str]:
-    """Every ``section.key`` whose value is a number or a list of numbers."""
+    """Every ``section.key`` whose value is a number or a list of numbers (or ``"derive"``)."""
     keys = []
     for section, cls in SECTIONS.items():
         hints = field_types(cls)
@@ -52,6 +53,7 @@ def numeric_keys() -> list[str]:
             tp = hints[f.name]
             while typing.get_origin(tp) is tuple:
                 tp = typing.get_args(tp)[0]
+            tp = derived_number_type(tp) or tp
             if tp in (int, float):
                 keys.append(f"{section}.{f.name}")
     return keys
@@ -69,7 +71,10 @@ def check_ranges(config: ScenarioConfig) -> None:
         Naming the first key (and entry) out of range, its value and the range.
     """
     for key, allowed in RANGES.items():
-        message = range_error(key, _lookup(config, key), allowed)
+        value = _lookup(config, key)
+        if value == DERIVE:  # its rule's number is checked once derived (build)
+            continue
+        message = range_error(key, value, allowed)
         if message is not None:
             raise ConfigError(message)
     for times_key, values_key in SCHEDULES:

@@ -8,7 +8,6 @@ open finger. :mod:`bionic_reflex.scenario.build` turns a config into plant and c
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from typing import Any
 
@@ -132,66 +131,16 @@ REGISTRY["fragile-object-ceiling"] = replace(
 )
 
 
-def robust_overrides(config: ScenarioConfig) -> dict[str, Any]:
-    """The overrides that run ``config`` under the robust laws, tuned for its sensors.
-
-    The laws' gains are fixed (docs/robust-laws.md says why each value); what the controller
-    takes from its sensors' data sheet is derived from the ``[sensors]`` section: the touch
-    thresholds (5 and 2.5 times the force noise, at least the paper's 20 and 10 mN), the slip
-    dead zone's noise level, and how much later the slip channel reports than the force channel
-    (the difference of their delays and first-order filter time constants). The plant is
-    integrated at 10 kHz (``integration_substeps`` at 1 kHz control), which resolves the contact
-    resonance (143-452 Hz for 3-30 kN/m).
-    """
-    s = config.sensors
-
-    def lag_s(delay_s: float, bandwidth_hz: float) -> float:
-        return delay_s + (0.0 if math.isinf(bandwidth_hz) else 1.0 / (2.0 * math.pi * bandwidth_hz))
-
-    slip_lag = lag_s(s.slip_velocity_delay_s, s.slip_velocity_bandwidth_hz) - lag_s(
-        s.contact_force_delay_s, s.contact_force_bandwidth_hz
-    )
-    substeps = max(1, math.ceil(10_000.0 / config.simulation.control_rate_hz - 1e-9))
-    out: dict[str, Any] = {
-        "simulation.integration_substeps": max(substeps, config.simulation.integration_substeps),
-        "impedance.law": "robust",
-        "impedance.contact_on_force_n": max(0.02, 5.0 * s.contact_force_noise_rms_n),
-        "impedance.contact_off_force_n": max(0.01, 2.5 * s.contact_force_noise_rms_n),
-        "impedance.integral_rate_per_s": 60.0,
-        "impedance.rate_damping_n_m_s_per_rad": 0.01,
-        "impedance.reference_filter_hz": 15.0,
-        "impedance.force_filter_hz": 50.0,
-        "impedance.reference_lag_s": 0.006,
-        "impedance.position_integral_gain_n_m_per_rad_s": 6.0,
-        "impedance.position_filter_hz": 3.0,
-    }
-    if config.reflex.enabled:
-        out.update(
-            {
-                # The reflex needs the force to follow its demand faster than a commanded step:
-                # 120 Hz (80 Hz before the force channel's delay rose to 2 ms) arrests the
-                # +40 % step within 60 ms in 58 of noise seeds 0-59, against 40 of 0-49 at 80 Hz.
-                "impedance.reference_filter_hz": 120.0,
-                "reflex.law": "robust",
-                "reflex.safety_margin": 0.10,
-                "reflex.slip_noise_rms_m_s": s.slip_velocity_noise_rms_m_s,
-                "reflex.detection_sigmas": 5.0,
-                "reflex.slip_feedforward_n_s_per_m": 60.0,
-                "reflex.feedforward_limit": 0.2,
-                "reflex.relaxation_rate_per_s": 0.5,
-                "reflex.min_window_s": 0.003,
-                "reflex.slip_lag_s": max(0.0, slip_lag),
-            }
-        )
-    return out
-
-
 # The robust laws under the same conditions, next to the paper's.
 ROBUST_LAW = "robust"
 for _name in ("force-tracking", "slip-reflex"):
     _real = REGISTRY[f"{_name}-real-hand"]
+    # The law keys alone: the laws derive what they take from the sensors (control/tuning.py).
+    _laws = {"impedance.law": ROBUST_LAW}
+    if _real.reflex.enabled:
+        _laws["reflex.law"] = ROBUST_LAW
     REGISTRY[f"{_name}-real-hand-{ROBUST_LAW}"] = replace(
-        _real.with_overrides(robust_overrides(_real)),
+        _real.with_overrides(_laws),
         name=f"{_name}-real-hand-{ROBUST_LAW}",
         description=(
             f"{_name} under the 'real-hand' conditions preset with the robust force loop"
@@ -212,7 +161,6 @@ def get_scenario(name_or_config: str | ScenarioConfig) -> ScenarioConfig:
     if name_or_config not in REGISTRY:
         raise ConfigError(f"unknown scenario {name_or_config!r} (known: {', '.join(REGISTRY)})")
     return REGISTRY[name_or_config]
-
 
 
 def resolve(name_or_config: str | ScenarioConfig, **overrides: Any) -> ScenarioConfig:

@@ -28,12 +28,13 @@ from bionic_reflex.control.impedance import ImpedanceGains
 from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_force import RobustForceGains
 from bionic_reflex.control.robust_reflex import RobustReflexParams
+from bionic_reflex.control.tuning import PAPER_INTEGRATION_SUBSTEPS, RULES
 from bionic_reflex.model.contact import SpringContact
 from bionic_reflex.model.friction import SlippingObject
 from bionic_reflex.model.joint_friction import JointFriction
 from bionic_reflex.model.params import FingerParams
 from bionic_reflex.model.plant import GraspPlant
-from bionic_reflex.scenario.fields import Key, Section, make_section, own, taken
+from bionic_reflex.scenario.fields import Key, Section, derived, make_section, own, taken
 
 _FLOATS = tuple[float, ...]
 _MATRIX = tuple[tuple[float, ...], ...]
@@ -137,7 +138,7 @@ ObjectSection = make_section(
 ImpedanceSection = make_section(
     "ImpedanceSection",
     "Target impedance M, B, K (Sec. IV-A) and the phase switch; units by ``gain_units``.",
-    [
+    derived("impedance", [
         *taken(ImpedanceGains),
         own(
             "law", str, "paper",
@@ -147,7 +148,7 @@ ImpedanceSection = make_section(
             ),
         ),
         *taken(RobustForceGains),
-    ],
+    ], RULES),
     note=(
         "gain_units: 'contact-normal' = M kg, B N s/m, K N/m along the contact normal (default); "
         "'joint-n-mm' = kg mm^2, N mm s/rad, N mm/rad; 'joint-si' = kg m^2, N m s/rad, N m/rad; "
@@ -158,7 +159,7 @@ ImpedanceSection = make_section(
 ReflexSection = make_section(
     "ReflexSection",
     "The bionic reflex (Sec. IV-C: alpha = 320, b = 20).",
-    [
+    derived("reflex", [
         own("enabled", bool, False, doc="Whether the reflex sets the grip force."),
         # The reflex compensates the object's gravity (object.gravity_m_s2).
         *taken(ReflexParams, exclude=["gravity_m_s2"]),
@@ -172,7 +173,7 @@ ReflexSection = make_section(
             ),
         ),
         *taken(RobustReflexParams),
-    ],
+    ], RULES),
     note=(
         "adaptive gain alpha in 1/(N^2 s); b in 1/s; slip_threshold_m_s: the slip sensor's "
         "noise floor (0 for an ideal sensor); grasp_time_s: no grip force is demanded before it; "
@@ -206,7 +207,7 @@ CommandSection = make_section(
 SimulationSection = make_section(
     "SimulationSection",
     "Duration, rates and initial state.",
-    [
+    derived("simulation", [
         own(
             "duration_s", float, 1.0, range=Range(0.0, 1e6, low_open=True),
             doc="Simulated time (s).",
@@ -216,8 +217,8 @@ SimulationSection = make_section(
             doc="Rate of the controller (Hz); the plant is integrated at the same rate.",
         ),
         own(
-            "integration_substeps", int, 1, range=Range(1, 10_000),
-            doc="Integration steps of the plant per control period.",
+            "integration_substeps", int, PAPER_INTEGRATION_SUBSTEPS, range=Range(1, 10_000),
+            doc="Integration steps of the plant per control period (the paper's laws: 1).",
         ),
         own(
             "record_rate_hz", float, 1_000.0, range=Range(10.0, 1e6),
@@ -228,7 +229,7 @@ SimulationSection = make_section(
             "settled_grasp", bool, False,
             doc="Start from the grasp settled at the first desired force (the paper's Fig. 5).",
         ),
-    ],
+    ], RULES),
 )  # fmt: skip
 
 

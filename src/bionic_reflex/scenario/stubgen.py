@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+import types
 import typing
 from pathlib import Path
 from typing import Any
@@ -32,12 +33,14 @@ _OTHER_NAMES = {
 
 
 def type_text(tp: Any) -> str:
-    """The annotation text of a config field's type (builtins and tuples of them)."""
+    """The annotation text of a config field's type (builtins, tuples and unions of them)."""
     if tp is Ellipsis:
         return "..."
     origin = typing.get_origin(tp)
     if origin is tuple:
         return f"tuple[{', '.join(type_text(a) for a in typing.get_args(tp))}]"
+    if origin in (typing.Union, types.UnionType):
+        return " | ".join(type_text(a) for a in typing.get_args(tp))
     if origin is None and isinstance(tp, type) and tp.__module__ == "builtins":
         return tp.__qualname__
     raise TypeError(f"stubgen cannot write the type {tp!r}: teach type_text() about it")

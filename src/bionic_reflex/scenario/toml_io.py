@@ -148,8 +148,16 @@ def to_toml(config: ScenarioConfig, *, key_docs: bool = False) -> str:
 
     Each section carries its note. With ``key_docs`` each key is preceded by its doc and its
     physical range as comments (the fields' own, :mod:`.scenario.sections`); the values are the
-    same either way.
+    same either way. A key that reads ``"derive"`` is written so, followed by a comment with
+    the number its rule gives for this config and the keys it is derived from (none if the
+    config cannot be derived, e.g. a key out of range).
     """
+    from bionic_reflex.scenario.derive import derived_values
+
+    try:
+        derived = derived_values(config)
+    except ConfigError:
+        derived = {}
     lines = [
         f"# bionic-reflex scenario {config.name!r}. Every key's unit is in its name (SI).",
         f"name = {_toml_value(config.name)}",
@@ -164,7 +172,11 @@ def to_toml(config: ScenarioConfig, *, key_docs: bool = False) -> str:
         for f in fields(obj):
             if key_docs:
                 lines.extend(_key_comment(f))
-            lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}")
+            line = f"{f.name} = {_toml_value(getattr(obj, f.name))}"
+            d = derived.get(f"{section}.{f.name}")
+            if d is not None:
+                line += f"  # {_toml_value(d.value)}, derived from {', '.join(d.inputs)}"
+            lines.append(line)
     return "\n".join(lines) + "\n"
 
 

@@ -22,6 +22,7 @@ import numpy as np
 from bionic_reflex.analysis.metrics import scenario_metrics
 from bionic_reflex.scenario.build import BuiltScenario, build
 from bionic_reflex.scenario.config import ConfigError, ScenarioConfig
+from bionic_reflex.scenario.derive import number
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import SimulationError
 from bionic_reflex.study.executors import Executor, LocalExecutor
@@ -113,7 +114,8 @@ def run_batch(
 def estimate_run_s(config: ScenarioConfig, backend: str) -> float:
     """Estimated wall time of one run on one core (s)."""
     sim = config.simulation
-    steps = sim.duration_s * sim.control_rate_hz * sim.integration_substeps
+    substeps = number(config, "simulation.integration_substeps")
+    steps = sim.duration_s * sim.control_rate_hz * substeps
     return RUN_OVERHEAD_S + steps * SECONDS_PER_STEP[backend]
 
 
