@@ -165,7 +165,13 @@ def headlines(
         limit = m.get("crush_limit_n") or 0.0
         peak = format_value("peak_contact_force_n", m["peak_contact_force_n"])
         add("peak contact force" + (f" (crush limit {limit:.4g} N)" if limit else ""), "", peak)
-        add("outcome", "", str(m["outcome"]))
+        outcome = str(m["outcome"])
+        if "slid" in outcome:  # say how far, against the held threshold
+            outcome += (
+                f" ({m['slip_distance_total_m'] * 1e3:.3g} mm in all, held up to "
+                f"{m['held_slide_m'] * 1e3:.3g} mm)"
+            )
+        add("outcome", "", outcome)
     return rows
 
 

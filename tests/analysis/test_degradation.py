@@ -12,7 +12,12 @@ from bionic_reflex.analysis.degradation import (
     SUBSTEPS_KEY,
     degradation_conditions,
 )
-from bionic_reflex.analysis.metrics import CRUSH_FACTOR, DROP_DISTANCE_M, grasp_outcome
+from bionic_reflex.analysis.metrics import (
+    CRUSH_FACTOR,
+    DROP_DISTANCE_M,
+    HELD_SLIDE_M,
+    grasp_outcome,
+)
 from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.scenario.presets import preset_overrides
 from bionic_reflex.sim.result import COLUMNS, SimulationResult
@@ -53,7 +58,11 @@ def _result(force: float, m_hat: float, slid: float, v_end: float) -> Simulation
     ("force", "m_hat", "slid", "v_end", "outcome"),
     [
         (0.8, 0.08, 0.01, 0.0, "held"),
+        (0.8, 0.08, HELD_SLIDE_M * 0.99, 0.0, "held"),
+        (0.8, 0.08, HELD_SLIDE_M * 1.01, 0.0, "slid"),
+        (0.8, 0.08, DROP_DISTANCE_M * 0.99, 0.0, "slid"),
         (0.8, 0.08, DROP_DISTANCE_M * 1.01, 0.0, "dropped"),
+        (CRUSH_FACTOR * 0.08 * 9.81 * 1.01, 0.08, 0.03, 0.0, "slid, crushed"),
         (0.8, 0.08, 0.01, 2e-3, "dropped"),
         (CRUSH_FACTOR * 0.08 * 9.81 * 1.01, 0.08, 0.01, 0.0, "crushed"),
         (0.8, CRUSH_FACTOR * 0.08 * 1.01, 0.01, 0.0, "crushed"),
@@ -61,7 +70,7 @@ def _result(force: float, m_hat: float, slid: float, v_end: float) -> Simulation
     ],
 )
 def test_grasp_outcome_uses_the_stated_limits(force, m_hat, slid, v_end, outcome):
-    """Held, dropped (slid > 0.1 m or still slipping), crushed (force or m_hat g above 3 x the
+    """Held, slid (more than 20 mm in all), dropped (slid > 0.1 m or still slipping), crushed (force or m_hat g above 3 x the
     largest m g), each just beyond its limit."""
     mass = Schedule((0.0, 5.0), (0.05, 0.08))
     got = grasp_outcome(_result(force, m_hat, slid, v_end), mass, 9.81)

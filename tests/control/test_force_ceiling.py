@@ -41,12 +41,14 @@ def test_a_zero_ceiling_leaves_the_paper_run_bit_identical() -> None:
     np.testing.assert_array_equal(a.slip_distance_m, b.slip_distance_m)
 
 
-def test_the_paper_gains_crush_the_fragile_object_and_the_ceiling_holds_it() -> None:
+def test_the_paper_gains_crush_the_fragile_object_and_the_ceiling_does_not() -> None:
+    """Both slide past the held threshold (23 and 26 mm in all, against 20 mm): the ceiling
+    trades the crush for a slower arrest, and the outcome says so."""
     paper = _run("fragile-object")
-    assert paper["grasp"]["outcome"] == "crushed"
+    assert paper["grasp"]["outcome"] == "slid, crushed"
     assert 0.82 < paper["grasp"]["peak_contact_force_n"] < 0.84
     capped = _run("fragile-object-ceiling")
-    assert capped["grasp"]["outcome"] == "held"
+    assert capped["grasp"]["outcome"] == "slid"
     assert 0.80 < capped["grasp"]["peak_contact_force_n"] <= 0.82
     slips = [e["slip_distance_m"] for e in capped["reflex"]["load_steps"]]
     paper_slips = [e["slip_distance_m"] for e in paper["reflex"]["load_steps"]]

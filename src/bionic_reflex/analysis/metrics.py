@@ -24,11 +24,18 @@ SLIP_ARRESTED_M_S = 1e-3  # "slip arrested": v back below 1 mm/s
 HELD_CREEP_RATE_M_S = 1e-6
 CREEP_WINDOW_S = 0.5  # the creep rate is measured over this last stretch before the next step
 # Grasp outcome limits: crushed when the grip force, or the force m_hat g the reflex
-# would hold with, exceeds CRUSH_FACTOR times the largest holding force m g of the run; dropped
-# when the object slid more than DROP_DISTANCE_M in all (the half-height of the MuJoCo
-# backend's object: beyond it the fingertip has left the object) or is still slipping at the end.
+# would hold with, exceeds CRUSH_FACTOR times the largest holding force m g of the run.
 CRUSH_FACTOR = 3.0
+# Dropped: the object slid more than DROP_DISTANCE_M in all, or still slips at the end. It is the
+# half-height of the MuJoCo backend's object: beyond it the fingertip has left the object (the
+# built-in model's object has no end). The one definition of "dropped": the grasp outcome, the
+# sweeps' status and the real-hand claims all use it.
 DROP_DISTANCE_M = 0.1
+# Slid: not dropped, but the object slid more than HELD_SLIDE_M in all. 20 mm is about the
+# length of a fingertip's pad: an object that slid that far is no longer where the grasp put it,
+# whatever the reflex did afterwards, so it is not called held. The paper's own reflex slides
+# 10 mm over its two load steps (slip-reflex, Fig. 7) and is held.
+HELD_SLIDE_M = 0.02
 
 
 def _settling_time(t: np.ndarray, y: np.ndarray, target: float, band: float) -> float:
@@ -298,14 +305,16 @@ def grasp_outcome(
     gravity_m_s2: float,
     crush_limit_n: float = 0.0,
 ) -> dict[str, Any]:
-    """Whether the reflex held, dropped or crushed the object, with the limits used.
+    """Whether the reflex held, let slide, dropped or crushed the object, with the limits used.
 
     * ``dropped``: the object slid more than :data:`DROP_DISTANCE_M` in all, or still slips
       (v >= 1 mm/s) at the end;
+    * ``slid``: not dropped, but the object slid more than :data:`HELD_SLIDE_M` in all;
     * ``crushed``: the grip force, or ``m_hat g``, exceeded :data:`CRUSH_FACTOR` times the
       largest holding force ``m g`` of the run at some sample; for a fragile object with a
       stated ``crush_limit_n > 0`` (N), the contact force exceeded that limit;
-    * ``outcome``: ``"dropped"``, ``"crushed"``, ``"dropped, crushed"`` or ``"held"``;
+    * ``outcome``: ``"dropped"`` or ``"slid"`` (or neither), then ``"crushed"``, joined by
+      ``", "`` (``"slid, crushed"``), else ``"held"``;
       :func:`scenario_metrics` turns a ``"held"`` into ``"creeping"`` when an interval of the
       reflex metrics is not held (never arrested, or creeping faster than
       :data:`HELD_CREEP_RATE_M_S` after the arrest), so that "held" means one thing everywhere.
@@ -322,7 +331,9 @@ def grasp_outcome(
     else:
         limit = CRUSH_FACTOR * holding
         crushed = max(peak_force, peak_estimate) > limit
-    outcome = ", ".join(n for n, flag in (("dropped", dropped), ("crushed", crushed)) if flag)
+    slid_past = not dropped and slid > HELD_SLIDE_M
+    flags = (("dropped", dropped), ("slid", slid_past), ("crushed", crushed))
+    outcome = ", ".join(n for n, flag in flags if flag)
     return {
         "outcome": outcome or "held",
         "slip_distance_total_m": slid,
@@ -330,6 +341,7 @@ def grasp_outcome(
         "m_over_mu_estimate_end_kg": float(m_hat[-1]),
         "crush_limit_n": limit,
         "drop_distance_m": DROP_DISTANCE_M,
+        "held_slide_m": HELD_SLIDE_M,
     }
 
 

@@ -18,15 +18,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bionic_reflex.analysis.metrics import SLIP_ARRESTED_M_S
+from bionic_reflex.analysis.metrics import HELD_SLIDE_M, SLIP_ARRESTED_M_S
 from bionic_reflex.model.friction import STANDARD_GRAVITY_M_S2
 from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.scenario.config import ScenarioConfig
 from bionic_reflex.scenario.derive import number
 from bionic_reflex.sim.result import SimulationResult
 
-# An object that slid this far, or is still slipping at the end, was dropped.
-DROPPED_DISTANCE_M = 0.01
 # The window before the next event over which a grip is "at rest" or "settled" (s).
 REST_WINDOW_S = 0.5
 
@@ -196,7 +194,7 @@ def grip_overshoot_claim(
     for ev in _load_events(config, result):
         f = result.contact_force_n[ev.window]
         z = result.slip_distance_m[ev.window]
-        if z[-1] - z[0] > DROPPED_DISTANCE_M:
+        if z[-1] - z[0] > HELD_SLIDE_M:
             over.append(math.inf)
             continue
         margin = number(config, "reflex.safety_margin")
@@ -227,7 +225,7 @@ def estimate_after_event_claim(
 
 def _held(result: SimulationResult) -> bool:
     return bool(
-        result.slip_distance_m[-1] - result.slip_distance_m[0] <= DROPPED_DISTANCE_M
+        result.slip_distance_m[-1] - result.slip_distance_m[0] <= HELD_SLIDE_M
         and result.slip_velocity_m_s[-1] < SLIP_ARRESTED_M_S
     )
 

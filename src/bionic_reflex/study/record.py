@@ -7,9 +7,10 @@ list positions as numbers, e.g. ``metrics.reflex.load_steps.0.slip_arrest_time_s
 the name's suffix). Status:
 
 * ``diverged``: the simulation stopped (``message`` says when and what); no metrics;
-* ``held`` / ``creeping`` / ``dropped`` / ``crushed``: a run whose metrics report whether the
-  object was held: the grasp outcome if there is one (``creeping``: not dropped, but an interval
-  was never arrested or crept after its arrest), else every yes/no metric named ``held*`` (see
+* ``held`` / ``creeping`` / ``slid`` / ``dropped`` / ``crushed``: a run whose metrics report
+  whether the object was held: the grasp outcome if there is one (``creeping``: not dropped,
+  but an interval was never arrested or crept after its arrest; ``slid``: not dropped, but it
+  slid farther than the held threshold in all), else every yes/no metric named ``held*`` (see
   :func:`run_status`); the ``message`` names the intervals not held (not arrested, or creeping
   after the arrest) and says "crushed";
 * ``ok``: a run without such metrics (a step or force-tracking scenario).
@@ -29,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-STATUSES = ("ok", "held", "creeping", "dropped", "crushed", "diverged")
-FAILED = ("creeping", "dropped", "crushed", "diverged")
+STATUSES = ("ok", "held", "creeping", "slid", "dropped", "crushed", "diverged")
+FAILED = ("creeping", "slid", "dropped", "crushed", "diverged")
 # Headline metric -> (pattern of the flattened metric keys it summarises, reduction).
 HEADLINES: dict[str, tuple[re.Pattern[str], str]] = {
     "worst_arrest_time_s": (re.compile(r"^reflex\.load_steps\.\d+\.slip_arrest_time_s$"), "max"),
@@ -70,9 +71,9 @@ def flatten_metrics(metrics: Any, prefix: str = "") -> dict[str, Any]:
 def run_status(flat: dict[str, Any]) -> tuple[str, str]:
     """``(status, message)`` of a run that finished, from whatever its metrics report.
 
-    * A grasp outcome (a text metric named ``*.outcome``: ``held``, ``creeping``, ``dropped``,
-      ``crushed`` or ``dropped, crushed``) decides: ``dropped`` if it says so, else
-      ``crushed``, else ``creeping``, else ``held``;
+    * A grasp outcome (a text metric named ``*.outcome``: ``held``, ``creeping``, ``slid``,
+      ``dropped``, ``crushed`` or two of them joined by a comma) decides: ``dropped`` if it says
+      so, else ``crushed``, else ``slid``, else ``creeping``, else ``held``;
     * without one, the yes/no metrics named ``held*`` decide: ``held`` if all say yes, else
       ``dropped``;
     * without either, ``ok``.
@@ -97,11 +98,13 @@ def run_status(flat: dict[str, Any]) -> tuple[str, str]:
     if outcomes:
         words = {w.strip() for o in outcomes for w in o.split(",")}
         slid = [v for k, v in flat.items() if k.endswith(".slip_distance_total_m")]
-        if "dropped" in words and not reasons and slid and isinstance(slid[0], (int, float)):
+        moved = words & {"dropped", "slid"}
+        if moved and not reasons and slid and isinstance(slid[0], (int, float)):
             reasons.append(f"slid {slid[0] * 1e3:.0f} mm in all")
         if "crushed" in words:
             reasons.append("crushed")
-        status = next((w for w in ("dropped", "crushed", "creeping") if w in words), "held")
+        order = ("dropped", "crushed", "slid", "creeping")
+        status = next((w for w in order if w in words), "held")
         return status, "; ".join(reasons) if status != "held" else ""
     if not held:
         return "ok", ""

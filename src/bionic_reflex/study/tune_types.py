@@ -37,6 +37,7 @@ QUANTITIES: dict[str, tuple[str, ...]] = {
 FRACTIONS = {
     "held_fraction": "held",
     "creeping_fraction": "creeping",
+    "slid_fraction": "slid",
     "crushed_fraction": "crushed",
     "dropped_fraction": "dropped",
 }
