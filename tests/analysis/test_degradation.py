@@ -70,8 +70,8 @@ def _result(force: float, m_hat: float, slid: float, v_end: float) -> Simulation
     ],
 )
 def test_grasp_outcome_uses_the_stated_limits(force, m_hat, slid, v_end, outcome):
-    """Held, slid (more than 20 mm in all), dropped (slid > 0.1 m or still slipping), crushed (force or m_hat g above 3 x the
-    largest m g), each just beyond its limit."""
+    """Held, slid (more than 20 mm in all), dropped (slid > 0.1 m or still slipping), crushed
+    (force or m_hat g above 3 x the largest m g), each just beyond its limit."""
     mass = Schedule((0.0, 5.0), (0.05, 0.08))
     got = grasp_outcome(_result(force, m_hat, slid, v_end), mass, 9.81)
     assert got["outcome"] == outcome
