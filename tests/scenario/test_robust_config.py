@@ -55,6 +55,15 @@ def test_paper_scenarios_keep_the_papers_laws_and_robust_ones_select_theirs():
         ("impedance.integral_rate_per_s=-5", ["impedance.integral_rate_per_s", "-5"]),
         ("reflex.detection_sigmas=0", ["reflex.detection_sigmas", "0"]),
         ("reflex.slip_lag_s=0.2", ["reflex.slip_lag_s", "64"]),
+        ("reflex.slip_lag_s=derivee", ["reflex.slip_lag_s", "derivee", '"derive"']),
+        ("reflex.slip_lag_s=-0.001", ["reflex.slip_lag_s", "-0.001"]),
+        ("impedance.contact_off_force_n=-1", ["impedance.contact_off_force_n", "-1"]),
+        ("impedance.contact_on_force_n=Derive", ["impedance.contact_on_force_n", "Derive"]),
+        ("reflex.safety_margin=[0.1]", ["reflex.safety_margin", "0.1"]),
+        ("simulation.integration_substeps=2.5", ["simulation.integration_substeps", "2.5"]),
+        ("simulation.integration_substeps=0", ["simulation.integration_substeps", "0"]),
+        # A derived number out of range names its key and what it was derived from.
+        ("sensors.slip_velocity_delay_s=0.2", ["reflex.slip_lag_s", "derived from", "64"]),
     ],
 )
 def test_bad_law_input_exits_2_with_one_line(override, needles, tmp_path, capsys):

@@ -65,6 +65,10 @@ def test_status_and_headlines_from_whatever_metrics_exist() -> None:
     assert run_status(creeps) == ("creeping", "reflex.load_steps.1: creeping after the arrest")
     far = {**held, "grasp.outcome": "dropped", "grasp.slip_distance_total_m": 0.1234}
     assert run_status(far) == ("dropped", "slid 123 mm in all")
+    # A slide past the held threshold, not dropped, is a failure of its own; a crush outranks it.
+    slid = {**held, "grasp.outcome": "slid", "grasp.slip_distance_total_m": 0.025}
+    assert run_status(slid) == ("slid", "slid 25 mm in all")
+    assert run_status({**slid, "grasp.outcome": "slid, crushed"})[0] == "crushed"
     flat = {
         "reflex.load_steps.0.slip_arrest_time_s": 0.2,
         "reflex.load_steps.1.slip_arrest_time_s": math.nan,  # None (nothing slipped) -> NaN

@@ -101,18 +101,25 @@ def integration_substeps(impedance_law: str, reflex_law: str, control_rate_hz: f
     return max(1, math.ceil(ROBUST_INTEGRATION_RATE_HZ / control_rate_hz - 1e-9))
 
 
-@_rule("impedance.contact_off_force_n", "impedance.law", "sensors.contact_force_noise_rms_n")
-def contact_off_force_n(law: str, force_noise_rms_n: float) -> float:
-    """Release threshold (N): ``max(paper, 2.5 sigma)`` of the force noise under the robust law.
+@_rule(
+    "impedance.contact_off_force_n",
+    "impedance.law",
+    "sensors.contact_force_noise_rms_n",
+    "sensors.contact_force_bias_n",
+)
+def contact_off_force_n(law: str, force_noise_rms_n: float, force_bias_n: float) -> float:
+    """Release threshold (N): ``max(paper, |bias| + 2.5 sigma)`` under the robust law.
 
-    A released fingertip then reads below it on 99.4 % of periods (98.8 % with a bias of a
-    quarter sigma), so a release is seen at once; it is also the floor of the touch threshold's
-    band (:func:`contact_on_force_n`). The paper's law keeps the paper's 10 mN.
+    A released fingertip reads its bias plus the noise: it then reads below the threshold on
+    99.4 % of periods whatever the bias's sign, so a release is seen at once; the threshold is
+    also the floor of the touch threshold's band (:func:`contact_on_force_n`). The bias is the
+    data sheet's offset: the controller knows its size, not its sign. The paper's law keeps the
+    paper's 10 mN.
     """
     paper = float(_default(ImpedanceGains, "contact_off_force_n"))
     if law != ROBUST:
         return paper
-    return max(paper, RELEASE_SIGMAS * force_noise_rms_n)
+    return max(paper, abs(force_bias_n) + RELEASE_SIGMAS * force_noise_rms_n)
 
 
 @_rule(
@@ -124,8 +131,8 @@ def contact_off_force_n(law: str, force_noise_rms_n: float) -> float:
 def contact_on_force_n(law: str, off_force_n: float, force_noise_rms_n: float) -> float:
     """Touch threshold (N): ``max(paper, release + 2.5 sigma)`` under the robust law.
 
-    With the derived release that is 5 sigma: the noise of a free fingertip crosses it once in
-    3.5 million periods, so noise does not switch the phase within a run (a 15 s run at 1 kHz
+    With the derived release that is ``|bias| + 5 sigma``: the noise of a free fingertip crosses
+    it once in 3.5 million periods, so noise does not switch the phase within a run (a 15 s run at 1 kHz
     has 15 000 periods), and the band between the thresholds is 2.5 sigma wide. Built on the
     release threshold, the touch threshold stays above it whatever release is given. The
     paper's law keeps the paper's 20 mN.

@@ -49,7 +49,7 @@ from bionic_reflex.scenario.config import (
     ScenarioConfig,
     check_ranges,
 )
-from bionic_reflex.scenario.derive import resolved
+from bionic_reflex.scenario.derive import derived_values, resolved
 from bionic_reflex.scenario.sections import JOINT_FRICTION_KEYS
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import SimulationOptions, simulate
@@ -137,8 +137,21 @@ def build(config: ScenarioConfig) -> BuiltScenario:
     """
     check_name(config.name)
     check_ranges(config)
-    # The "derive" keys take their rules' numbers for this run; those are checked in turn.
-    c = resolved(config)
+    # The "derive" keys take their rules' numbers for this run; those are checked in turn, and
+    # an error on one says what it was derived from.
+    derived = derived_values(config)
+    try:
+        return _build(resolved(config))
+    except ConfigError as exc:
+        message = str(exc)
+        for key, d in derived.items():
+            if message.startswith(key):
+                raise ConfigError(f"{message} (derived from {', '.join(d.inputs)})") from None
+        raise
+
+
+def _build(c: ScenarioConfig) -> BuiltScenario:
+    """:func:`build` of a config whose ``"derive"`` keys are resolved."""
     check_ranges(c)
     sim = c.simulation
     period = check_rates(sim)
