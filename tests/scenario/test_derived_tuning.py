@@ -94,7 +94,8 @@ def test_show_config_shows_each_derived_number_and_loads_back(tmp_path, capsys):
     assert cli.main(argv) == 0
     text = capsys.readouterr().out
     line = next(x for x in text.splitlines() if x.startswith("contact_on_force_n = "))
-    assert line.startswith('contact_on_force_n = "derive"  # 0.255, derived from ')  # 5 mN + 5 sigma
+    # 5 mN of bias + 5 sigma
+    assert line.startswith('contact_on_force_n = "derive"  # 0.255, derived from ')
     assert "sensors.contact_force_noise_rms_n" in line
     config = REGISTRY["force-tracking-real-hand-robust"].with_overrides(
         {"sensors.contact_force_noise_rms_n": 0.05}

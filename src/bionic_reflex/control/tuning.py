@@ -131,11 +131,11 @@ def contact_off_force_n(law: str, force_noise_rms_n: float, force_bias_n: float)
 def contact_on_force_n(law: str, off_force_n: float, force_noise_rms_n: float) -> float:
     """Touch threshold (N): ``max(paper, release + 2.5 sigma)`` under the robust law.
 
-    With the derived release that is ``|bias| + 5 sigma``: the noise of a free fingertip crosses
-    it once in 3.5 million periods, so noise does not switch the phase within a run (a 15 s run at 1 kHz
-    has 15 000 periods), and the band between the thresholds is 2.5 sigma wide. Built on the
-    release threshold, the touch threshold stays above it whatever release is given. The
-    paper's law keeps the paper's 20 mN.
+    With the derived release that is ``|bias| + 5 sigma``: the noise of a free fingertip
+    crosses it once in 3.5 million periods, so noise does not switch the phase within a run (a
+    15 s run at 1 kHz has 15 000 periods), and the band between the thresholds is 2.5 sigma.
+    Built on the release threshold, the touch threshold stays above it whatever release is
+    given. The paper's law keeps the paper's 20 mN.
     """
     paper = float(_default(ImpedanceGains, "contact_on_force_n"))
     if law != ROBUST:
