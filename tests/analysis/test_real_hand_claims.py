@@ -58,6 +58,25 @@ def test_force_settles_within_100_ms_and_rests_within_2_percent(stiffness):
     assert all(5e-4 <= e <= 0.02 for e in rest.measured), rest
 
 
+def test_force_settles_within_60_ms_and_rests_within_1_percent_on_held_out_seeds():
+    """The issue's stricter force targets, on every held-out seed (the stiffness cycling over
+    3, 10 and 30 kN/m): 2 % settling within 60 ms, RMS error at rest within 1 %. Measured over
+    seeds 1000-1019 at all three stiffnesses: 38-45 ms, 0.16-0.72 %.
+
+    Lower bounds: 30 ms (the 15 Hz reference filter bounds how fast the force can settle; a
+    faster settling means the filter is bypassed), and an error above 0.01 % (the noise).
+    """
+    for i, seed in enumerate(EVALUATION_SEEDS):
+        stiffness = (3e3, 1e4, 3e4)[i % 3]
+        config, result = _run(
+            FORCE, **{"sensors.seed": seed, "contact.stiffness_n_per_m": stiffness}
+        )
+        settling = claims.force_settling_claim(config, result).measured
+        rest = claims.force_rest_error_claim(config, result).measured
+        assert all(0.03 <= t <= 0.06 for t in settling), (seed, settling)
+        assert all(1e-4 <= e <= 0.01 for e in rest), (seed, rest)
+
+
 def test_papers_law_does_not_track_force_under_real_hand_conditions():
     """The anchor: the paper's law under the same preset never settles (force error 100 %)."""
     config, result = _run("force-tracking-real-hand")

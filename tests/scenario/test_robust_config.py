@@ -130,3 +130,18 @@ def test_slip_lag_is_the_difference_of_the_channels_step_response_lags(overrides
     derived = resolved(config).reflex.slip_lag_s
     assert derived == pytest.approx(expected, abs=1e-4)
     assert build(config).controller.reflex.robust.slip_lag_s == derived
+
+
+def test_a_slip_lag_without_the_filters_time_constants_is_rejected(monkeypatch):
+    """The injected bug (each channel's lag taken as its delay alone) is 1.6 ms off under
+    real-hand, far beyond the 0.1 ms the test above allows."""
+    from bionic_reflex.control import tuning
+
+    monkeypatch.setattr(tuning, "channel_lag_s", lambda delay_s, bandwidth_hz: delay_s)
+    config = REGISTRY["slip-reflex-real-hand-robust"]
+    sensors = sensor_model(config)
+    period = 1.0 / config.simulation.control_rate_hz
+    expected = _mean_lag_s(sensors.slip_velocity, period) - _mean_lag_s(
+        sensors.contact_force, period
+    )
+    assert abs(resolved(config).reflex.slip_lag_s - expected) > 1e-3
