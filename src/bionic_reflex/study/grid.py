@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from bionic_reflex.control.tuning import DERIVE
 from bionic_reflex.scenario.build import BuiltScenario, build
 from bionic_reflex.scenario.config import (
     RANGES,
@@ -27,6 +28,8 @@ from bionic_reflex.scenario.config import (
     load_toml,
     to_toml,
 )
+from bionic_reflex.scenario.derive import resolved
+from bionic_reflex.scenario.fields import derived_number_type
 from bionic_reflex.scenario.presets import preset_overrides
 from bionic_reflex.scenario.registry import REGISTRY, get_scenario
 from bionic_reflex.study.sweep_types import (
@@ -99,7 +102,7 @@ def _key_type(config: ScenarioConfig, key: str) -> Any:
     tp = field_types(cls)[sub]
     if index is not None and typing.get_origin(tp) is tuple:
         return typing.get_args(tp)[0]
-    return tp
+    return derived_number_type(tp) or tp  # a "derive" key is numeric
 
 
 def _as_key_type(config: ScenarioConfig, key: str, value: Any) -> Any:
@@ -203,6 +206,8 @@ def _scale_bases(
                 raise ConfigError(f"unknown key {key!r}")  # pragma: no cover - _with raised
             section, sub, index = _INDEXED.fullmatch(key).groups()  # type: ignore[union-attr]
             value = getattr(getattr(base, section), sub)
+            if value == DERIVE:  # scale the number the base derives
+                value = getattr(getattr(resolved(base), section), sub)
             if index is not None:
                 if not isinstance(value, tuple) or int(index) >= len(value):
                     _with(base, {key: 0})  # raises: not a list, or too short
