@@ -50,7 +50,8 @@ def test_sweep_writes_table_and_summary(tmp_path, capsys) -> None:
     spec = _write(tmp_path, TINY)
     assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o"), "--workers", "1"]) == 0
     out = capsys.readouterr().out
-    assert "2 runs: 2 ok" in out and "failure rate (dropped, crushed or diverged): 0.0%" in out
+    assert "2 runs: 2 ok" in out
+    assert "failure rate (creeping, slid, dropped, crushed or diverged): 0.0%" in out
     assert {p.name for p in (tmp_path / "o").iterdir()} >= {"sweep.parquet", "sweep.csv"}
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from bionic_reflex.analysis.metrics import HELD_SLIDE_M
 from bionic_reflex.study.executors import DaskExecutor, LocalExecutor
 from bionic_reflex.study.sweep import (
     flatten_metrics,
@@ -214,13 +215,18 @@ def test_a_reflex_too_slow_to_hold_is_dropped_and_figures_are_drawn(tmp_path) ->
     slow = table["reflex.adaptive_gain_per_n2_s"] == 1e-3
     assert set(table.loc[slow, "status"]) == {"dropped"}
     assert set(table.loc[slow, "message"]) == {"reflex.load_steps.0: not arrested"}
-    assert set(table.loc[~slow, "status"]) == {"held"}
     assert list(table["simulation.integration_substeps"]) == [1, 2] * 4
-    # Held: one event of the paper's step (50 g -> 70 g) slips millimetres at 2 kHz (README).
-    held = table.loc[~slow, "mean_slip_per_event_m"]
+    # Arrested: one event of the paper's step (50 g -> 70 g) slips millimetres at 2 kHz
+    # (README); held up to the held threshold, "slid" beyond it.
+    arrested = table.loc[~slow]
+    held = arrested["mean_slip_per_event_m"]
     assert ((held > 5e-3) & (held < 40e-3)).all()
+    expected = np.where(held > HELD_SLIDE_M, "slid", "held")
+    assert list(arrested["status"]) == list(expected)
     assert (table.loc[slow, "mean_slip_per_event_m"] > 0.05).all()
-    assert "failure rate (dropped, crushed or diverged): 50.0%" in outcome.summary
+    failed = (table["status"] != "held").mean()
+    rate = f"failure rate (creeping, slid, dropped, crushed or diverged): {failed:.1%}"
+    assert rate in outcome.summary
     paths = write_sweep_figures(table, spec, tmp_path)
     names = sorted(p.name for p in paths)
     assert len(names) == 3 + 2  # 3 heatmaps (2 headlines + held fraction), 2 ECDFs (replicates)

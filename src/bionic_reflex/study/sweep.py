@@ -326,7 +326,9 @@ def summarize(table: Any, spec: SweepSpec) -> list[str]:
     failed = sum(counts[s] for s in FAILED)
     lines = [
         f"{n} runs: " + ", ".join(f"{counts[s]} {s}" for s in STATUSES if counts[s]),
-        f"failure rate (dropped, crushed or diverged): {failed / n:.1%}" if n else "no runs",
+        f"failure rate ({', '.join(FAILED[:-1])} or {FAILED[-1]}): {failed / n:.1%}"
+        if n
+        else "no runs",
     ]
     keys = [k for k in spec.axis_keys if k in table.columns]
     for name in HEADLINES:
