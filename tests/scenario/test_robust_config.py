@@ -17,7 +17,8 @@ from bionic_reflex.control.robust_force import RobustForceControl
 from bionic_reflex.control.robust_reflex import RobustReflex
 from bionic_reflex.scenario.build import build, sensor_model
 from bionic_reflex.scenario.config import from_dict, to_toml
-from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, robust_overrides
+from bionic_reflex.scenario.derive import resolved
+from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY
 
 
 def _main(argv: list[str]) -> int:
@@ -54,6 +55,15 @@ def test_paper_scenarios_keep_the_papers_laws_and_robust_ones_select_theirs():
         ("impedance.integral_rate_per_s=-5", ["impedance.integral_rate_per_s", "-5"]),
         ("reflex.detection_sigmas=0", ["reflex.detection_sigmas", "0"]),
         ("reflex.slip_lag_s=0.2", ["reflex.slip_lag_s", "64"]),
+        ("reflex.slip_lag_s=derivee", ["reflex.slip_lag_s", "derivee", '"derive"']),
+        ("reflex.slip_lag_s=-0.001", ["reflex.slip_lag_s", "-0.001"]),
+        ("impedance.contact_off_force_n=-1", ["impedance.contact_off_force_n", "-1"]),
+        ("impedance.contact_on_force_n=Derive", ["impedance.contact_on_force_n", "Derive"]),
+        ("reflex.safety_margin=[0.1]", ["reflex.safety_margin", "0.1"]),
+        ("simulation.integration_substeps=2.5", ["simulation.integration_substeps", "2.5"]),
+        ("simulation.integration_substeps=0", ["simulation.integration_substeps", "0"]),
+        # A derived number out of range names its key and what it was derived from.
+        ("sensors.slip_velocity_delay_s=0.2", ["reflex.slip_lag_s", "derived from", "64"]),
     ],
 )
 def test_bad_law_input_exits_2_with_one_line(override, needles, tmp_path, capsys):
@@ -110,10 +120,28 @@ def test_slip_lag_is_the_difference_of_the_channels_step_response_lags(overrides
 
     Fails if the lag leaves out either channel's filter (1.6 ms off under real-hand) or delay.
     """
-    config = REGISTRY["slip-reflex-real-hand"].with_overrides(overrides)
+    config = REGISTRY["slip-reflex-real-hand-robust"].with_overrides(overrides)
     period = 1.0 / config.simulation.control_rate_hz
     sensors = sensor_model(config)
     expected = _mean_lag_s(sensors.slip_velocity, period) - _mean_lag_s(
         sensors.contact_force, period
     )
-    assert robust_overrides(config)["reflex.slip_lag_s"] == pytest.approx(expected, abs=1e-4)
+    assert config.reflex.slip_lag_s == "derive"
+    derived = resolved(config).reflex.slip_lag_s
+    assert derived == pytest.approx(expected, abs=1e-4)
+    assert build(config).controller.reflex.robust.slip_lag_s == derived
+
+
+def test_a_slip_lag_without_the_filters_time_constants_is_rejected(monkeypatch):
+    """The injected bug (each channel's lag taken as its delay alone) is 1.6 ms off under
+    real-hand, far beyond the 0.1 ms the test above allows."""
+    from bionic_reflex.control import tuning
+
+    monkeypatch.setattr(tuning, "channel_lag_s", lambda delay_s, bandwidth_hz: delay_s)
+    config = REGISTRY["slip-reflex-real-hand-robust"]
+    sensors = sensor_model(config)
+    period = 1.0 / config.simulation.control_rate_hz
+    expected = _mean_lag_s(sensors.slip_velocity, period) - _mean_lag_s(
+        sensors.contact_force, period
+    )
+    assert abs(resolved(config).reflex.slip_lag_s - expected) > 1e-3

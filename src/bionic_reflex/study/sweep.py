@@ -22,6 +22,7 @@ import numpy as np
 from bionic_reflex.analysis.metrics import scenario_metrics
 from bionic_reflex.scenario.build import BuiltScenario, build
 from bionic_reflex.scenario.config import ConfigError, ScenarioConfig
+from bionic_reflex.scenario.derive import number
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import SimulationError
 from bionic_reflex.study.executors import Executor, LocalExecutor
@@ -113,7 +114,8 @@ def run_batch(
 def estimate_run_s(config: ScenarioConfig, backend: str) -> float:
     """Estimated wall time of one run on one core (s)."""
     sim = config.simulation
-    steps = sim.duration_s * sim.control_rate_hz * sim.integration_substeps
+    substeps = number(config, "simulation.integration_substeps")
+    steps = sim.duration_s * sim.control_rate_hz * substeps
     return RUN_OVERHEAD_S + steps * SECONDS_PER_STEP[backend]
 
 
@@ -324,7 +326,9 @@ def summarize(table: Any, spec: SweepSpec) -> list[str]:
     failed = sum(counts[s] for s in FAILED)
     lines = [
         f"{n} runs: " + ", ".join(f"{counts[s]} {s}" for s in STATUSES if counts[s]),
-        f"failure rate (dropped, crushed or diverged): {failed / n:.1%}" if n else "no runs",
+        f"failure rate ({', '.join(FAILED[:-1])} or {FAILED[-1]}): {failed / n:.1%}"
+        if n
+        else "no runs",
     ]
     keys = [k for k in spec.axis_keys if k in table.columns]
     for name in HEADLINES:
