@@ -1,0 +1,234 @@
+"""The grasp-level layer of the pinch: two grip controllers, one per finger, and their balance.
+
+Each finger runs the single finger's compiled force loop
+(:func:`~bionic_reflex.control.grip.grip_law`, the paper's impedance law or the robust one,
+with its measurement fault handling) on its own model, its own contact force and its own
+actuated joint, and the paper's bionic reflex (:func:`~bionic_reflex.control.reflex.reflex_step`)
+on its own contact's slip and force. The grasp layer combines them:
+
+* the grip force ``f_g = max(f_d,finger, f_d,thumb)``: the contact whose reflex asks for more
+  limits the grasp, so both press with it (zero before the grasp command);
+* the balance: ``f_d,finger = f_g - u/2``, ``f_d,thumb = f_g + u/2`` with
+  ``u_d = k_b (f_finger - f_thumb)`` (``|u| <= f_g``), an integral action that removes a
+  persistent difference of the two normal forces, the net push on the object, which the force
+  loops leave when their models differ from the plant (e.g. the fingers' own weight);
+* gravity compensation: the fingers move in the object's plane, so each adds the torque
+  ``G'(theta) / (L^T r)`` that its model's weight needs (the paper's law has no gravity term,
+  its gravity being normal to the finger plane).
+
+Adaptation, documented: the reflex here is the paper's only (the robust reflex keeps a history
+the grip step packs in its own state; not wired for the pinch yet).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from bionic_reflex._validation import Range, check_field_ranges, param
+from bionic_reflex.control.grip import GripController, grip_law
+from bionic_reflex.control.reflex import BionicReflex, reflex_step
+from bionic_reflex.model import finger_kernels as fk
+from bionic_reflex.model.finger import FloatArray
+from bionic_reflex.model.finger_kernels import reduced_terms_1dof
+
+# Per-finger reflex state: a_hat, v_prev, u_filt, f_filt, primed.
+N_REFLEX_STATE = 5
+
+
+@dataclass(frozen=True)
+class GraspBalance:
+    """Parameters of the grasp layer.
+
+    Parameters
+    ----------
+    balance_gain_per_s : float
+        ``k_b`` (1/s) of the integral balance of the two normal forces; 0 turns it off.
+    gravity_compensation : bool
+        Add each finger's model gravity torque to its command.
+    grasp_time_s : float
+        Time of the grasp command (s): no force is demanded before it, the fingers close under
+        position control.
+    """
+
+    balance_gain_per_s: float = param(20.0, range=Range(0.0, 1e4))
+    gravity_compensation: bool = True
+    grasp_time_s: float = param(0.2, range=Range(0.0, 1e6))
+
+    def __post_init__(self) -> None:
+        check_field_ranges(self)
+
+    def packed(self) -> FloatArray:
+        """``(k_b, gravity compensation flag, grasp time)`` for compiled code."""
+        return np.array(
+            [self.balance_gain_per_s, float(self.gravity_compensation), self.grasp_time_s]
+        )
+
+
+@njit(cache=True)
+def gravity_torque_1(
+    model: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
+    gravity_local: FloatArray,
+    theta: float,
+) -> float:
+    """``L_1^T G(q)`` (N m) of a controller's model at ``theta`` for gravity in its base frame."""
+    lengths, masses, coms, _, basis, offset = model
+    q = basis * theta + offset
+    g = fk.gravity_torque(lengths, masses, coms, q, gravity_local)
+    return float(basis @ g)
+
+
+@njit(cache=True)
+def finger_command(
+    imp: FloatArray, reflex: FloatArray, model: tuple[FloatArray, FloatArray, FloatArray,
+    FloatArray, FloatArray, FloatArray], direction: FloatArray, sp_times: FloatArray,
+    sp_values: FloatArray, fd_times: FloatArray, fd_values: FloatArray, limits: FloatArray,
+    state: FloatArray, t: float, theta: float, dtheta: float, force: float, desired: float,
+) -> float:  # fmt: skip
+    """One finger's force loop toward ``desired`` (N): the actuator torque (N m)."""
+    lengths, masses, coms, inertias, basis, offset = model
+    dp, slope, _, _, jx, jy = reduced_terms_1dof(
+        lengths, masses, coms, inertias, basis, offset, theta
+    )
+    fd_values[0] = desired
+    tau, _, _ = grip_law(
+        imp, reflex, False, sp_times, sp_values, fd_times, fd_values, limits, state, t, theta,
+        dtheta, force, 0.0, dp, slope, jx * direction[0] + jy * direction[1],
+    )  # fmt: skip
+    return tau
+
+
+@njit(cache=True)
+def reflex_demand(reflex: FloatArray, rstate: FloatArray, velocity: float, force: float) -> float:
+    """One period of a finger's reflex on its contact's slip and force: its demand (N)."""
+    f_d, a_hat, v_prev, u_f, f_f, primed = reflex_step(
+        reflex, rstate[0], rstate[1], rstate[2], rstate[3], rstate[4] > 0.5, velocity, force
+    )
+    rstate[0] = a_hat
+    rstate[1] = v_prev
+    rstate[2] = u_f
+    rstate[3] = f_f
+    rstate[4] = 1.0 if primed else 0.0
+    return f_d
+
+
+@njit(cache=True)
+def balance_step(
+    grasp: FloatArray, balance: FloatArray, t: float, dt: float, demand_f: float,
+    demand_t: float, force_f: float, force_t: float,
+) -> tuple[float, float]:  # fmt: skip
+    """The grasp layer: the two fingers' desired forces (N); ``balance[0]`` holds ``u`` (N)."""
+    if t < grasp[2]:
+        balance[0] = 0.0
+        return 0.0, 0.0
+    grip = demand_f if demand_f > demand_t else demand_t
+    u = balance[0] + grasp[0] * dt * (force_f - force_t)
+    if u > grip:
+        u = grip
+    elif u < -grip:
+        u = -grip
+    balance[0] = u
+    return grip - 0.5 * u, grip + 0.5 * u
+
+
+class FingerControl(NamedTuple):
+    """One finger's controller for compiled code: the packed impedance and reflex parameters,
+    its model ``(lengths, masses, coms, inertias, basis, offset)`` and force direction (base
+    frame), the set-point schedule, a one-entry desired-force schedule the grasp layer writes,
+    the measurement limits, the grip state (:data:`~bionic_reflex.control.grip.GRIP_STATE`),
+    the reflex state, gravity in the base frame (m/s^2), the torque limit (N m) and the
+    actuation gain ``L^T r``."""
+
+    imp: FloatArray
+    reflex: FloatArray
+    model: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]
+    direction: FloatArray
+    sp_times: FloatArray
+    sp_values: FloatArray
+    fd_times: FloatArray
+    fd_values: FloatArray
+    limits: FloatArray
+    state: FloatArray
+    rstate: FloatArray
+    gravity_local: FloatArray
+    torque_limit: float
+    act_gain: float
+
+
+@njit(cache=True)
+def finger_step(
+    fc: FingerControl, gravity_on: bool, t: float, theta: float, dtheta: float, force: float,
+    desired: float,
+) -> float:  # fmt: skip
+    """A finger's actuator torque (N m), with its model's gravity torque when asked, saturated."""
+    tau = finger_command(
+        fc.imp, fc.reflex, fc.model, fc.direction, fc.sp_times, fc.sp_values, fc.fd_times,
+        fc.fd_values, fc.limits, fc.state, t, theta, dtheta, force, desired,
+    )  # fmt: skip
+    if gravity_on:
+        tau += gravity_torque_1(fc.model, fc.gravity_local, theta) / fc.act_gain
+    if tau > fc.torque_limit:
+        tau = fc.torque_limit
+    elif tau < -fc.torque_limit:
+        tau = -fc.torque_limit
+    return tau
+
+
+@dataclass(frozen=True)
+class PinchController:
+    """The pinch's controller: a grip controller and a reflex per finger, and the grasp layer.
+
+    Parameters
+    ----------
+    finger, thumb : GripController
+        Each finger's force loop on its own model (built without a reflex: the grasp layer
+        sets their desired forces).
+    finger_reflex, thumb_reflex : BionicReflex
+        Each contact's reflex (the paper's law).
+    balance : GraspBalance
+    """
+
+    finger: GripController
+    thumb: GripController
+    finger_reflex: BionicReflex
+    thumb_reflex: BionicReflex
+    balance: GraspBalance
+
+    def __post_init__(self) -> None:
+        for name in ("finger", "thumb"):
+            grip = getattr(self, name)
+            if grip.reflex is not None:
+                raise ValueError(f"{name}: the grasp layer runs the reflex; build it without one")
+            if getattr(self, f"{name}_reflex").control_period_s != grip.control_period_s:
+                raise ValueError(f"{name}_reflex.control_period_s differs from the controller's")
+
+    @property
+    def control_period_s(self) -> float:
+        """The control period (s)."""
+        return float(self.finger.control_period_s)
+
+    def finger_control(self, which: int, gravity_local: FloatArray) -> FingerControl:
+        """Fresh compiled-code controller of finger ``which`` (0 finger, 1 thumb)."""
+        grip = self.finger if which == 0 else self.thumb
+        reflex = self.finger_reflex if which == 0 else self.thumb_reflex
+        imp, _, _, lengths, masses, coms, inertias, basis, offset, direction, sp_t, sp_v, *_ = (
+            grip.kernel_args()
+        )
+        limits = grip.kernel_args()[-1]
+        init = reflex.init()
+        return FingerControl(
+            imp, np.append(reflex.packed(), 0.0), (lengths, masses, coms, inertias, basis, offset),
+            direction, sp_t, sp_v, np.zeros(1), np.zeros(1), limits,
+            grip.packed_state(grip.init()),
+            np.array([init.a_hat_per_kg, 0.0, 0.0, 0.0, 0.0]),
+            np.ascontiguousarray(gravity_local, dtype=float),
+            float(grip.impedance.torque_limit_n_m), float(imp[_act_gain_index(grip)]),
+        )  # fmt: skip
+
+
+def _act_gain_index(grip: GripController) -> int:
+    """Where the packed force law holds ``L^T r``."""
+    return grip.kernel_layouts()["imp"].offset("act_gain")

@@ -1,0 +1,218 @@
+"""Compiled equations of the pinch plant (numba): the fingers, the contacts and the object.
+
+State vector ``y`` (SI): the finger's ``theta`` (r1) and ``theta_d`` (r1), the thumb's (r2, r2),
+the object's ``(x, y, phi, v_x, v_y, omega)`` and the two contacts' tangential stick states
+``s`` (m). Each finger obeys the reduced Euler-Lagrange equation (paper Eq. (7) with gravity in
+the plane and the tip force of the contact)::
+
+    D' theta_dd = L^T r tau_a - L^T (C L theta_d + G) - K_p theta - C_p theta_d + (J L)^T F
+
+``D' = L^T D L``, ``F`` the force the object exerts on the pad centre (world frame, mapped to the
+base frame by the mounting) and ``K_p``, ``C_p`` the passive joints' spring-damper. The object:
+``m a = m g + sum(-F_i) + F_support`` and ``I omega_d = sum (x_i - c) x (-F_i) + ...``.
+
+**Contact** (pad centre ``p``, object signed distance ``d(p)`` and outward normal ``n``,
+surface point ``x_s = p - d n``): penetration ``delta = r_p - d``, normal force
+``f_n = max(0, k delta + c delta_d)``. The relative velocity of the pad centre against the
+object's material point at ``x_s`` has the tangential part ``v_t = t . v_rel``
+(``t = (-n_y, n_x)``). Friction is Coulomb with a stick state: the tangential spring ``s``
+(``s_d = v_t``) gives ``F_t = k_t s + c_t v_t`` while ``|F_t| <= mu f_n`` (stick); beyond it
+``F_t = mu f_n sign`` and the contact slides, and after each step ``s`` is projected back
+on ``|k_t s| <= mu f_n`` (:func:`project_stick`). The pad gets ``f_n n - F_t t``; the object
+the opposite at ``x_s``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from bionic_reflex.model import finger_kernels as fk
+from bionic_reflex.model.finger import FloatArray
+from bionic_reflex.model.pinch_plant import FingerRecord
+from bionic_reflex.model.pinch_shapes import shape_distance, support_point
+
+# Per-contact outputs of contact_force: normal force, tangential force, slip rate, sliding flag,
+# penetration, normal x, normal y, surface point x, y, tangential rate (sliding or not).
+N_CONTACT_OUT = 10
+N_OBJECT = 6
+
+
+@njit(cache=True)
+def finger_kinematics(fr: FingerRecord, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Joint angles ``q`` (n), pad centre (2, world, m) and its Jacobian ``d p / d theta`` (2, r)."""
+    q = fr.basis @ theta + fr.offset
+    tip = fk.fingertip_position(fr.lengths, q)
+    jac = fk.fingertip_jacobian(fr.lengths, q) @ fr.basis
+    cb, sb, mir = fr.frame[2], fr.frame[3], fr.frame[4]
+    world = np.empty(2)
+    world[0] = fr.frame[0] + cb * tip[0] - sb * mir * tip[1]
+    world[1] = fr.frame[1] + sb * tip[0] + cb * mir * tip[1]
+    jw = np.empty_like(jac)
+    jw[0, :] = cb * jac[0, :] - sb * mir * jac[1, :]
+    jw[1, :] = sb * jac[0, :] + cb * mir * jac[1, :]
+    return q, world, jw
+
+
+@njit(cache=True)
+def finger_terms(
+    fr: FingerRecord, theta: FloatArray, dtheta: FloatArray, gravity: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """``(D', bias, tip, J)``: reduced inertia (r, r), the generalised forces other than the
+    actuator and the tip's, ``bias = L^T (C dq + G) + K_p theta + C_p theta_d`` (r), the pad
+    centre (2) and its Jacobian (2, r), world frame, SI."""
+    q, tip, jw = finger_kinematics(fr, theta)
+    dq = fr.basis @ dtheta
+    d = fk.mass_matrix(fr.lengths, fr.masses, fr.coms, fr.inertias, q)
+    c = fk.coriolis_matrix(fr.lengths, fr.masses, fr.coms, fr.inertias, q, dq)
+    # Gravity (0, -g) in the base frame: rotate back by -beta, then reflect.
+    cb, sb, mir = fr.frame[2], fr.frame[3], fr.frame[4]
+    g_local = np.empty(2)
+    g_local[0] = sb * -gravity
+    g_local[1] = mir * (cb * -gravity)
+    g = fk.gravity_torque(fr.lengths, fr.masses, fr.coms, q, g_local)
+    dp = fr.basis.T @ d @ fr.basis
+    bias = fr.basis.T @ (c @ dq + g) + fr.passive_k * theta + fr.passive_c * dtheta
+    return dp, bias, tip, jw
+
+
+@njit(cache=True)
+def contact_force(
+    shape: FloatArray, contact: FloatArray, pad: float, tip: FloatArray, v_tip: FloatArray,
+    pose: FloatArray, stick: float, out: FloatArray,
+) -> tuple[float, float]:  # fmt: skip
+    """The force of the object on the pad centre ``(F_x, F_y)`` (N, world); fills ``out``
+    (:data:`N_CONTACT_OUT` entries) with the contact's normal and tangential force, slip rate,
+    sliding flag, penetration, normal and surface point. ``pose`` is the object's
+    ``(x, y, phi, v_x, v_y, omega)``."""
+    c = math.cos(pose[2])
+    s = math.sin(pose[2])
+    rx = tip[0] - pose[0]
+    ry = tip[1] - pose[1]
+    d, nbx, nby, _ = shape_distance(shape, c * rx + s * ry, -s * rx + c * ry)
+    nx = c * nbx - s * nby
+    ny = s * nbx + c * nby
+    xs = tip[0] - d * nx
+    ys = tip[1] - d * ny
+    # Velocity of the pad centre relative to the object's material point at x_s.
+    vrx = v_tip[0] - (pose[3] - pose[5] * (ys - pose[1]))
+    vry = v_tip[1] - (pose[4] + pose[5] * (xs - pose[0]))
+    delta = pad - d
+    tx = -ny
+    ty = nx
+    v_t = tx * vrx + ty * vry
+    f_n = 0.0
+    if delta > 0.0:
+        f_n = contact[0] * delta - contact[1] * (nx * vrx + ny * vry)
+        if f_n < 0.0:
+            f_n = 0.0
+    cap = contact[4] * f_n
+    f_t = contact[2] * stick + contact[3] * v_t
+    sliding = 0.0
+    if f_n <= 0.0:
+        f_t = 0.0  # out of contact: no friction, and no slip to report
+    elif f_t > cap:
+        f_t = cap
+        sliding = 1.0
+    elif f_t < -cap:
+        f_t = -cap
+        sliding = 1.0
+    out[0] = f_n
+    out[1] = f_t
+    out[2] = v_t if sliding > 0.5 else 0.0
+    out[3] = sliding
+    out[4] = delta
+    out[5] = nx
+    out[6] = ny
+    out[7] = xs
+    out[8] = ys
+    out[9] = v_t
+    return f_n * nx - f_t * tx, f_n * ny - f_t * ty
+
+
+@njit(cache=True, inline="always")
+def project_stick(stick: float, contact: FloatArray, normal_force: float) -> float:
+    """The stick state clipped to the friction cone ``|k_t s| <= mu f_n`` (m)."""
+    limit = contact[4] * normal_force / contact[2]
+    if stick > limit:
+        return limit
+    if stick < -limit:
+        return -limit
+    return stick
+
+
+@njit(cache=True)
+def support_force(
+    shape: FloatArray, support: FloatArray, pose: FloatArray
+) -> tuple[float, float, float]:
+    """Force ``(F_x, F_y)`` (N) and moment (N m) of the support surface on the object."""
+    c = math.cos(pose[2])
+    s = math.sin(pose[2])
+    # Lowest point: the support point along world -Y, in the body frame (s, -c)... rotated.
+    bx, by = support_point(shape, -s, -c)
+    px = c * bx - s * by
+    py = s * bx + c * by
+    pen = support[0] - (pose[1] + py)
+    if pen <= 0.0:
+        return 0.0, 0.0, 0.0
+    vx = pose[3] - pose[5] * py
+    vy = pose[4] + pose[5] * px
+    f_n = support[1] * pen - support[2] * vy
+    if f_n < 0.0:
+        f_n = 0.0
+    f_t = -support[3] * f_n * math.tanh(vx / support[4])
+    return f_t, f_n, px * f_n - py * f_t
+
+
+@njit(cache=True)
+def pinch_rates(
+    finger: FingerRecord, thumb: FingerRecord, shape: FloatArray, contact: FloatArray,
+    support: FloatArray, support_on: bool, gravity: float, mass: float, tau_f: float,
+    tau_t: float, y: FloatArray, dy: FloatArray, contacts: FloatArray,
+) -> None:  # fmt: skip
+    """The state's time derivative ``dy`` at ``y`` for actuator torques ``tau_f``, ``tau_t``
+    (N m) and object mass ``mass`` (kg); ``contacts`` (2, :data:`N_CONTACT_OUT`) receives the
+    contacts' outputs."""
+    r1 = finger.basis.shape[1]
+    r2 = thumb.basis.shape[1]
+    o = 2 * r1 + 2 * r2
+    pose = y[o : o + N_OBJECT]
+    inertia = mass * shape[4]
+    fx_obj = 0.0
+    fy_obj = -mass * gravity
+    m_obj = 0.0
+    base = 0
+    for k in range(2):
+        fr = finger if k == 0 else thumb
+        r = r1 if k == 0 else r2
+        tau = tau_f if k == 0 else tau_t
+        theta = y[base : base + r]
+        dtheta = y[base + r : base + 2 * r]
+        dp, bias, tip, jw = finger_terms(fr, theta, dtheta, gravity)
+        v_tip = jw @ dtheta
+        fx, fy = contact_force(
+            shape, contact, fr.pad, tip, v_tip, pose, y[o + N_OBJECT + k], contacts[k]
+        )
+        rhs = fr.act * tau - bias + jw[0, :] * fx + jw[1, :] * fy
+        acc = np.linalg.solve(dp, rhs)
+        dy[base : base + r] = dtheta
+        dy[base + r : base + 2 * r] = acc
+        fx_obj -= fx
+        fy_obj -= fy
+        m_obj -= (contacts[k, 7] - pose[0]) * fy - (contacts[k, 8] - pose[1]) * fx
+        dy[o + N_OBJECT + k] = contacts[k, 9]
+        base += 2 * r
+    if support_on:
+        sx, sy, sm = support_force(shape, support, pose)
+        fx_obj += sx
+        fy_obj += sy
+        m_obj += sm
+    dy[o] = pose[3]
+    dy[o + 1] = pose[4]
+    dy[o + 2] = pose[5]
+    dy[o + 3] = fx_obj / mass
+    dy[o + 4] = fy_obj / mass
+    dy[o + 5] = m_obj / inertia
+

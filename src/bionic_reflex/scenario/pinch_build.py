@@ -1,0 +1,191 @@
+"""How a pinch config becomes plant, controller and options; the registered pinch scenarios.
+
+Every check that needs more than one key is made here, before anything runs, with a
+:class:`~bionic_reflex.scenario.fields.ConfigError` naming the key: a coupling of the wrong
+shape, an object that does not fit between the open fingers, a finger that cannot close on it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from bionic_reflex.control.grasp import PinchController
+from bionic_reflex.control.grip import GripController
+from bionic_reflex.control.impedance import ForceTrackingImpedance
+from bionic_reflex.control.reflex import BionicReflex
+from bionic_reflex.model.constraints import CouplingConstraints
+from bionic_reflex.model.contact import ContactFace
+from bionic_reflex.model.finger import PlanarFinger
+from bionic_reflex.model.params import FingerParams
+from bionic_reflex.model.pinch_geometry import contact_angle, mount, pad_clearance_m
+from bionic_reflex.model.pinch_plant import PinchFinger, PinchObject, PinchPlant
+from bionic_reflex.model.pinch_shapes import Cylinder, RoundedBox
+from bionic_reflex.model.schedule import Schedule
+from bionic_reflex.scenario.fields import ConfigError
+from bionic_reflex.scenario.pinch_config import (
+    PinchConfig,
+    PinchFingerSection,
+    PinchObjectSection,
+    PinchSimulationSection,
+)
+from bionic_reflex.sim.pinch_simulate import PinchOptions, PinchResult, simulate_pinch
+
+
+@dataclass(frozen=True)
+class BuiltPinch:
+    """A built pinch scenario: plant, controller, options and the contact angles (rad)."""
+
+    config: PinchConfig
+    plant: PinchPlant
+    controller: PinchController
+    options: PinchOptions
+    contact_angles_rad: tuple[float, float]
+
+    def simulate(self) -> PinchResult:
+        """Run it on the built-in backend."""
+        return simulate_pinch(self.plant, self.controller, self.options)
+
+
+def _shape(section: PinchObjectSection) -> Cylinder | RoundedBox:
+    try:
+        if section.shape == "cylinder":
+            return Cylinder(section.radius_m)
+        corner = section.corner_radius_m if section.shape == "rounded-box" else 0.0
+        return RoundedBox(section.half_width_m, section.half_height_m, corner)
+    except ValueError as exc:
+        raise ConfigError(f"object.{exc}") from None
+
+
+def _chain(name: str, s: PinchFingerSection) -> tuple[FingerParams, CouplingConstraints]:
+    try:
+        params = FingerParams(s.link_lengths_m, s.link_masses_kg)
+    except ValueError as exc:
+        raise ConfigError(f"{name}.{exc}") from None
+    rows = {len(row) for row in s.coupling_matrix}
+    if rows != {params.n_links}:
+        raise ConfigError(
+            f"{name}.coupling_matrix must have {params.n_links} columns (one per joint) in "
+            f"every row, got rows of {sorted(rows)}"
+        )
+    try:
+        coupling = CouplingConstraints(np.array(s.coupling_matrix, dtype=float))
+    except ValueError as exc:
+        raise ConfigError(f"{name}.coupling_{exc}") from None
+    return params, coupling
+
+
+def _controller_coupling(coupling: CouplingConstraints) -> CouplingConstraints:
+    """The coupling with the passive coordinates held at 0: the controller's 1-dof model."""
+    extra = [np.eye(coupling.n_joints)[i] for i in coupling.independent[1:]]
+    if not extra:
+        return coupling
+    return CouplingConstraints(np.vstack([coupling.matrix, *extra]), independent=(coupling.independent[0],))
+
+
+def build_pinch(config: PinchConfig) -> BuiltPinch:
+    """Build a pinch config; :class:`ConfigError` names the offending key."""
+    config.check()
+    shape = _shape(config.object)
+    half_width = shape.radius_m if isinstance(shape, Cylinder) else shape.half_width_m
+    half_height = shape.radius_m if isinstance(shape, Cylinder) else shape.half_height_m
+    aperture = config.simulation.aperture_m or 2.0 * half_width
+    fingers = []
+    for which, name in enumerate(("finger", "thumb")):
+        s: PinchFingerSection = getattr(config, name)
+        params, coupling = _chain(name, s)
+        if len(s.actuation_vector) != params.n_links:
+            raise ConfigError(
+                f"{name}.actuation_vector must have {params.n_links} entries, got "
+                f"{len(s.actuation_vector)}"
+            )
+        side = -1.0 if which == 0 else 1.0
+        try:
+            bx, by, beta = mount(
+                params, coupling, s.design_angle_rad,
+                (side * (0.5 * aperture + s.pad_radius_m), 0.0), (-side, 0.0), which == 1,
+            )  # fmt: skip
+            fingers.append(
+                PinchFinger(
+                    params, coupling, s.actuation_vector, base_x_m=bx, base_y_m=by,
+                    base_angle_rad=beta, mirrored=which == 1, pad_radius_m=s.pad_radius_m,
+                    passive_stiffness_n_m_per_rad=s.passive_stiffness_n_m_per_rad,
+                )  # fmt: skip
+            )
+        except ValueError as exc:
+            raise ConfigError(f"{name}.{exc}") from None
+    try:
+        mass = Schedule(config.object.mass_times_s, config.object.mass_kg, "object.mass_kg")
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    support = replace(config.support, height_m=-half_height)
+    sag = mass.values[0] * 9.81 / support.stiffness_n_per_m
+    grasped = PinchObject(shape, mass, y_m=-sag)
+    plant = PinchPlant(fingers[0], fingers[1], grasped, config.contact, support)
+    angles = []
+    size_key = "object.radius_m" if isinstance(shape, Cylinder) else "object.half_width_m"
+    for which, name in enumerate(("finger", "thumb")):
+        start = getattr(config, name).initial_angle_rad
+        if pad_clearance_m(plant, which, start) <= 0.0:
+            raise ConfigError(
+                f"{size_key}: the object does not fit between the open fingers ({name} "
+                f"overlaps it at {name}.initial_angle_rad = {start!r} rad)"
+            )
+        angle = contact_angle(plant, which, start)
+        if angle is None:
+            raise ConfigError(
+                f"{name}.design_angle_rad: the {name} cannot close on the object (no contact "
+                f"within 2 rad of {name}.initial_angle_rad)"
+            )
+        angles.append(angle)
+    period = config.simulation.control_period_s
+    grips = []
+    reflexes = []
+    for which, name in enumerate(("finger", "thumb")):
+        pf = fingers[which]
+        reduced = _controller_coupling(pf.coupling).reduce(PlanarFinger(pf.finger))
+        face = ContactFace.at_angle(reduced, angles[which])
+        impedance = ForceTrackingImpedance(
+            reduced, face, angles[which], config.impedance, pf.actuation_vector
+        )
+        grips.append(
+            GripController(
+                impedance, Schedule((0.0,), (angles[which],)), Schedule((0.0,), (0.0,)), None,
+                period,
+            )
+        )
+        reflexes.append(BionicReflex(replace(config.reflex, grasp_time_s=0.0), period))
+    controller = PinchController(grips[0], grips[1], reflexes[0], reflexes[1], config.grasp)
+    sim: PinchSimulationSection = config.simulation
+    options = PinchOptions(
+        sim.duration_s, sim.integration_substeps, sim.record_period_s,
+        config.finger.initial_angle_rad, config.thumb.initial_angle_rad,
+    )  # fmt: skip
+    return BuiltPinch(config, plant, controller, options, (angles[0], angles[1]))
+
+
+_LOADS = PinchObjectSection(mass_times_s=(0.0, 5.0, 10.0), mass_kg=(0.05, 0.07, 0.08))
+
+PINCH_REGISTRY: dict[str, PinchConfig] = {
+    "pinch-lift": PinchConfig(
+        name="pinch-lift",
+        description=(
+            "A 20 mm cylinder (50 g, mu = 0.5) picked up between the paper's finger and a "
+            "mirrored thumb: the fingers close from 0.2 rad, the grasp command at 0.2 s, the "
+            "support drops at 1 s; load steps to 70 g at 5 s and 80 g at 10 s; paper reflex per "
+            "finger, balanced grip."
+        ),
+        object=_LOADS,
+    ),
+    "pinch-box-load-steps": PinchConfig(
+        name="pinch-box-load-steps",
+        description=(
+            "A 40 x 60 mm box (50 g, mu = 0.5) pinched on its flat sides: lifted at 1 s, load "
+            "steps to 70 g at 5 s and 80 g at 10 s."
+        ),
+        object=replace(_LOADS, shape="box"),
+    ),
+}
+_ = math

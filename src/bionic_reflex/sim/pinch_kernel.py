@@ -1,0 +1,127 @@
+"""The compiled closed loop of the pinch (numba), apart from the single finger's loop.
+
+The plant (:mod:`bionic_reflex.model.pinch_kernels`) is integrated with classical RK4 at
+``T / substeps`` with the actuator torques held over each control period ``T``; after each
+step the contacts' stick states are projected on their friction cones. Every control period
+the fingers' controllers and the grasp layer (:mod:`bionic_reflex.control.grasp`) read the
+true (ideal) measurements: each finger's actuated angle and rate, its contact's normal force
+and the object's slip along that contact, positive downwards.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from bionic_reflex.control.grasp import FingerControl, balance_step, finger_step, reflex_demand
+from bionic_reflex.model.finger import FloatArray
+from bionic_reflex.model.pinch_kernels import N_CONTACT_OUT, N_OBJECT, pinch_rates, project_stick
+from bionic_reflex.model.pinch_plant import FingerRecord
+from bionic_reflex.model.schedule import schedule_value
+
+# Rows of the recording, in order.
+PINCH_ROWS = (
+    "time_s", "finger_theta1_rad", "thumb_theta1_rad", "finger_normal_force_n",
+    "thumb_normal_force_n", "finger_tangential_force_n", "thumb_tangential_force_n",
+    "finger_slip_velocity_m_s", "thumb_slip_velocity_m_s", "finger_slip_distance_m",
+    "thumb_slip_distance_m", "finger_sliding", "thumb_sliding", "object_x_m", "object_y_m",
+    "object_angle_rad", "object_rate_rad_s", "finger_desired_force_n", "thumb_desired_force_n",
+    "finger_torque_n_m", "thumb_torque_n_m", "finger_estimate_kg", "thumb_estimate_kg",
+    "object_mass_kg", "support_on",
+)  # fmt: skip
+N_ROWS = len(PINCH_ROWS)
+
+
+@njit(cache=True)
+def _slip_down(out: FloatArray) -> float:
+    """The object's sliding velocity along the contact relative to the pad, downwards (m/s)."""
+    return out[2] * out[5]  # -(−v_t t_y) with t_y = n_x
+
+
+@njit(cache=True)
+def pinch_kernel(
+    finger: FingerRecord, thumb: FingerRecord, shape: FloatArray, contact: FloatArray,
+    support: FloatArray, lift_time: float, gravity: float, mass_times: FloatArray,
+    mass_values: FloatArray, y0: FloatArray, ctrl_f: FingerControl, ctrl_t: FingerControl,
+    grasp: FloatArray, control_period: float, substeps: int, n_periods: int,
+    record_every: int, out: FloatArray,
+) -> tuple[int, int]:  # fmt: skip
+    """Run the loop; fill ``out`` (rows :data:`PINCH_ROWS`). Returns ``(status, period)``:
+    0 on success, 1 if the state became non-finite at that control period."""
+    r1 = finger.basis.shape[1]
+    r2 = thumb.basis.shape[1]
+    o = 2 * r1 + 2 * r2
+    h = control_period / substeps
+    y = y0.copy()
+    n = y.shape[0]
+    k1 = np.zeros(n)
+    k2 = np.zeros(n)
+    k3 = np.zeros(n)
+    k4 = np.zeros(n)
+    tmp = np.zeros(n)
+    cs = np.zeros((2, N_CONTACT_OUT))
+    scratch = np.zeros((2, N_CONTACT_OUT))
+    balance = np.zeros(1)
+    slip_dist = np.zeros(2)
+    gravity_on = grasp[1] > 0.5
+    col = 0
+    mass = schedule_value(mass_times, mass_values, 0.0)
+    pinch_rates(finger, thumb, shape, contact, support, lift_time > 0.0, gravity, mass, 0.0,
+                0.0, y, k1, cs)  # fmt: skip
+    for k in range(n_periods):
+        t = k * control_period
+        mass = schedule_value(mass_times, mass_values, t)
+        support_on = t < lift_time
+        th_f, dth_f = y[0], y[r1]
+        th_t, dth_t = y[2 * r1], y[2 * r1 + r2]
+        f_f, f_t = cs[0, 0], cs[1, 0]
+        v_f, v_t = _slip_down(cs[0]), _slip_down(cs[1])
+        dem_f = reflex_demand(ctrl_f.reflex, ctrl_f.rstate, v_f, f_f)
+        dem_t = reflex_demand(ctrl_t.reflex, ctrl_t.rstate, v_t, f_t)
+        fd_f, fd_t = balance_step(grasp, balance, t, control_period, dem_f, dem_t, f_f, f_t)
+        tau_f = finger_step(ctrl_f, gravity_on, t, th_f, dth_f, f_f, fd_f)
+        tau_t = finger_step(ctrl_t, gravity_on, t, th_t, dth_t, f_t, fd_t)
+        if k % record_every == 0:
+            row = (
+                t, th_f, th_t, f_f, f_t, cs[0, 1], cs[1, 1], v_f, v_t, slip_dist[0],
+                slip_dist[1], cs[0, 3], cs[1, 3], y[o], y[o + 1], y[o + 2], y[o + 5], fd_f,
+                fd_t, tau_f, tau_t, -1.0 / ctrl_f.rstate[0], -1.0 / ctrl_t.rstate[0], mass,
+                1.0 if support_on else 0.0,
+            )  # fmt: skip
+            for i in range(N_ROWS):
+                out[i, col] = row[i]
+            col += 1
+        for i in range(n):
+            if not np.isfinite(y[i]):
+                return 1, k
+        for _ in range(substeps):
+            for i in range(n):
+                tmp[i] = y[i] + 0.5 * h * k1[i]
+            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
+                        tau_f, tau_t, tmp, k2, scratch)  # fmt: skip
+            for i in range(n):
+                tmp[i] = y[i] + 0.5 * h * k2[i]
+            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
+                        tau_f, tau_t, tmp, k3, scratch)  # fmt: skip
+            for i in range(n):
+                tmp[i] = y[i] + h * k3[i]
+            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
+                        tau_f, tau_t, tmp, k4, scratch)  # fmt: skip
+            for i in range(n):
+                y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            # The terms at the step's end serve as the next step's first stage, unless the
+            # stick states must be projected on the cones of the normal forces there.
+            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
+                        tau_f, tau_t, y, k1, cs)  # fmt: skip
+            projected = False
+            for c in range(2):
+                slip_dist[c] += h * _slip_down(cs[c])
+                s = y[o + N_OBJECT + c]
+                p = project_stick(s, contact, cs[c, 0])
+                if p != s:
+                    y[o + N_OBJECT + c] = p
+                    projected = True
+            if projected:
+                pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
+                            tau_f, tau_t, y, k1, cs)  # fmt: skip
+    return 0, n_periods

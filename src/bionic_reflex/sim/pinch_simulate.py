@@ -1,0 +1,122 @@
+"""Closed-loop simulation of the pinch on the built-in backend, and its recorded result."""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bionic_reflex._validation import positive
+from bionic_reflex.control.grasp import PinchController
+from bionic_reflex.model.finger import FloatArray
+from bionic_reflex.model.pinch_kernels import N_OBJECT
+from bionic_reflex.model.pinch_plant import PinchFinger, PinchPlant
+from bionic_reflex.sim.pinch_kernel import PINCH_ROWS, pinch_kernel
+from bionic_reflex.sim.simulate import MAX_INTEGRATION_STEPS, MAX_RECORDED_SAMPLES, SimulationError
+
+
+@dataclass(frozen=True)
+class PinchOptions:
+    """Numerical settings of a pinch run.
+
+    Parameters
+    ----------
+    duration_s : float
+        Simulated time (s).
+    integration_substeps : int
+        RK4 steps per control period.
+    record_period_s : float
+        Sampling period of the result (s), a whole number of control periods.
+    finger_angle_rad, thumb_angle_rad : float
+        Initial actuated angle of each finger (rad); the passive ones start at 0.
+    """
+
+    duration_s: float
+    integration_substeps: int = 10
+    record_period_s: float = 1e-3
+    finger_angle_rad: float = 0.0
+    thumb_angle_rad: float = 0.0
+
+    def __post_init__(self) -> None:
+        positive("duration_s", self.duration_s)
+        positive("record_period_s", self.record_period_s)
+        if self.integration_substeps < 1:
+            raise ValueError(f"integration_substeps must be >= 1, got {self.integration_substeps}")
+
+
+@dataclass(frozen=True)
+class PinchResult:
+    """The recorded run: one array per row of :data:`PINCH_ROWS`, sampled on one time base."""
+
+    columns: dict[str, FloatArray]
+    info: dict[str, float | int | str]
+
+    def __getitem__(self, name: str) -> FloatArray:
+        return self.columns[name]
+
+    def write_csv(self, path: str | Path) -> None:
+        """Write every column, with a header of the column names (SI units in them)."""
+        with open(path, "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(PINCH_ROWS)
+            data = np.column_stack([self.columns[n] for n in PINCH_ROWS])
+            writer.writerows([[f"{v:.9g}" for v in row] for row in data])
+
+
+def base_gravity(finger: PinchFinger, gravity_m_s2: float) -> FloatArray:
+    """World gravity ``(0, -g)`` in the finger's base frame (m/s^2)."""
+    c, s = math.cos(finger.base_angle_rad), math.sin(finger.base_angle_rad)
+    mir = -1.0 if finger.mirrored else 1.0
+    return np.array([-s * gravity_m_s2, -mir * c * gravity_m_s2])
+
+
+def initial_state(plant: PinchPlant, options: PinchOptions) -> FloatArray:
+    """The state vector at rest: fingers at their initial angles, the object at its pose."""
+    r1, r2 = plant.finger.n_independent, plant.thumb.n_independent
+    y = np.zeros(2 * r1 + 2 * r2 + N_OBJECT + 2)
+    y[0] = options.finger_angle_rad
+    y[2 * r1] = options.thumb_angle_rad
+    o = 2 * r1 + 2 * r2
+    y[o : o + 3] = (plant.grasped.x_m, plant.grasped.y_m, plant.grasped.angle_rad)
+    return y
+
+
+def simulate_pinch(
+    plant: PinchPlant, controller: PinchController, options: PinchOptions
+) -> PinchResult:
+    """Run the pinch closed loop; raise :class:`SimulationError` if it diverges."""
+    period = controller.control_period_s
+    n_periods = int(round(options.duration_s / period))
+    record_every = max(1, int(round(options.record_period_s / period)))
+    n_records = (n_periods + record_every - 1) // record_every
+    if n_periods * options.integration_substeps > MAX_INTEGRATION_STEPS:
+        raise ValueError("duration_s: the run would take too many integration steps")
+    if n_records > MAX_RECORDED_SAMPLES:
+        raise ValueError("record_period_s: the run would record too many samples")
+    g = plant.gravity_m_s2
+    ctrl_f = controller.finger_control(0, base_gravity(plant.finger, g))
+    ctrl_t = controller.finger_control(1, base_gravity(plant.thumb, g))
+    support, lift = plant.support_record()
+    mass_t, mass_v = plant.grasped.mass_kg.arrays()
+    out = np.full((len(PINCH_ROWS), n_records), np.nan)
+    status, period_reached = pinch_kernel(
+        plant.finger.record(), plant.thumb.record(), plant.object_record(),
+        plant.contact.packed(), support, lift, g, mass_t, mass_v, initial_state(plant, options),
+        ctrl_f, ctrl_t, controller.balance.packed(), period, options.integration_substeps,
+        n_periods, record_every, out,
+    )  # fmt: skip
+    if status != 0:
+        raise SimulationError(
+            f"the pinch diverged at t = {period_reached * period:.6g} s (non-finite state)"
+        )
+    columns = {name: out[i] for i, name in enumerate(PINCH_ROWS)}
+    info: dict[str, float | int | str] = {
+        "backend": "builtin",
+        "control_period_s": period,
+        "integration_step_s": period / options.integration_substeps,
+        "duration_s": options.duration_s,
+    }
+    return PinchResult(columns, info)
