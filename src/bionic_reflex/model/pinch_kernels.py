@@ -16,7 +16,7 @@ surface point ``x_s = p - d n``): penetration ``delta = r_p - d``, normal force
 ``f_n = max(0, k delta + c delta_d)``. The relative velocity of the pad centre against the
 object's material point at ``x_s`` has the tangential part ``v_t = t . v_rel``
 (``t = (-n_y, n_x)``). Friction is Coulomb with a stick state: the tangential spring ``s``
-(``s_d = v_t``) gives ``F_t = k_t s + c_t v_t`` while ``|F_t| <= mu f_n`` (stick); beyond it
+(``s_d = v_t`` while sticking, 0 while sliding or apart) gives ``F_t = k_t s + c_t v_t`` while ``|F_t| <= mu f_n`` (stick); beyond it
 ``F_t = mu f_n sign`` and the contact slides, and after each step ``s`` is projected back
 on ``|k_t s| <= mu f_n`` (:func:`project_stick`). The pad gets ``f_n n - F_t t``; the object
 the opposite at ``x_s``.
@@ -35,7 +35,7 @@ from bionic_reflex.model.pinch_plant import FingerRecord
 from bionic_reflex.model.pinch_shapes import shape_distance, support_point
 
 # Per-contact outputs of contact_force: normal force, tangential force, slip rate, sliding flag,
-# penetration, normal x, normal y, surface point x, y, tangential rate (sliding or not).
+# penetration, normal x, normal y, surface point x, y, stick state rate.
 N_CONTACT_OUT = 10
 N_OBJECT = 6
 
@@ -128,7 +128,9 @@ def contact_force(
     out[6] = ny
     out[7] = xs
     out[8] = ys
-    out[9] = v_t
+    # The stick spring stretches only while the contact sticks; out of contact or sliding it
+    # holds (and the loop's projection relaxes it onto the cone).
+    out[9] = v_t if f_n > 0.0 and sliding < 0.5 else 0.0
     return f_n * nx - f_t * tx, f_n * ny - f_t * ty
 
 
