@@ -47,7 +47,9 @@ from bionic_reflex.runner import (
     run_scenario,
     write_outputs,
 )
+from bionic_reflex.pinch_runner import run_pinch
 from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY
 from bionic_reflex.scenario.config import (
     ConfigError,
     ScenarioConfig,
@@ -200,6 +202,8 @@ def _cmd_list() -> None:
     for name, config in REGISTRY.items():
         mark = "*" if name in PAPER_SCENARIOS else " "
         print(f"{mark} {name:<24} {config.description}")
+    for name, pinch in PINCH_REGISTRY.items():
+        print(f"  {name:<24} {pinch.description}")
     print("(* run by default with 'bionic-reflex run')")
     print('conditions presets (--conditions PRESET, or conditions = "PRESET" in a config):')
     for name in preset_names():
@@ -232,6 +236,9 @@ def _cmd_model(config: ScenarioConfig) -> None:
 
 
 def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
+    if args.names and all(n in PINCH_REGISTRY for n in args.names):
+        _cmd_run_pinch(args, completed)
+        return
     configs = _configs(args.names, args)
     out = check_output_dir(args.out)
     stems = [result_stem(c, args.backend, args.conditions) for c in configs]
@@ -263,6 +270,17 @@ def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
         print("  wrote " + ", ".join(str(p) for p in paths))
         if replaced:
             print(f"  (replaced the files of an earlier {stem} run with other settings)")
+
+
+def _cmd_run_pinch(args: argparse.Namespace, completed: list[str]) -> None:
+    """``run`` of the pinch scenarios (their own registry, built-in backend)."""
+    if args.config or args.conditions is not None:
+        option = "--config" if args.config else "--conditions"
+        raise ConfigError(f"{option}: not available for the pinch scenarios yet")
+    overrides = dict(parse_override(o) for o in args.overrides or [])
+    out = check_output_dir(args.out)
+    compile_notice()
+    completed.extend(run_pinch(args.names, out, overrides, args.backend))
 
 
 def _earlier_settings(out: Path, stem: str, config: ScenarioConfig) -> bool:

@@ -7,15 +7,14 @@ shape, an object that does not fit between the open fingers, a finger that canno
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from bionic_reflex.control.grasp import PinchController
 from bionic_reflex.control.grip import GripController
-from bionic_reflex.control.impedance import ForceTrackingImpedance
-from bionic_reflex.control.reflex import BionicReflex
+from bionic_reflex.control.impedance import ForceTrackingImpedance, ImpedanceGains
+from bionic_reflex.control.reflex import BionicReflex, ReflexParams
 from bionic_reflex.model.constraints import CouplingConstraints
 from bionic_reflex.model.contact import ContactFace
 from bionic_reflex.model.finger import PlanarFinger
@@ -167,6 +166,14 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
 
 
 _LOADS = PinchObjectSection(mass_times_s=(0.0, 5.0, 10.0), mass_kg=(0.05, 0.07, 0.08))
+# The paper's target impedance scaled down 50 times (the same omega_n = 95 rad/s, critically
+# damped): the law amplifies any force its model lacks by M_j / D', which with the paper's
+# M = 1 kg along the normal is about 500 for this finger, and a free object between two such
+# loops then loses its grip at the lift (docs/guide/pinch.md).
+_GAINS = ImpedanceGains(desired_inertia=0.02, desired_damping=3.8, desired_stiffness=180.5)
+# A 20 % margin: the paper's law holds at the edge of slipping, which a free object turns into
+# a fall as its contacts unload.
+_REFLEX = ReflexParams(safety_margin=0.2)
 
 PINCH_REGISTRY: dict[str, PinchConfig] = {
     "pinch-lift": PinchConfig(
@@ -178,6 +185,8 @@ PINCH_REGISTRY: dict[str, PinchConfig] = {
             "finger, balanced grip."
         ),
         object=_LOADS,
+        impedance=_GAINS,
+        reflex=_REFLEX,
     ),
     "pinch-box-load-steps": PinchConfig(
         name="pinch-box-load-steps",
@@ -186,6 +195,7 @@ PINCH_REGISTRY: dict[str, PinchConfig] = {
             "steps to 70 g at 5 s and 80 g at 10 s."
         ),
         object=replace(_LOADS, shape="box"),
+        impedance=_GAINS,
+        reflex=_REFLEX,
     ),
 }
-_ = math

@@ -1,0 +1,59 @@
+"""Run the registered pinch scenarios and write their files (CSV, PNG, JSON), like ``run``."""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from bionic_reflex.analysis.pinch_metrics import pinch_metrics
+from bionic_reflex.plots.pinch import save_pinch_figure
+from bionic_reflex.scenario.fields import ConfigError
+from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY, BuiltPinch, build_pinch
+from bionic_reflex.scenario.pinch_config import PinchConfig
+from bionic_reflex.sim.result import write_file_set
+
+
+def pinch_config(name: str, overrides: dict[str, Any] | None = None) -> PinchConfig:
+    """A registered pinch scenario with ``{"section.key": value}`` overrides applied."""
+    if name not in PINCH_REGISTRY:
+        raise ConfigError(f"unknown pinch scenario {name!r} (one of {', '.join(PINCH_REGISTRY)})")
+    config = PINCH_REGISTRY[name]
+    return config.with_overrides(overrides) if overrides else config
+
+
+def write_pinch(built: BuiltPinch, out_dir: Path, metrics: dict[str, Any], result: Any) -> list[Path]:
+    """Write NAME.csv, NAME.png and NAME.json together (or none of them)."""
+    name = built.config.name
+    payload = {"scenario": name, "run": result.info, "metrics": metrics,
+               "contact_angles_rad": list(built.contact_angles_rad)}  # fmt: skip
+    writers = {
+        f"{name}.csv": result.write_csv,
+        f"{name}.png": lambda p: save_pinch_figure(result, name, str(p)),
+        f"{name}.json": lambda p: p.write_text(json.dumps(payload, indent=2) + "\n"),
+    }
+    return write_file_set(out_dir, writers)
+
+
+def run_pinch(
+    names: Sequence[str], out: Path, overrides: dict[str, Any], backend: str
+) -> list[str]:
+    """Build every scenario first (errors before anything is written), then run and write."""
+    if backend != "builtin":
+        raise ConfigError(f"--backend {backend}: the pinch runs on the built-in backend only")
+    built = [build_pinch(pinch_config(n, overrides)) for n in names]
+    lines = []
+    for b in built:
+        start = time.perf_counter()
+        print(f"running {b.config.name} (builtin) ...", flush=True)
+        result = b.simulate()
+        metrics = pinch_metrics(result, b.plant.support.lift_time_s if b.plant.support else 0.0)
+        paths = write_pinch(b, out, metrics, result)
+        print(f"{b.config.name} (builtin): done in {time.perf_counter() - start:.2f} s")
+        for key, value in metrics.items():
+            print(f"  {key:<28} {value:.6g}" if isinstance(value, float) else f"  {key:<28} {value}")
+        print("  wrote " + ", ".join(str(p) for p in paths))
+        lines.append(b.config.name)
+    return lines
