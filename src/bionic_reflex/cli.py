@@ -35,6 +35,7 @@ import numpy as np
 from bionic_reflex import __version__
 from bionic_reflex._extras import MissingExtraError
 from bionic_reflex.cli_study import EXIT_INTERRUPTED, add_parsers, cmd_export_c, cmd_sweep, cmd_tune
+from bionic_reflex.pinch_runner import run_pinch
 from bionic_reflex.progress import Progress, compile_notice
 from bionic_reflex.report import detail_rows, headline_table, headlines
 from bionic_reflex.runner import (
@@ -47,9 +48,7 @@ from bionic_reflex.runner import (
     run_scenario,
     write_outputs,
 )
-from bionic_reflex.pinch_runner import run_pinch
 from bionic_reflex.scenario.build import build
-from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY
 from bionic_reflex.scenario.config import (
     ConfigError,
     ScenarioConfig,
@@ -57,6 +56,7 @@ from bionic_reflex.scenario.config import (
     parse_override,
     to_toml,
 )
+from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY
 from bionic_reflex.scenario.presets import PRESETS, preset_names
 from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, get_scenario
 from bionic_reflex.sim.result import OutputError

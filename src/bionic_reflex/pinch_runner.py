@@ -24,7 +24,9 @@ def pinch_config(name: str, overrides: dict[str, Any] | None = None) -> PinchCon
     return config.with_overrides(overrides) if overrides else config
 
 
-def write_pinch(built: BuiltPinch, out_dir: Path, metrics: dict[str, Any], result: Any) -> list[Path]:
+def write_pinch(
+    built: BuiltPinch, out_dir: Path, metrics: dict[str, Any], result: Any
+) -> list[Path]:
     """Write NAME.csv, NAME.png and NAME.json together (or none of them)."""
     name = built.config.name
     payload = {"scenario": name, "run": result.info, "metrics": metrics,
@@ -53,7 +55,9 @@ def run_pinch(
         paths = write_pinch(b, out, metrics, result)
         print(f"{b.config.name} (builtin): done in {time.perf_counter() - start:.2f} s")
         for key, value in metrics.items():
-            print(f"  {key:<28} {value:.6g}" if isinstance(value, float) else f"  {key:<28} {value}")
+            print(
+                f"  {key:<28} {value:.6g}" if isinstance(value, float) else f"  {key:<28} {value}"
+            )
         print("  wrote " + ", ".join(str(p) for p in paths))
         lines.append(b.config.name)
     return lines

@@ -33,8 +33,17 @@ def _plant(contact: PinchContact, links: int = 3) -> PinchPlant:
         x, y, beta = mount(fp, cc, 0.5, (side * (RADIUS + PAD), 0.0), (-side, 0.0), mirrored)
         act = (1.0,) + (0.0,) * (fp.n_links - 1)
         fingers.append(
-            PinchFinger(fp, cc, act, base_x_m=x, base_y_m=y, base_angle_rad=beta,
-                        mirrored=mirrored, pad_radius_m=PAD, passive_damping_n_m_s_per_rad=0.0)  # fmt: skip
+            PinchFinger(
+                fp,
+                cc,
+                act,
+                base_x_m=x,
+                base_y_m=y,
+                base_angle_rad=beta,
+                mirrored=mirrored,
+                pad_radius_m=PAD,
+                passive_damping_n_m_s_per_rad=0.0,
+            )
         )
     grasped = PinchObject(Cylinder(RADIUS), Schedule((0.0,), (MASS,)))
     return PinchPlant(fingers[0], fingers[1], grasped, contact, support=None)
@@ -71,7 +80,7 @@ def test_energy_is_conserved_without_damping_or_friction_and_the_drift_shrinks(l
     y[0] = 0.5003  # both pads pressed into the cylinder: it is squeezed and falls meanwhile
     y[2 * r] = 0.5002
     y[3 * r] = -0.3  # the thumb closing
-    drifts = [_rk4(plant, y.copy(), h, int(round(0.01 / h)))[1] for h in (1e-4, 5e-5)]
+    drifts = [_rk4(plant, y.copy(), h, round(0.01 / h))[1] for h in (1e-4, 5e-5)]
     contact_energy = 0.5 * 1e4 * (3e-4 * 0.07) ** 2  # the squeeze at the start, J
     assert drifts[0] < 5e-2 * contact_energy
     # Halving the step shrinks the drift: by 16 for smooth motion, by about 2 here, where the
@@ -125,8 +134,14 @@ def test_contact_normal_is_the_gradient_of_the_signed_distance(shape) -> None:
         d, nx, ny, _ = shape_distance(packed, p[0], p[1])
         if abs(d) < 1e-4:
             continue
-        gx = (shape_distance(packed, p[0] + eps, p[1])[0] - shape_distance(packed, p[0] - eps, p[1])[0]) / (2 * eps)
-        gy = (shape_distance(packed, p[0], p[1] + eps)[0] - shape_distance(packed, p[0], p[1] - eps)[0]) / (2 * eps)
+        gx = (
+            shape_distance(packed, p[0] + eps, p[1])[0]
+            - shape_distance(packed, p[0] - eps, p[1])[0]
+        ) / (2 * eps)
+        gy = (
+            shape_distance(packed, p[0], p[1] + eps)[0]
+            - shape_distance(packed, p[0], p[1] - eps)[0]
+        ) / (2 * eps)
         if d > 0.0 or isinstance(shape, Cylinder):  # inside a box the distance has ridges
             assert math.hypot(gx - nx, gy - ny) < 1e-5
             assert math.hypot(nx, ny) == pytest.approx(1.0)
@@ -156,7 +171,7 @@ def test_cylinder_spins_up_under_a_tangential_force_as_i_alpha_equals_r_f() -> N
     out = np.zeros(N_CONTACT_OUT)
     tip = np.array([RADIUS + PAD - 1e-4, 0.0])
     pose = np.zeros(6)
-    fx, fy = contact_force(shape, contact, PAD, tip, np.zeros(2), pose, 1e-5, out)
+    _, fy = contact_force(shape, contact, PAD, tip, np.zeros(2), pose, 1e-5, out)
     f_t = out[1]
     assert f_t == pytest.approx(contact[2] * 1e-5)
     torque = RADIUS * (-fy)  # the object gets (-fx, -fy) at (R, 0)

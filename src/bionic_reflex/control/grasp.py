@@ -135,12 +135,14 @@ def balance_step(
 
 
 class FingerControl(NamedTuple):
-    """One finger's controller for compiled code: the packed impedance and reflex parameters,
-    its model ``(lengths, masses, coms, inertias, basis, offset)`` and force direction (base
-    frame), the set-point schedule, a one-entry desired-force schedule the grasp layer writes,
-    the measurement limits, the grip state (:data:`~bionic_reflex.control.grip.GRIP_STATE`),
-    the reflex state, gravity in the base frame (m/s^2), the torque limit (N m) and the
-    actuation gain ``L^T r``."""
+    """One finger's controller for compiled code.
+
+    The packed impedance and reflex parameters, its model ``(lengths, masses, coms, inertias, basis,
+    offset)`` and force direction (base frame), the set-point schedule, a one-entry desired-force
+    schedule the grasp layer writes, the measurement limits, the grip state
+    (:data:`~bionic_reflex.control.grip.GRIP_STATE`), the reflex state, gravity in the base frame
+    (m/s^2), the torque limit (N m) and the actuation gain ``L^T r``.
+    """
 
     imp: FloatArray
     reflex: FloatArray
@@ -225,7 +227,8 @@ class PinchController:
             grip.packed_state(grip.init()),
             np.array([init.a_hat_per_kg, 0.0, 0.0, 0.0, 0.0]),
             np.ascontiguousarray(gravity_local, dtype=float),
-            float(grip.impedance.torque_limit_n_m), float(imp[_act_gain_index(grip)]),
+            float(getattr(grip.impedance, "torque_limit_n_m", np.inf)),
+            float(imp[_act_gain_index(grip)]),
         )  # fmt: skip
 
 

@@ -25,7 +25,7 @@ from bionic_reflex.model.pinch_kernels import (
     finger_kinematics,
     finger_terms,
 )
-from bionic_reflex.model.pinch_plant import FingerRecord, PinchFinger, PinchPlant
+from bionic_reflex.model.pinch_plant import FingerRecord, PinchPlant
 from bionic_reflex.model.pinch_shapes import shape_distance, support_point
 
 # Closing beyond this many radians past the start, a finger has not reached the object.
@@ -40,8 +40,11 @@ def mount(
     direction: tuple[float, float],
     mirrored: bool,
 ) -> tuple[float, float, float]:
-    """Base pose ``(x, y, beta)`` (m, m, rad) that puts the tip at ``target_m`` at the design
-    angle (the other independent coordinates at 0), moving along the unit ``direction``."""
+    """Base pose ``(x, y, beta)`` (m, m, rad) of a finger mounted to meet a target.
+
+    At the design angle (the other independent coordinates at 0) the tip is at ``target_m``,
+    moving along the unit ``direction``.
+    """
     theta = np.zeros(coupling.n_independent)
     theta[0] = design_angle_rad
     lengths = np.array(finger.link_lengths_m)
@@ -60,8 +63,10 @@ def mount(
 
 
 def pad_clearance_m(plant: PinchPlant, which: int, theta1_rad: float) -> float:
-    """Signed gap between the pad and the object at its initial pose (m), the finger's other
-    independent coordinates at 0; negative when they overlap."""
+    """Signed gap between the pad and the object at its initial pose (m).
+
+    The finger's other independent coordinates are at 0; negative when they overlap.
+    """
     pf = plant.finger if which == 0 else plant.thumb
     fr = pf.record()
     theta = np.zeros(pf.n_independent)
@@ -75,8 +80,10 @@ def pad_clearance_m(plant: PinchPlant, which: int, theta1_rad: float) -> float:
 
 
 def contact_angle(plant: PinchPlant, which: int, start_rad: float) -> float | None:
-    """The first ``theta1`` beyond ``start_rad`` at which the pad touches the object (rad), or
-    None if it does not within :data:`CLOSING_RANGE_RAD`."""
+    """The first ``theta1`` beyond ``start_rad`` at which the pad touches the object (rad).
+
+    None if it does not within :data:`CLOSING_RANGE_RAD`.
+    """
     grid = np.linspace(start_rad, start_rad + CLOSING_RANGE_RAD, 401)
     gaps = [pad_clearance_m(plant, which, float(t)) for t in grid]
     for i in range(1, len(grid)):
@@ -100,8 +107,11 @@ def _finger_energy(fr: FingerRecord, theta: FloatArray, dtheta: FloatArray, g: f
 
 
 def plant_energy(plant: PinchPlant, y: FloatArray, mass_kg: float, support_on: bool) -> float:
-    """Total mechanical energy (J) at state ``y``: kinetic and gravitational energy of the
-    fingers and the object, the contact, stick and support springs and the passive joints."""
+    """Total mechanical energy (J) at state ``y``.
+
+    Kinetic and gravitational energy of the fingers and the object, the contact, stick and
+    support springs and the passive joints.
+    """
     g = plant.gravity_m_s2
     shape = plant.object_record()
     contact = plant.contact.packed()
@@ -120,7 +130,7 @@ def plant_energy(plant: PinchPlant, y: FloatArray, mass_kg: float, support_on: b
             energy += 0.5 * contact[0] * out[4] ** 2
         base += 2 * r
     o = base
-    x, yy, phi, vx, vy, w = y[o : o + N_OBJECT]
+    _, yy, phi, vx, vy, w = y[o : o + N_OBJECT]
     energy += 0.5 * mass_kg * (vx * vx + vy * vy) + 0.5 * mass_kg * shape[4] * w * w
     energy += mass_kg * g * yy
     stick = y[o + N_OBJECT : o + N_OBJECT + 2]
@@ -132,4 +142,4 @@ def plant_energy(plant: PinchPlant, y: FloatArray, mass_kg: float, support_on: b
         pen = sup[0] - (yy + s * bx + c * by)
         if pen > 0.0:
             energy += 0.5 * sup[1] * pen * pen
-    return energy
+    return float(energy)

@@ -16,7 +16,8 @@ surface point ``x_s = p - d n``): penetration ``delta = r_p - d``, normal force
 ``f_n = max(0, k delta + c delta_d)``. The relative velocity of the pad centre against the
 object's material point at ``x_s`` has the tangential part ``v_t = t . v_rel``
 (``t = (-n_y, n_x)``). Friction is Coulomb with a stick state: the tangential spring ``s``
-(``s_d = v_t`` while sticking, 0 while sliding or apart) gives ``F_t = k_t s + c_t v_t`` while ``|F_t| <= mu f_n`` (stick); beyond it
+(``s_d = v_t`` while sticking, 0 while sliding or apart) gives ``F_t = k_t s + c_t v_t``
+while ``|F_t| <= mu f_n`` (stick); beyond it
 ``F_t = mu f_n sign`` and the contact slides, and after each step ``s`` is projected back
 on ``|k_t s| <= mu f_n`` (:func:`project_stick`). The pad gets ``f_n n - F_t t``; the object
 the opposite at ``x_s``.
@@ -41,8 +42,10 @@ N_OBJECT = 6
 
 
 @njit(cache=True)
-def finger_kinematics(fr: FingerRecord, theta: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Joint angles ``q`` (n), pad centre (2, world, m) and its Jacobian ``d p / d theta`` (2, r)."""
+def finger_kinematics(
+    fr: FingerRecord, theta: FloatArray
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Joint angles ``q`` (n), pad centre (2, world, m) and its Jacobian ``dp/dtheta`` (2, r)."""
     q = fr.basis @ theta + fr.offset
     tip = fk.fingertip_position(fr.lengths, q)
     jac = fk.fingertip_jacobian(fr.lengths, q) @ fr.basis
@@ -60,9 +63,12 @@ def finger_kinematics(fr: FingerRecord, theta: FloatArray) -> tuple[FloatArray, 
 def finger_terms(
     fr: FingerRecord, theta: FloatArray, dtheta: FloatArray, gravity: float
 ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """``(D', bias, tip, J)``: reduced inertia (r, r), the generalised forces other than the
-    actuator and the tip's, ``bias = L^T (C dq + G) + K_p theta + C_p theta_d`` (r), the pad
-    centre (2) and its Jacobian (2, r), world frame, SI."""
+    """A finger's terms ``(D', bias, tip, J)`` at one state.
+
+    The reduced inertia (r, r), the generalised forces other than the actuator and the tip's, ``bias
+    = L^T (C dq + G) + K_p theta + C_p theta_d`` (r), the pad centre (2) and its Jacobian (2, r),
+    world frame, SI.
+    """
     q, tip, jw = finger_kinematics(fr, theta)
     dq = fr.basis @ dtheta
     d = fk.mass_matrix(fr.lengths, fr.masses, fr.coms, fr.inertias, q)
@@ -83,10 +89,12 @@ def contact_force(
     shape: FloatArray, contact: FloatArray, pad: float, tip: FloatArray, v_tip: FloatArray,
     pose: FloatArray, stick: float, out: FloatArray,
 ) -> tuple[float, float]:  # fmt: skip
-    """The force of the object on the pad centre ``(F_x, F_y)`` (N, world); fills ``out``
-    (:data:`N_CONTACT_OUT` entries) with the contact's normal and tangential force, slip rate,
-    sliding flag, penetration, normal and surface point. ``pose`` is the object's
-    ``(x, y, phi, v_x, v_y, omega)``."""
+    """The force of the object on the pad centre ``(F_x, F_y)`` (N, world).
+
+    Fills ``out`` (:data:`N_CONTACT_OUT` entries) with the contact's normal and tangential force,
+    slip rate, sliding flag, penetration, normal and surface point. ``pose`` is the object's ``(x,
+    y, phi, v_x, v_y, omega)``.
+    """
     c = math.cos(pose[2])
     s = math.sin(pose[2])
     rx = tip[0] - pose[0]
@@ -137,12 +145,12 @@ def contact_force(
 @njit(cache=True, inline="always")
 def project_stick(stick: float, contact: FloatArray, normal_force: float) -> float:
     """The stick state clipped to the friction cone ``|k_t s| <= mu f_n`` (m)."""
-    limit = contact[4] * normal_force / contact[2]
+    limit = float(contact[4] * normal_force / contact[2])
     if stick > limit:
         return limit
     if stick < -limit:
         return -limit
-    return stick
+    return float(stick)
 
 
 @njit(cache=True)
@@ -174,9 +182,11 @@ def pinch_rates(
     support: FloatArray, support_on: bool, gravity: float, mass: float, tau_f: float,
     tau_t: float, y: FloatArray, dy: FloatArray, contacts: FloatArray,
 ) -> None:  # fmt: skip
-    """The state's time derivative ``dy`` at ``y`` for actuator torques ``tau_f``, ``tau_t``
-    (N m) and object mass ``mass`` (kg); ``contacts`` (2, :data:`N_CONTACT_OUT`) receives the
-    contacts' outputs."""
+    """The state's time derivative ``dy`` at ``y``.
+
+    For actuator torques ``tau_f``, ``tau_t`` (N m) and object mass ``mass`` (kg); ``contacts`` (2,
+    :data:`N_CONTACT_OUT`) receives the contacts' outputs.
+    """
     r1 = finger.basis.shape[1]
     r2 = thumb.basis.shape[1]
     o = 2 * r1 + 2 * r2
@@ -217,4 +227,3 @@ def pinch_rates(
     dy[o + 3] = fx_obj / mass
     dy[o + 4] = fy_obj / mass
     dy[o + 5] = m_obj / inertia
-

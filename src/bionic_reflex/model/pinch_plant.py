@@ -118,9 +118,11 @@ class PinchFinger:
 
 
 class FingerRecord(NamedTuple):
-    """A finger for compiled code: links, coupling ``(basis, offset)``, actuation gains per
-    independent coordinate, passive joint stiffness/damping, base frame ``(x, y, cos, sin,
-    mirror)`` and pad radius (SI)."""
+    """A finger for compiled code.
+
+    Links, coupling ``(basis, offset)``, actuation gains per independent coordinate, passive joint
+    stiffness/damping, base frame ``(x, y, cos, sin, mirror)`` and pad radius (SI).
+    """
 
     lengths: FloatArray
     masses: FloatArray

@@ -66,9 +66,11 @@ class RoundedBox:
         return 4.0 * a * b - (4.0 - math.pi) * r * r
 
     def unit_inertia_m2(self) -> float:
-        """Polar moment of area about the centre over the area (m^2), the sharp box's
-        ``(w^2 + h^2)/3`` for half-extents ``w, h`` (the rounding is neglected: below 2 %
-        for ``r <= min/2``)."""
+        """Polar moment of area about the centre over the area (m^2).
+
+        The sharp box's ``(w^2 + h^2)/3`` for half-extents ``w, h`` (the rounding is neglected:
+        below 2 % for ``r <= min/2``).
+        """
         return (self.half_width_m**2 + self.half_height_m**2) / 3.0
 
 

@@ -9,8 +9,11 @@ from bionic_reflex.sim.pinch_simulate import PinchResult
 
 
 def pinch_figure(result: PinchResult, title: str) -> Any:
-    """Four panels over time: normal forces (and demands), tangential forces, slip per contact,
-    object height and rotation."""
+    """The pinch run's figure.
+
+    Four panels over time: normal forces (and demands), tangential forces, slip per contact,
+    object height and rotation.
+    """
     t = result["time_s"]
     fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
     ax = axes[0]

@@ -78,10 +78,11 @@ def _chain(name: str, s: PinchFingerSection) -> tuple[FingerParams, CouplingCons
 
 def _controller_coupling(coupling: CouplingConstraints) -> CouplingConstraints:
     """The coupling with the passive coordinates held at 0: the controller's 1-dof model."""
-    extra = [np.eye(coupling.n_joints)[i] for i in coupling.independent[1:]]
+    independent = tuple(coupling.independent or ())
+    extra = [np.eye(coupling.n_joints)[i] for i in independent[1:]]
     if not extra:
         return coupling
-    return CouplingConstraints(np.vstack([coupling.matrix, *extra]), independent=(coupling.independent[0],))
+    return CouplingConstraints(np.vstack([coupling.matrix, *extra]), independent=(independent[0],))
 
 
 def build_pinch(config: PinchConfig) -> BuiltPinch:
@@ -108,10 +109,16 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
             )  # fmt: skip
             fingers.append(
                 PinchFinger(
-                    params, coupling, s.actuation_vector, base_x_m=bx, base_y_m=by,
-                    base_angle_rad=beta, mirrored=which == 1, pad_radius_m=s.pad_radius_m,
+                    params,
+                    coupling,
+                    s.actuation_vector,
+                    base_x_m=bx,
+                    base_y_m=by,
+                    base_angle_rad=beta,
+                    mirrored=which == 1,
+                    pad_radius_m=s.pad_radius_m,
                     passive_stiffness_n_m_per_rad=s.passive_stiffness_n_m_per_rad,
-                )  # fmt: skip
+                )
             )
         except ValueError as exc:
             raise ConfigError(f"{name}.{exc}") from None
@@ -142,7 +149,7 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
     period = config.simulation.control_period_s
     grips = []
     reflexes = []
-    for which, name in enumerate(("finger", "thumb")):
+    for which in range(2):
         pf = fingers[which]
         reduced = _controller_coupling(pf.coupling).reduce(PlanarFinger(pf.finger))
         face = ContactFace.at_angle(reduced, angles[which])
@@ -151,7 +158,10 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
         )
         grips.append(
             GripController(
-                impedance, Schedule((0.0,), (angles[which],)), Schedule((0.0,), (0.0,)), None,
+                impedance,
+                Schedule((0.0,), (angles[which],)),
+                Schedule((0.0,), (0.0,)),
+                None,
                 period,
             )
         )

@@ -14,9 +14,9 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 from bionic_reflex._validation import Range, check_field_ranges, param
+from bionic_reflex.control.grasp import GraspBalance
 from bionic_reflex.control.impedance import ImpedanceGains
 from bionic_reflex.control.reflex import ReflexParams
-from bionic_reflex.control.grasp import GraspBalance
 from bionic_reflex.model.params import PAPER_LINK_LENGTHS_M, PAPER_LINK_MASSES_KG
 from bionic_reflex.model.pinch_plant import PinchContact, PinchSupport
 from bionic_reflex.scenario.fields import ConfigError
@@ -74,9 +74,7 @@ class PinchFingerSection:
 
     link_lengths_m: tuple[float, ...] = param(PAPER_LINK_LENGTHS_M, range=Range(1e-4, 1.0))
     link_masses_kg: tuple[float, ...] = param(PAPER_LINK_MASSES_KG, range=Range(0.0, 10.0))
-    coupling_matrix: tuple[tuple[float, ...], ...] = param(
-        PAPER_COUPLING, range=Range(-1e3, 1e3)
-    )
+    coupling_matrix: tuple[tuple[float, ...], ...] = param(PAPER_COUPLING, range=Range(-1e3, 1e3))
     actuation_vector: tuple[float, ...] = param((1.0, 0.0, 0.0), range=Range(-1e3, 1e3))
     pad_radius_m: float = param(0.005, range=Range(0.0, 0.05))
     design_angle_rad: float = param(0.5, range=Range(-math.pi, math.pi))
@@ -139,7 +137,9 @@ class PinchConfig:
         for key, value in overrides.items():
             section, _, name = key.partition(".")
             if section not in self.sections() or not name:
-                raise ConfigError(f"{key}: unknown pinch section (one of {', '.join(self.sections())})")
+                raise ConfigError(
+                    f"{key}: unknown pinch section (one of {', '.join(self.sections())})"
+                )
             known = {f.name for f in dataclasses.fields(self.sections()[section])}
             if name not in known:
                 raise ConfigError(f"{key}: unknown key of [{section}]")

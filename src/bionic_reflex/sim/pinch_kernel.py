@@ -35,7 +35,7 @@ N_ROWS = len(PINCH_ROWS)
 @njit(cache=True)
 def _slip_down(out: FloatArray) -> float:
     """The object's sliding velocity along the contact relative to the pad, downwards (m/s)."""
-    return out[2] * out[5]  # -(−v_t t_y) with t_y = n_x
+    return float(out[2] * out[5])  # -(−v_t t_y) with t_y = n_x
 
 
 @njit(cache=True)
@@ -46,8 +46,11 @@ def pinch_kernel(
     grasp: FloatArray, control_period: float, substeps: int, n_periods: int,
     record_every: int, out: FloatArray,
 ) -> tuple[int, int]:  # fmt: skip
-    """Run the loop; fill ``out`` (rows :data:`PINCH_ROWS`). Returns ``(status, period)``:
-    0 on success, 1 if the state became non-finite at that control period."""
+    """Run the loop; fill ``out`` (rows :data:`PINCH_ROWS`).
+
+    Returns ``(status, period)``: 0 on success, 1 if the state became non-finite at that control
+    period.
+    """
     r1 = finger.basis.shape[1]
     r2 = thumb.basis.shape[1]
     o = 2 * r1 + 2 * r2
@@ -72,8 +75,8 @@ def pinch_kernel(
         t = k * control_period
         mass = schedule_value(mass_times, mass_values, t)
         support_on = t < lift_time
-        th_f, dth_f = y[0], y[r1]
-        th_t, dth_t = y[2 * r1], y[2 * r1 + r2]
+        th_f, dth_f = float(y[0]), float(y[r1])
+        th_t, dth_t = float(y[2 * r1]), float(y[2 * r1 + r2])
         f_f, f_t = cs[0, 0], cs[1, 0]
         v_f, v_t = _slip_down(cs[0]), _slip_down(cs[1])
         dem_f = reflex_demand(ctrl_f.reflex, ctrl_f.rstate, v_f, f_f)

@@ -89,8 +89,8 @@ def simulate_pinch(
 ) -> PinchResult:
     """Run the pinch closed loop; raise :class:`SimulationError` if it diverges."""
     period = controller.control_period_s
-    n_periods = int(round(options.duration_s / period))
-    record_every = max(1, int(round(options.record_period_s / period)))
+    n_periods = round(options.duration_s / period)
+    record_every = max(1, round(options.record_period_s / period))
     n_records = (n_periods + record_every - 1) // record_every
     if n_periods * options.integration_substeps > MAX_INTEGRATION_STEPS:
         raise ValueError("duration_s: the run would take too many integration steps")
