@@ -105,7 +105,7 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
         try:
             bx, by, beta = mount(
                 params, coupling, s.design_angle_rad,
-                (side * (0.5 * aperture + s.pad_radius_m), 0.0), (-side, 0.0), which == 1,
+                (side * (0.5 * aperture + s.pad_radius_m), s.grasp_height_m), (-side, 0.0), which == 1,
             )  # fmt: skip
             fingers.append(
                 PinchFinger(
@@ -140,10 +140,12 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
                 f"overlaps it at {name}.initial_angle_rad = {start!r} rad)"
             )
         angle = contact_angle(plant, which, start)
-        if angle is None:
+        limit = getattr(config, name).max_angle_rad
+        if angle is None or angle > limit:
+            where = "nowhere" if angle is None else f"only at {angle:.4g} rad"
             raise ConfigError(
-                f"{name}.design_angle_rad: the {name} cannot close on the object (no contact "
-                f"within 2 rad of {name}.initial_angle_rad)"
+                f"{name}.max_angle_rad: the {name} cannot close on the object (it would touch "
+                f"it {where}, beyond its joint limit {limit!r} rad)"
             )
         angles.append(angle)
     period = config.simulation.control_period_s
@@ -176,6 +178,8 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
 
 
 _LOADS = PinchObjectSection(mass_times_s=(0.0, 5.0, 10.0), mass_kg=(0.05, 0.07, 0.08))
+# The hand is built for a 40 mm object: its pads meet at the design angle 40 mm apart.
+_HAND = PinchSimulationSection(aperture_m=0.04)
 # The paper's target impedance scaled down 50 times (the same omega_n = 95 rad/s, critically
 # damped): the law amplifies any force its model lacks by M_j / D', which with the paper's
 # M = 1 kg along the normal is about 500 for this finger, and a free object between two such
@@ -197,6 +201,7 @@ PINCH_REGISTRY: dict[str, PinchConfig] = {
         object=_LOADS,
         impedance=_GAINS,
         reflex=_REFLEX,
+        simulation=_HAND,
     ),
     "pinch-box-load-steps": PinchConfig(
         name="pinch-box-load-steps",
@@ -207,5 +212,6 @@ PINCH_REGISTRY: dict[str, PinchConfig] = {
         object=replace(_LOADS, shape="box"),
         impedance=_GAINS,
         reflex=_REFLEX,
+        simulation=_HAND,
     ),
 }

@@ -66,8 +66,14 @@ class PinchFingerSection:
         The fingertip pad's radius (m).
     design_angle_rad : float
         Angle at which the pad meets the design aperture's edge (rad).
+    grasp_height_m : float
+        Height of that meeting point above the object's centre (m): unequal heights make a
+        tilted grasp, whose squeeze turns the object.
     initial_angle_rad : float
         The open finger's angle at the start (rad).
+    max_angle_rad : float
+        The actuated joint's limit (rad): a finger that would touch the object only beyond it
+        cannot close on it.
     passive_stiffness_n_m_per_rad : float
         Joint spring on independent coordinates after the first (N m/rad).
     """
@@ -78,7 +84,9 @@ class PinchFingerSection:
     actuation_vector: tuple[float, ...] = param((1.0, 0.0, 0.0), range=Range(-1e3, 1e3))
     pad_radius_m: float = param(0.005, range=Range(0.0, 0.05))
     design_angle_rad: float = param(0.5, range=Range(-math.pi, math.pi))
+    grasp_height_m: float = param(0.0, range=Range(-0.1, 0.1))
     initial_angle_rad: float = param(0.2, range=Range(-math.pi, math.pi))
+    max_angle_rad: float = param(1.2, range=Range(-math.pi, math.pi))
     passive_stiffness_n_m_per_rad: float = param(0.05, range=Range(0.0, 1e3))
 
 
