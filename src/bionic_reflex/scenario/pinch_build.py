@@ -103,10 +103,10 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
             )
         side = -1.0 if which == 0 else 1.0
         try:
+            target = (side * (0.5 * aperture + s.pad_radius_m), s.grasp_height_m)
             bx, by, beta = mount(
-                params, coupling, s.design_angle_rad,
-                (side * (0.5 * aperture + s.pad_radius_m), s.grasp_height_m), (-side, 0.0), which == 1,
-            )  # fmt: skip
+                params, coupling, s.design_angle_rad, target, (-side, 0.0), which == 1
+            )
             fingers.append(
                 PinchFinger(
                     params,
