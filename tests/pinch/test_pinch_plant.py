@@ -183,3 +183,19 @@ def test_pads_close_on_the_object_at_the_design_angle() -> None:
     plant = _plant(PinchContact())
     assert contact_angle(plant, 0, 0.2) == pytest.approx(0.5, abs=1e-6)
     assert contact_angle(plant, 1, 0.2) == pytest.approx(0.5, abs=1e-6)
+
+
+@pytest.mark.parametrize("theta", [0.1, 0.5, 0.9])
+def test_the_one_coordinate_path_matches_the_general_finger_terms(theta: float) -> None:
+    from bionic_reflex.model.pinch_kernels import finger_terms, finger_terms_1dof
+
+    plant = _plant(PinchContact())
+    for pf in (plant.finger, plant.thumb):
+        fr = pf.record()
+        rate = 0.7
+        dp, bias, tip, jw = finger_terms(fr, np.array([theta]), np.array([rate]), 9.81)
+        dp1, slope, g1, px, py, jx, jy = finger_terms_1dof(fr, theta, 9.81)
+        assert dp1 == pytest.approx(dp[0, 0], rel=1e-12)
+        assert 0.5 * slope * rate**2 + g1 == pytest.approx(bias[0], rel=1e-10)
+        assert (px, py) == pytest.approx(tuple(tip), abs=1e-15)
+        assert (jx, jy) == pytest.approx(tuple(jw[:, 0]), abs=1e-15)

@@ -31,9 +31,9 @@ from numba import njit
 from bionic_reflex._validation import Range, check_field_ranges, param
 from bionic_reflex.control.grip import GripController, grip_law
 from bionic_reflex.control.reflex import BionicReflex, reflex_step
-from bionic_reflex.model import finger_kernels as fk
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
+from bionic_reflex.model.pinch_kernels import gravity_1dof
 
 # Per-finger reflex state: a_hat, v_prev, u_filt, f_filt, primed.
 N_REFLEX_STATE = 5
@@ -68,7 +68,7 @@ class GraspBalance:
         )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def gravity_torque_1(
     model: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
     gravity_local: FloatArray,
@@ -76,9 +76,9 @@ def gravity_torque_1(
 ) -> float:
     """``L_1^T G(q)`` (N m) of a controller's model at ``theta`` for gravity in its base frame."""
     lengths, masses, coms, _, basis, offset = model
-    q = basis * theta + offset
-    g = fk.gravity_torque(lengths, masses, coms, q, gravity_local)
-    return float(basis @ g)
+    return gravity_1dof(
+        lengths, masses, coms, basis, offset, theta, gravity_local[0], gravity_local[1]
+    )
 
 
 @njit(cache=True)

@@ -84,6 +84,55 @@ def finger_terms(
     return dp, bias, tip, jw
 
 
+@njit(cache=True, inline="always")
+def gravity_1dof(
+    lengths: FloatArray, masses: FloatArray, coms: FloatArray, basis: FloatArray,
+    offset: FloatArray, theta: float, gx: float, gy: float,
+) -> float:  # fmt: skip
+    """``G' = -sum_i m_i v_i . g`` (N m) of a chain with one independent coordinate.
+
+    ``v_i`` is link ``i``'s centre-of-mass velocity per unit ``theta_d`` (as in
+    :func:`~bionic_reflex.model.finger_kernels.reduced_terms_1dof`) and ``g = (gx, gy)``
+    gravity in the base frame; one pass, no allocation.
+    """
+    phi = 0.0
+    w = 0.0
+    vx = 0.0  # velocity of joint i's origin per unit theta_d
+    vy = 0.0
+    acc = 0.0
+    for i in range(lengths.shape[0]):
+        phi += basis[i] * theta + offset[i]
+        w += basis[i]
+        c = math.cos(phi)
+        s = math.sin(phi)
+        acc -= masses[i] * ((vx - coms[i] * w * s) * gx + (vy + coms[i] * w * c) * gy)
+        vx -= lengths[i] * w * s
+        vy += lengths[i] * w * c
+    return acc
+
+
+@njit(cache=True, inline="always")
+def finger_terms_1dof(
+    fr: FingerRecord, theta: float, gravity: float
+) -> tuple[float, float, float, float, float, float, float]:
+    """A one-coordinate finger's ``(D', dD'/dtheta, G', tip x, tip y, J x, J y)`` (world, SI).
+
+    The allocation-free path of :func:`finger_terms` for ``r = 1``: the Coriolis term is then
+    ``1/2 dD'/dtheta theta_d^2``.
+    """
+    dp, slope, tx, ty, jx, jy = fk.reduced_terms_1dof(
+        fr.lengths, fr.masses, fr.coms, fr.inertias, fr.basis0, fr.offset, theta
+    )
+    cb, sb, mir = fr.frame[2], fr.frame[3], fr.frame[4]
+    g = gravity_1dof(
+        fr.lengths, fr.masses, fr.coms, fr.basis0, fr.offset, theta, sb * -gravity,
+        mir * (cb * -gravity),
+    )  # fmt: skip
+    px = fr.frame[0] + cb * tx - sb * mir * ty
+    py = fr.frame[1] + sb * tx + cb * mir * ty
+    return dp, slope, g, px, py, cb * jx - sb * mir * jy, sb * jx + cb * mir * jy
+
+
 @njit(cache=True)
 def contact_force(
     shape: FloatArray, contact: FloatArray, pad: float, tip: FloatArray, v_tip: FloatArray,
@@ -91,22 +140,33 @@ def contact_force(
 ) -> tuple[float, float]:  # fmt: skip
     """The force of the object on the pad centre ``(F_x, F_y)`` (N, world).
 
-    Fills ``out`` (:data:`N_CONTACT_OUT` entries) with the contact's normal and tangential force,
-    slip rate, sliding flag, penetration, normal and surface point. ``pose`` is the object's ``(x,
-    y, phi, v_x, v_y, omega)``.
+    Fills ``out`` (:data:`N_CONTACT_OUT` entries) with the contact's normal and tangential
+    force, slip rate, sliding flag, penetration, normal, surface point and stick state rate.
+    ``pose`` is the object's ``(x, y, phi, v_x, v_y, omega)``.
     """
+    return contact_force_xy(
+        shape, contact, pad, tip[0], tip[1], v_tip[0], v_tip[1], pose, stick, out
+    )
+
+
+@njit(cache=True, inline="always")
+def contact_force_xy(
+    shape: FloatArray, contact: FloatArray, pad: float, tip_x: float, tip_y: float,
+    v_x: float, v_y: float, pose: FloatArray, stick: float, out: FloatArray,
+) -> tuple[float, float]:  # fmt: skip
+    """:func:`contact_force` with the pad centre's position and velocity as scalars."""
     c = math.cos(pose[2])
     s = math.sin(pose[2])
-    rx = tip[0] - pose[0]
-    ry = tip[1] - pose[1]
+    rx = tip_x - pose[0]
+    ry = tip_y - pose[1]
     d, nbx, nby, _ = shape_distance(shape, c * rx + s * ry, -s * rx + c * ry)
     nx = c * nbx - s * nby
     ny = s * nbx + c * nby
-    xs = tip[0] - d * nx
-    ys = tip[1] - d * ny
+    xs = tip_x - d * nx
+    ys = tip_y - d * ny
     # Velocity of the pad centre relative to the object's material point at x_s.
-    vrx = v_tip[0] - (pose[3] - pose[5] * (ys - pose[1]))
-    vry = v_tip[1] - (pose[4] + pose[5] * (xs - pose[0]))
+    vrx = v_x - (pose[3] - pose[5] * (ys - pose[1]))
+    vry = v_y - (pose[4] + pose[5] * (xs - pose[0]))
     delta = pad - d
     tx = -ny
     ty = nx
@@ -200,17 +260,26 @@ def pinch_rates(
         fr = finger if k == 0 else thumb
         r = r1 if k == 0 else r2
         tau = tau_f if k == 0 else tau_t
-        theta = y[base : base + r]
-        dtheta = y[base + r : base + 2 * r]
-        dp, bias, tip, jw = finger_terms(fr, theta, dtheta, gravity)
-        v_tip = jw @ dtheta
-        fx, fy = contact_force(
-            shape, contact, fr.pad, tip, v_tip, pose, y[o + N_OBJECT + k], contacts[k]
-        )
-        rhs = fr.act * tau - bias + jw[0, :] * fx + jw[1, :] * fy
-        acc = np.linalg.solve(dp, rhs)
-        dy[base : base + r] = dtheta
-        dy[base + r : base + 2 * r] = acc
+        stick = y[o + N_OBJECT + k]
+        if r == 1:  # the usual finger: scalar terms, no allocation
+            dp1, slope, g1, px, py, jx, jy = finger_terms_1dof(fr, y[base], gravity)
+            rate = y[base + 1]
+            fx, fy = contact_force_xy(
+                shape, contact, fr.pad, px, py, jx * rate, jy * rate, pose, stick, contacts[k]
+            )
+            dy[base] = rate
+            dy[base + 1] = (
+                fr.act[0] * tau - 0.5 * slope * rate * rate - g1 + jx * fx + jy * fy
+            ) / dp1
+        else:
+            theta = y[base : base + r]
+            dtheta = y[base + r : base + 2 * r]
+            dp, bias, tip, jw = finger_terms(fr, theta, dtheta, gravity)
+            v_tip = jw @ dtheta
+            fx, fy = contact_force(shape, contact, fr.pad, tip, v_tip, pose, stick, contacts[k])
+            rhs = fr.act * tau - bias + jw[0, :] * fx + jw[1, :] * fy
+            dy[base : base + r] = dtheta
+            dy[base + r : base + 2 * r] = np.linalg.solve(dp, rhs)
         fx_obj -= fx
         fy_obj -= fy
         m_obj -= (contacts[k, 7] - pose[0]) * fy - (contacts[k, 8] - pose[1]) * fx

@@ -110,7 +110,7 @@ class PinchFinger:
             ]
         )
         return FingerRecord(
-            lengths, masses, coms, inertias, basis,
+            lengths, masses, coms, inertias, basis, np.ascontiguousarray(basis[:, 0]),
             np.ascontiguousarray(self.coupling.particular), act, passive,
             passive_c,
             frame, float(self.pad_radius_m),
@@ -120,7 +120,7 @@ class PinchFinger:
 class FingerRecord(NamedTuple):
     """A finger for compiled code.
 
-    Links, coupling ``(basis, offset)``, actuation gains per independent coordinate, passive joint
+    Links, coupling ``(basis, offset)`` (and the basis's first column), actuation gains per independent coordinate, passive joint
     stiffness/damping, base frame ``(x, y, cos, sin, mirror)`` and pad radius (SI).
     """
 
@@ -129,6 +129,7 @@ class FingerRecord(NamedTuple):
     coms: FloatArray
     inertias: FloatArray
     basis: FloatArray
+    basis0: FloatArray
     offset: FloatArray
     act: FloatArray
     passive_k: FloatArray
