@@ -35,7 +35,6 @@ import numpy as np
 from bionic_reflex import __version__
 from bionic_reflex._extras import MissingExtraError
 from bionic_reflex.cli_study import EXIT_INTERRUPTED, add_parsers, cmd_export_c, cmd_sweep, cmd_tune
-from bionic_reflex.pinch_runner import run_pinch
 from bionic_reflex.progress import Progress, compile_notice
 from bionic_reflex.report import detail_rows, headline_table, headlines
 from bionic_reflex.runner import (
@@ -236,7 +235,10 @@ def _cmd_model(config: ScenarioConfig) -> None:
 
 
 def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
-    if args.names and all(n in PINCH_REGISTRY for n in args.names):
+    pinch = [n for n in args.names if n in PINCH_REGISTRY]
+    if pinch and len(pinch) < len(args.names):
+        raise ConfigError(f"run the pinch scenario(s) {', '.join(pinch)} apart from the others")
+    if pinch:
         _cmd_run_pinch(args, completed)
         return
     configs = _configs(args.names, args)
@@ -277,6 +279,8 @@ def _cmd_run_pinch(args: argparse.Namespace, completed: list[str]) -> None:
     if args.config or args.conditions is not None:
         option = "--config" if args.config else "--conditions"
         raise ConfigError(f"{option}: not available for the pinch scenarios yet")
+    from bionic_reflex.pinch_runner import run_pinch  # matplotlib only when it runs
+
     overrides = dict(parse_override(o) for o in args.overrides or [])
     out = check_output_dir(args.out)
     compile_notice()

@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import Any
 
 from bionic_reflex.analysis.pinch_metrics import pinch_metrics
-from bionic_reflex.plots.pinch import save_pinch_figure
 from bionic_reflex.scenario.fields import ConfigError
 from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY, BuiltPinch, build_pinch
 from bionic_reflex.scenario.pinch_config import PinchConfig
@@ -28,6 +27,8 @@ def write_pinch(
     built: BuiltPinch, out_dir: Path, metrics: dict[str, Any], result: Any
 ) -> list[Path]:
     """Write NAME.csv, NAME.png and NAME.json together (or none of them)."""
+    from bionic_reflex.plots.pinch import save_pinch_figure
+
     name = built.config.name
     payload = {"scenario": name, "run": result.info, "metrics": metrics,
                "contact_angles_rad": list(built.contact_angles_rad)}  # fmt: skip

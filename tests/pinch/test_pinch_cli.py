@@ -47,3 +47,18 @@ def test_bad_input_is_one_line_naming_the_key_and_writes_nothing(
     assert len(err) == 1
     assert key in err[0]
     assert list(tmp_path.iterdir()) == []
+
+
+def test_pinch_and_single_finger_scenarios_are_run_apart(tmp_path, capsys) -> None:
+    assert cli.main(["run", "pinch-lift", "slip-reflex", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert "pinch-lift" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_the_pinch_scenarios_are_listed(capsys) -> None:
+    assert cli.main(["list"]) == 0
+    out = capsys.readouterr().out
+    assert "pinch-lift" in out
+    assert "pinch-box-load-steps" in out

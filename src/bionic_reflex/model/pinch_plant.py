@@ -120,8 +120,9 @@ class PinchFinger:
 class FingerRecord(NamedTuple):
     """A finger for compiled code.
 
-    Links, coupling ``(basis, offset)`` (and the basis's first column), actuation gains per independent coordinate, passive joint
-    stiffness/damping, base frame ``(x, y, cos, sin, mirror)`` and pad radius (SI).
+    Links, coupling ``(basis, offset)`` (and the basis's first column), actuation gains per
+    independent coordinate, passive joint stiffness/damping, base frame
+    ``(x, y, cos, sin, mirror)`` and pad radius (SI).
     """
 
     lengths: FloatArray
