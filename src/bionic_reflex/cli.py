@@ -276,15 +276,14 @@ def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
 
 def _cmd_run_pinch(args: argparse.Namespace, completed: list[str]) -> None:
     """``run`` of the pinch scenarios (their own registry, built-in backend)."""
-    if args.config or args.conditions is not None:
-        option = "--config" if args.config else "--conditions"
-        raise ConfigError(f"{option}: not available for the pinch scenarios yet")
+    if args.config:
+        raise ConfigError("--config: not available for the pinch scenarios yet")
     from bionic_reflex.pinch_runner import run_pinch  # matplotlib only when it runs
 
     overrides = dict(parse_override(o) for o in args.overrides or [])
     out = check_output_dir(args.out)
     compile_notice()
-    completed.extend(run_pinch(args.names, out, overrides, args.backend))
+    completed.extend(run_pinch(args.names, out, overrides, args.backend, args.conditions))
 
 
 def _earlier_settings(out: Path, stem: str, config: ScenarioConfig) -> bool:

@@ -5,21 +5,28 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from bionic_reflex.analysis.pinch_metrics import pinch_metrics
+from bionic_reflex.runner import TAG_SEPARATOR
 from bionic_reflex.scenario.fields import ConfigError
 from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY, BuiltPinch, build_pinch
 from bionic_reflex.scenario.pinch_config import PinchConfig
 from bionic_reflex.sim.result import write_file_set
 
 
-def pinch_config(name: str, overrides: dict[str, Any] | None = None) -> PinchConfig:
-    """A registered pinch scenario with ``{"section.key": value}`` overrides applied."""
+def pinch_config(
+    name: str, overrides: dict[str, Any] | None = None, conditions: str | None = None
+) -> PinchConfig:
+    """A registered pinch scenario under ``conditions``, with ``{"section.key": value}`` set."""
     if name not in PINCH_REGISTRY:
-        raise ConfigError(f"unknown pinch scenario {name!r} (one of {', '.join(PINCH_REGISTRY)})")
+        known = ", ".join(PINCH_REGISTRY)
+        raise ConfigError(f"unknown pinch scenario {name!r} (one of {known})")
     config = PINCH_REGISTRY[name]
+    if conditions is not None:
+        config = replace(config, conditions=conditions)
     return config.with_overrides(overrides) if overrides else config
 
 
@@ -30,6 +37,8 @@ def write_pinch(
     from bionic_reflex.plots.pinch import save_pinch_figure
 
     name = built.config.name
+    if built.config.conditions != "ideal":
+        name = f"{name}{TAG_SEPARATOR}{built.config.conditions}"
     payload = {"scenario": name, "run": result.info, "metrics": metrics,
                "contact_angles_rad": list(built.contact_angles_rad)}  # fmt: skip
     writers = {
@@ -41,16 +50,23 @@ def write_pinch(
 
 
 def run_pinch(
-    names: Sequence[str], out: Path, overrides: dict[str, Any], backend: str
+    names: Sequence[str],
+    out: Path,
+    overrides: dict[str, Any],
+    backend: str,
+    conditions: str | None = None,
 ) -> list[str]:
-    """Build every scenario first (errors before anything is written), then run and write."""
+    """Build every scenario first (errors before anything is written), then run and write.
+
+    Under non-ideal conditions the files are named ``NAME--CONDITIONS.*``.
+    """
     if backend != "builtin":
         raise ConfigError(f"--backend {backend}: the pinch runs on the built-in backend only")
-    built = [build_pinch(pinch_config(n, overrides)) for n in names]
+    built = [build_pinch(pinch_config(n, overrides, conditions)) for n in names]
     lines = []
     for b in built:
         start = time.perf_counter()
-        print(f"running {b.config.name} (builtin) ...", flush=True)
+        print(f"running {b.config.name} (builtin, {b.config.conditions}) ...", flush=True)
         result = b.simulate()
         metrics = pinch_metrics(result, b.plant.support.lift_time_s if b.plant.support else 0.0)
         paths = write_pinch(b, out, metrics, result)

@@ -62,3 +62,29 @@ def test_the_pinch_scenarios_are_listed(capsys) -> None:
     out = capsys.readouterr().out
     assert "pinch-lift" in out
     assert "pinch-box-load-steps" in out
+
+
+def test_real_hand_conditions_feed_each_finger_its_own_sensors(tmp_path) -> None:
+    args = ["run", "pinch-lift", "--out", str(tmp_path), "--set", "simulation.duration_s=0.3"]
+    assert cli.main([*args, "--conditions", "real-hand"]) == 0
+    assert cli.main(args) == 0
+    noisy = np.genfromtxt(tmp_path / "pinch-lift--real-hand.csv", delimiter=",", names=True)
+    ideal = np.genfromtxt(tmp_path / "pinch-lift.csv", delimiter=",", names=True)
+    # Before the grasp command the fingers close under position control on their own
+    # (quantised, delayed, noisy) angle readings: the true motion differs from the ideal run's
+    # and the finger's differs from the thumb's, whose noise is its own.
+    early = noisy["time_s"] < 0.2
+    assert not np.array_equal(noisy["finger_theta1_rad"][early], ideal["finger_theta1_rad"][early])
+    assert not np.array_equal(noisy["finger_theta1_rad"][early], noisy["thumb_theta1_rad"][early])
+    assert np.array_equal(ideal["finger_theta1_rad"], ideal["thumb_theta1_rad"])  # mirror twins
+    # The same seed gives the same run.
+    first = (tmp_path / "pinch-lift--real-hand.csv").read_bytes()
+    assert cli.main([*args, "--conditions", "real-hand"]) == 0
+    assert (tmp_path / "pinch-lift--real-hand.csv").read_bytes() == first
+
+
+def test_unknown_conditions_are_one_line(tmp_path, capsys) -> None:
+    assert cli.main(["run", "pinch-lift", "--out", str(tmp_path), "--conditions", "robust"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1
+    assert list(tmp_path.iterdir()) == []

@@ -11,6 +11,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from bionic_reflex.conditions.sensors import SensorModel
 from bionic_reflex.control.grasp import PinchController
 from bionic_reflex.control.grip import GripController
 from bionic_reflex.control.impedance import ForceTrackingImpedance, ImpedanceGains
@@ -23,6 +24,7 @@ from bionic_reflex.model.pinch_geometry import contact_angle, mount, pad_clearan
 from bionic_reflex.model.pinch_plant import PinchFinger, PinchObject, PinchPlant
 from bionic_reflex.model.pinch_shapes import Cylinder, RoundedBox
 from bionic_reflex.model.schedule import Schedule
+from bionic_reflex.scenario.build import sensor_model
 from bionic_reflex.scenario.fields import ConfigError
 from bionic_reflex.scenario.pinch_config import (
     PinchConfig,
@@ -30,6 +32,7 @@ from bionic_reflex.scenario.pinch_config import (
     PinchObjectSection,
     PinchSimulationSection,
 )
+from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.sim.pinch_simulate import PinchOptions, PinchResult, simulate_pinch
 
 
@@ -42,10 +45,27 @@ class BuiltPinch:
     controller: PinchController
     options: PinchOptions
     contact_angles_rad: tuple[float, float]
+    sensors: tuple[SensorModel, SensorModel] | None = None
 
     def simulate(self) -> PinchResult:
         """Run it on the built-in backend."""
-        return simulate_pinch(self.plant, self.controller, self.options)
+        return simulate_pinch(self.plant, self.controller, self.options, self.sensors)
+
+
+# The conditions a pinch can run under.
+PINCH_CONDITIONS = ("ideal", "real-hand")
+
+
+def _sensors(conditions: str) -> tuple[SensorModel, SensorModel] | None:
+    """Each finger's sensors under ``conditions``: the preset's, with the thumb's own noise."""
+    if conditions not in PINCH_CONDITIONS:
+        raise ConfigError(
+            f"--conditions {conditions}: the pinch runs under {' or '.join(PINCH_CONDITIONS)}"
+        )
+    if conditions == "ideal":
+        return None
+    finger = sensor_model(REGISTRY["slip-reflex"].with_conditions(conditions))
+    return finger, replace(finger, seed=finger.seed + 1)
 
 
 def _shape(section: PinchObjectSection) -> Cylinder | RoundedBox:
@@ -174,7 +194,9 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
         sim.duration_s, sim.integration_substeps, sim.record_period_s,
         config.finger.initial_angle_rad, config.thumb.initial_angle_rad,
     )  # fmt: skip
-    return BuiltPinch(config, plant, controller, options, (angles[0], angles[1]))
+    return BuiltPinch(
+        config, plant, controller, options, (angles[0], angles[1]), _sensors(config.conditions)
+    )
 
 
 _LOADS = PinchObjectSection(mass_times_s=(0.0, 5.0, 10.0), mass_kg=(0.05, 0.07, 0.08))

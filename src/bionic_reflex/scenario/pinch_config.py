@@ -121,6 +121,8 @@ class PinchConfig:
 
     name: str = "pinch"
     description: str = ""
+    # "ideal", or "real-hand": each finger measures through the real-hand preset's sensors.
+    conditions: str = "ideal"
     object: PinchObjectSection = field(default_factory=PinchObjectSection)
     finger: PinchFingerSection = field(default_factory=PinchFingerSection)
     thumb: PinchFingerSection = field(default_factory=PinchFingerSection)
@@ -136,7 +138,7 @@ class PinchConfig:
         return {
             f.name: getattr(self, f.name)
             for f in dataclasses.fields(self)
-            if f.name not in ("name", "description")
+            if f.name not in ("name", "description", "conditions")
         }
 
     def with_overrides(self, overrides: dict[str, Any]) -> PinchConfig:

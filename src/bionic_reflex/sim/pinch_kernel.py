@@ -5,7 +5,8 @@ The plant (:mod:`bionic_reflex.model.pinch_kernels`) is integrated with classica
 step the contacts' stick states are projected on their friction cones. Every control period
 the fingers' controllers and the grasp layer (:mod:`bionic_reflex.control.grasp`) read the
 true (ideal) measurements: each finger's actuated angle and rate, its contact's normal force
-and the object's slip along that contact, positive downwards.
+and the object's slip along that contact, positive downwards, each through that finger's
+sensors (:mod:`bionic_reflex.conditions.sensors`; ideal by default).
 """
 
 from __future__ import annotations
@@ -13,11 +14,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from bionic_reflex.conditions.sensors import sense
 from bionic_reflex.control.grasp import FingerControl, balance_step, finger_step, reflex_demand
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.pinch_kernels import N_CONTACT_OUT, N_OBJECT, pinch_rates, project_stick
 from bionic_reflex.model.pinch_plant import FingerRecord
 from bionic_reflex.model.schedule import schedule_value
+from bionic_reflex.sim.records import SensorRecord
 
 # Rows of the recording, in order.
 PINCH_ROWS = (
@@ -39,12 +42,27 @@ def _slip_down(out: FloatArray) -> float:
 
 
 @njit(cache=True)
+def _measure(
+    sensors: SensorRecord, k: int, theta: float, rate: float, force: float, slip: float
+) -> tuple[float, float, float, float]:
+    """The four channels as one finger's sensors report them at control period ``k``."""
+    true_values = sensors.sensed[0]
+    measured = sensors.sensed[1]
+    true_values[0] = theta
+    true_values[1] = rate
+    true_values[2] = force
+    true_values[3] = slip
+    sense(sensors.params, sensors.noise, k, sensors.filter, sensors.line, true_values, measured)
+    return measured[0], measured[1], measured[2], measured[3]
+
+
+@njit(cache=True)
 def pinch_kernel(
     finger: FingerRecord, thumb: FingerRecord, shape: FloatArray, contact: FloatArray,
     support: FloatArray, lift_time: float, gravity: float, mass_times: FloatArray,
     mass_values: FloatArray, y0: FloatArray, ctrl_f: FingerControl, ctrl_t: FingerControl,
-    grasp: FloatArray, control_period: float, substeps: int, n_periods: int,
-    record_every: int, out: FloatArray,
+    grasp: FloatArray, sens_f: SensorRecord, sens_t: SensorRecord, control_period: float,
+    substeps: int, n_periods: int, record_every: int, out: FloatArray,
 ) -> tuple[int, int]:  # fmt: skip
     """Run the loop; fill ``out`` (rows :data:`PINCH_ROWS`).
 
@@ -67,6 +85,10 @@ def pinch_kernel(
     balance = np.zeros(1)
     slip_dist = np.zeros(2)
     gravity_on = grasp[1] > 0.5
+    sensing = False
+    for c in range(sens_f.params.shape[0]):
+        if sens_f.params[c, 5] > 0.5 or sens_t.params[c, 5] > 0.5:
+            sensing = True
     col = 0
     mass = schedule_value(mass_times, mass_values, 0.0)
     pinch_rates(finger, thumb, shape, contact, support, lift_time > 0.0, gravity, mass, 0.0,
@@ -79,11 +101,17 @@ def pinch_kernel(
         th_t, dth_t = float(y[2 * r1]), float(y[2 * r1 + r2])
         f_f, f_t = cs[0, 0], cs[1, 0]
         v_f, v_t = _slip_down(cs[0]), _slip_down(cs[1])
-        dem_f = reflex_demand(ctrl_f.reflex, ctrl_f.rstate, v_f, f_f)
-        dem_t = reflex_demand(ctrl_t.reflex, ctrl_t.rstate, v_t, f_t)
-        fd_f, fd_t = balance_step(grasp, balance, t, control_period, dem_f, dem_t, f_f, f_t)
-        tau_f = finger_step(ctrl_f, gravity_on, t, th_f, dth_f, f_f, fd_f)
-        tau_t = finger_step(ctrl_t, gravity_on, t, th_t, dth_t, f_t, fd_t)
+        # What the controllers read: each finger's four channels through its own sensors.
+        m_th_f, m_dth_f, m_f_f, m_v_f = th_f, dth_f, f_f, v_f
+        m_th_t, m_dth_t, m_f_t, m_v_t = th_t, dth_t, f_t, v_t
+        if sensing:
+            m_th_f, m_dth_f, m_f_f, m_v_f = _measure(sens_f, k, th_f, dth_f, f_f, v_f)
+            m_th_t, m_dth_t, m_f_t, m_v_t = _measure(sens_t, k, th_t, dth_t, f_t, v_t)
+        dem_f = reflex_demand(ctrl_f.reflex, ctrl_f.rstate, m_v_f, m_f_f)
+        dem_t = reflex_demand(ctrl_t.reflex, ctrl_t.rstate, m_v_t, m_f_t)
+        fd_f, fd_t = balance_step(grasp, balance, t, control_period, dem_f, dem_t, m_f_f, m_f_t)
+        tau_f = finger_step(ctrl_f, gravity_on, t, m_th_f, m_dth_f, m_f_f, fd_f)
+        tau_t = finger_step(ctrl_t, gravity_on, t, m_th_t, m_dth_t, m_f_t, fd_t)
         if k % record_every == 0:
             row = (
                 t, th_f, th_t, f_f, f_t, cs[0, 1], cs[1, 1], v_f, v_t, slip_dist[0],

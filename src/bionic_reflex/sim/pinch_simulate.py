@@ -10,11 +10,13 @@ from pathlib import Path
 import numpy as np
 
 from bionic_reflex._validation import positive
+from bionic_reflex.conditions.sensors import CHANNELS, SensorModel
 from bionic_reflex.control.grasp import PinchController
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.pinch_kernels import N_OBJECT
 from bionic_reflex.model.pinch_plant import PinchFinger, PinchPlant
 from bionic_reflex.sim.pinch_kernel import PINCH_ROWS, pinch_kernel
+from bionic_reflex.sim.records import SensorRecord
 from bionic_reflex.sim.simulate import MAX_INTEGRATION_STEPS, MAX_RECORDED_SAMPLES, SimulationError
 
 
@@ -84,10 +86,24 @@ def initial_state(plant: PinchPlant, options: PinchOptions) -> FloatArray:
     return y
 
 
+def _sensor_record(model: SensorModel, period: float, n_periods: int) -> SensorRecord:
+    filt, line = model.memory(period)
+    return SensorRecord(
+        model.packed(period), model.noise(n_periods), filt, line, np.zeros((2, len(CHANNELS)))
+    )
+
+
 def simulate_pinch(
-    plant: PinchPlant, controller: PinchController, options: PinchOptions
+    plant: PinchPlant,
+    controller: PinchController,
+    options: PinchOptions,
+    sensors: tuple[SensorModel, SensorModel] | None = None,
 ) -> PinchResult:
-    """Run the pinch closed loop; raise :class:`SimulationError` if it diverges."""
+    """Run the pinch closed loop; raise :class:`SimulationError` if it diverges.
+
+    ``sensors`` are the finger's and the thumb's (default: ideal): each measures its finger's
+    actuated angle and rate, its contact's normal force and the object's slip there.
+    """
     period = controller.control_period_s
     n_periods = round(options.duration_s / period)
     record_every = max(1, round(options.record_period_s / period))
@@ -102,11 +118,13 @@ def simulate_pinch(
     support, lift = plant.support_record()
     mass_t, mass_v = plant.grasped.mass_kg.arrays()
     out = np.full((len(PINCH_ROWS), n_records), np.nan)
+    models = sensors or (SensorModel(), SensorModel())
+    sens = [_sensor_record(m, period, n_periods) for m in models]
     status, period_reached = pinch_kernel(
         plant.finger.record(), plant.thumb.record(), plant.object_record(),
         plant.contact.packed(), support, lift, g, mass_t, mass_v, initial_state(plant, options),
-        ctrl_f, ctrl_t, controller.balance.packed(), period, options.integration_substeps,
-        n_periods, record_every, out,
+        ctrl_f, ctrl_t, controller.balance.packed(), sens[0], sens[1], period,
+        options.integration_substeps, n_periods, record_every, out,
     )  # fmt: skip
     if status != 0:
         raise SimulationError(
