@@ -37,6 +37,7 @@ def test_a_pinch_run_writes_csv_png_and_json(tmp_path, capsys) -> None:
         ("finger.max_angle_rad=0.4", "finger.max_angle_rad"),  # cannot close on the object
         ("object.shape='ellipse'", "object.shape"),
         ("contact.friction_coefficient=-1.0", "contact.friction_coefficient"),
+        ("thumb.force_law='fuzzy'", "thumb.force_law"),
     ],
 )
 def test_bad_input_is_one_line_naming_the_key_and_writes_nothing(

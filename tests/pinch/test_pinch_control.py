@@ -86,3 +86,21 @@ def test_object_rotation_is_reported_when_the_grasp_is_off_centre() -> None:
     assert metrics["object_rotation_max_rad"] == pytest.approx(
         np.max(np.abs(r["object_angle_rad"]))
     )
+
+
+def test_the_robust_force_law_holds_the_lift_with_the_paper_gains() -> None:
+    # The paper's target impedance (M = 1 kg along the normal): the paper's law drops the
+    # cylinder at the lift, the robust law (its integral action on the force error) holds it.
+    paper_gains = {
+        "impedance.desired_inertia": 1.0,
+        "impedance.desired_damping": 190.0,
+        "impedance.desired_stiffness": 9025.0,
+        "simulation.duration_s": 2.0,
+    }
+    outcomes = {}
+    for law in ("paper", "robust"):
+        config = PINCH_REGISTRY["pinch-lift"].with_overrides(
+            {**paper_gains, "finger.force_law": law, "thumb.force_law": law}
+        )
+        outcomes[law] = pinch_metrics(build_pinch(config).simulate(), 1.0)["outcome"]
+    assert outcomes == {"paper": "dropped", "robust": "held"}

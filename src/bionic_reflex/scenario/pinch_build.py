@@ -16,6 +16,7 @@ from bionic_reflex.control.grasp import PinchController
 from bionic_reflex.control.grip import GripController
 from bionic_reflex.control.impedance import ForceTrackingImpedance, ImpedanceGains
 from bionic_reflex.control.reflex import BionicReflex, ReflexParams
+from bionic_reflex.control.robust_force import RobustForceControl
 from bionic_reflex.model.constraints import CouplingConstraints
 from bionic_reflex.model.contact import ContactFace
 from bionic_reflex.model.finger import PlanarFinger
@@ -178,9 +179,12 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
         impedance = ForceTrackingImpedance(
             reduced, face, angles[which], config.impedance, pf.actuation_vector
         )
+        force_law: ForceTrackingImpedance | RobustForceControl = impedance
+        if getattr(config, ("finger", "thumb")[which]).force_law == "robust":
+            force_law = RobustForceControl(impedance, config.robust_force, period)
         grips.append(
             GripController(
-                impedance,
+                force_law,
                 Schedule((0.0,), (angles[which],)),
                 Schedule((0.0,), (0.0,)),
                 None,

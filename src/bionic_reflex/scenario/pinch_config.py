@@ -17,6 +17,7 @@ from bionic_reflex._validation import Range, check_field_ranges, param
 from bionic_reflex.control.grasp import GraspBalance
 from bionic_reflex.control.impedance import ImpedanceGains
 from bionic_reflex.control.reflex import ReflexParams
+from bionic_reflex.control.robust_force import IMPEDANCE_LAWS, RobustForceGains
 from bionic_reflex.model.params import PAPER_LINK_LENGTHS_M, PAPER_LINK_MASSES_KG
 from bionic_reflex.model.pinch_plant import PinchContact, PinchSupport
 from bionic_reflex.scenario.fields import ConfigError
@@ -76,6 +77,9 @@ class PinchFingerSection:
         cannot close on it.
     passive_stiffness_n_m_per_rad : float
         Joint spring on independent coordinates after the first (N m/rad).
+    force_law : {"paper", "robust"}
+        The finger's force loop: the paper's impedance law or the robust one (its gains in
+        ``[robust_force]``).
     """
 
     link_lengths_m: tuple[float, ...] = param(PAPER_LINK_LENGTHS_M, range=Range(1e-4, 1.0))
@@ -88,6 +92,7 @@ class PinchFingerSection:
     initial_angle_rad: float = param(0.2, range=Range(-math.pi, math.pi))
     max_angle_rad: float = param(1.2, range=Range(-math.pi, math.pi))
     passive_stiffness_n_m_per_rad: float = param(0.05, range=Range(0.0, 1e3))
+    force_law: str = "paper"
 
 
 @dataclass(frozen=True)
@@ -129,6 +134,7 @@ class PinchConfig:
     contact: PinchContact = field(default_factory=PinchContact)
     support: PinchSupport = field(default_factory=PinchSupport)
     impedance: ImpedanceGains = field(default_factory=ImpedanceGains)
+    robust_force: RobustForceGains = field(default_factory=RobustForceGains)
     reflex: ReflexParams = field(default_factory=ReflexParams)
     grasp: GraspBalance = field(default_factory=GraspBalance)
     simulation: PinchSimulationSection = field(default_factory=PinchSimulationSection)
@@ -171,6 +177,10 @@ class PinchConfig:
                 raise ConfigError(f"{section}.{exc}") from None
             if section == "object" and value.shape not in SHAPES:
                 raise ConfigError(f"object.shape must be one of {SHAPES}, got {value.shape!r}")
+            if section in ("finger", "thumb") and value.force_law not in IMPEDANCE_LAWS:
+                raise ConfigError(
+                    f"{section}.force_law must be one of {IMPEDANCE_LAWS}, got {value.force_law!r}"
+                )
 
 
 def _coerce(value: Any) -> Any:
