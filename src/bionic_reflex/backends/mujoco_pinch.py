@@ -82,9 +82,8 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
     _finger("thumb", plant.thumb, lines)
     izz = mass * obj.shape.unit_inertia_m2()
     add(f'    <body name="object" pos="{_f(obj.x_m)} {_f(obj.y_m)} 0">')
-    add(
-        f'      <inertial pos="0 0 0" mass="{_f(mass)}" diaginertia="{_f(izz)} {_f(izz)} {_f(izz)}"/>'
-    )
+    inertia = f"{_f(izz)} {_f(izz)} {_f(izz)}"
+    add(f'      <inertial pos="0 0 0" mass="{_f(mass)}" diaginertia="{inertia}"/>')
     add('      <joint name="object_x" type="slide" axis="1 0 0" limited="false"/>')
     add('      <joint name="object_y" type="slide" axis="0 1 0" limited="false"/>')
     add(f'      <joint name="object_phi" type="hinge" axis="0 0 1" ref="{_f(obj.angle_rad)}"/>')
@@ -135,9 +134,8 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
         )
     if plant.support is not None:
         mu_s = plant.support.friction_coefficient
-        add(
-            f'    <pair geom1="support" geom2="object" condim="3" friction="{_f(mu_s)} {_f(mu_s)}"/>'
-        )
+        friction = f"{_f(mu_s)} {_f(mu_s)}"
+        add(f'    <pair geom1="support" geom2="object" condim="3" friction="{friction}"/>')
     add("  </contact>")
     add("</mujoco>")
     return "\n".join(lines) + "\n"
