@@ -316,6 +316,12 @@ def _cmd_compare(args: argparse.Namespace) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> None:
+    if args.name in PINCH_REGISTRY and not args.config:
+        from bionic_reflex.pinch_runner import export_pinch_mjcf
+
+        export_pinch_mjcf(args.name, check_file_target(args.file, "FILE"))
+        print(f"wrote {args.file}")
+        return
     from bionic_reflex.backends.mujoco import export_mjcf
 
     config = _single_config(args)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import time
 from collections.abc import Sequence
 from dataclasses import replace
@@ -78,3 +79,16 @@ def run_pinch(
         print("  wrote " + ", ".join(str(p) for p in paths))
         lines.append(b.config.name)
     return lines
+
+
+def export_pinch_mjcf(name: str, target: Path) -> None:
+    """Write a registered pinch scenario's MJCF to ``target`` (whole, or not at all)."""
+    from bionic_reflex.backends.mujoco_pinch import pinch_mjcf
+
+    text = pinch_mjcf(build_pinch(pinch_config(name)).plant)
+    partial = target.with_name(f".{target.name}.partial")
+    try:
+        partial.write_text(text)
+        os.replace(partial, target)
+    finally:
+        partial.unlink(missing_ok=True)

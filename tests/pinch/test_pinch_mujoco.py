@@ -31,3 +31,17 @@ def test_mujoco_places_both_pads_where_the_built_in_model_does(name: str, theta:
     # Every dependent joint of the paper's coupling is tied to the first by an equality.
     assert model.neq == 4
     assert model.body("object").mass[0] == pytest.approx(plant.grasped.mass_kg.values[0])
+
+
+def test_export_mjcf_writes_the_pinch_model(tmp_path, capsys) -> None:
+    from bionic_reflex import cli
+
+    target = tmp_path / "pinch.xml"
+    assert cli.main(["export-mjcf", "pinch-lift", str(target)]) == 0
+    model = mujoco.MjModel.from_xml_path(str(target))
+    assert {model.body(i).name for i in range(model.nbody)} >= {
+        "object",
+        "finger_base",
+        "thumb_base",
+    }
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pinch.xml"]
