@@ -104,3 +104,17 @@ def test_the_robust_force_law_holds_the_lift_with_the_paper_gains() -> None:
         )
         outcomes[law] = pinch_metrics(build_pinch(config).simulate(), 1.0)["outcome"]
     assert outcomes == {"paper": "dropped", "robust": "held"}
+
+
+def test_a_rounded_box_is_lifted_too() -> None:
+    config = PINCH_REGISTRY["pinch-box-load-steps"].with_overrides(
+        {"object.shape": "rounded-box", "object.corner_radius_m": 0.01,
+         "simulation.duration_s": 2.0}
+    )  # fmt: skip
+    built = build_pinch(config)
+    r = built.simulate()
+    metrics = pinch_metrics(r, built.plant.support.lift_time_s)
+    assert metrics["outcome"] == "held"
+    k = -1
+    capacity = MU * (r["finger_normal_force_n"][k] + r["thumb_normal_force_n"][k])
+    assert capacity >= r["object_mass_kg"][k] * G
