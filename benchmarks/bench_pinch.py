@@ -35,9 +35,7 @@ def main() -> None:
     args = parser.parse_args()
     single = resolve("grasp-and-lift", simulation={"duration_s": 15.0})
     built = build(single)
-    t_single = _best(
-        lambda: simulate(built.plant, built.controller, built.options), args.repeat
-    )
+    t_single = _best(lambda: simulate(built.plant, built.controller, built.options), args.repeat)
     steps = single.simulation.integration_substeps
     pinch = build_pinch(PINCH_REGISTRY["pinch-lift"])
     t_pinch = _best(pinch.simulate, args.repeat)
