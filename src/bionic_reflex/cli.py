@@ -55,6 +55,7 @@ from bionic_reflex.scenario.config import (
     parse_override,
     to_toml,
 )
+from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY
 from bionic_reflex.scenario.presets import PRESETS, preset_names
 from bionic_reflex.scenario.registry import PAPER_SCENARIOS, REGISTRY, get_scenario
 from bionic_reflex.sim.result import OutputError
@@ -200,6 +201,8 @@ def _cmd_list() -> None:
     for name, config in REGISTRY.items():
         mark = "*" if name in PAPER_SCENARIOS else " "
         print(f"{mark} {name:<24} {config.description}")
+    for name, pinch in PINCH_REGISTRY.items():
+        print(f"  {name:<24} {pinch.description}")
     print("(* run by default with 'bionic-reflex run')")
     print('conditions presets (--conditions PRESET, or conditions = "PRESET" in a config):')
     for name in preset_names():
@@ -232,6 +235,12 @@ def _cmd_model(config: ScenarioConfig) -> None:
 
 
 def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
+    pinch = [n for n in args.names if n in PINCH_REGISTRY]
+    if pinch and len(pinch) < len(args.names):
+        raise ConfigError(f"run the pinch scenario(s) {', '.join(pinch)} apart from the others")
+    if pinch:
+        _cmd_run_pinch(args, completed)
+        return
     configs = _configs(args.names, args)
     out = check_output_dir(args.out)
     stems = [result_stem(c, args.backend, args.conditions) for c in configs]
@@ -265,6 +274,18 @@ def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
             print(f"  (replaced the files of an earlier {stem} run with other settings)")
 
 
+def _cmd_run_pinch(args: argparse.Namespace, completed: list[str]) -> None:
+    """``run`` of the pinch scenarios (their own registry, built-in backend)."""
+    if args.config:
+        raise ConfigError("--config: not available for the pinch scenarios yet")
+    from bionic_reflex.pinch_runner import run_pinch  # matplotlib only when it runs
+
+    overrides = dict(parse_override(o) for o in args.overrides or [])
+    out = check_output_dir(args.out)
+    compile_notice()
+    completed.extend(run_pinch(args.names, out, overrides, args.backend, args.conditions))
+
+
 def _earlier_settings(out: Path, stem: str, config: ScenarioConfig) -> bool:
     """Whether ``stem``'s files in ``out`` hold a run of another config (so a rerun says so)."""
     try:
@@ -295,6 +316,12 @@ def _cmd_compare(args: argparse.Namespace) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> None:
+    if args.name in PINCH_REGISTRY and not args.config:
+        from bionic_reflex.pinch_runner import export_pinch_mjcf
+
+        export_pinch_mjcf(args.name, check_file_target(args.file, "FILE"))
+        print(f"wrote {args.file}")
+        return
     from bionic_reflex.backends.mujoco import export_mjcf
 
     config = _single_config(args)

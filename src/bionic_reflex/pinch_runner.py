@@ -1,0 +1,94 @@
+"""Run the registered pinch scenarios and write their files (CSV, PNG, JSON), like ``run``."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from bionic_reflex.analysis.pinch_metrics import pinch_metrics
+from bionic_reflex.runner import TAG_SEPARATOR
+from bionic_reflex.scenario.fields import ConfigError
+from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY, BuiltPinch, build_pinch
+from bionic_reflex.scenario.pinch_config import PinchConfig
+from bionic_reflex.sim.result import write_file_set
+
+
+def pinch_config(
+    name: str, overrides: dict[str, Any] | None = None, conditions: str | None = None
+) -> PinchConfig:
+    """A registered pinch scenario under ``conditions``, with ``{"section.key": value}`` set."""
+    if name not in PINCH_REGISTRY:
+        known = ", ".join(PINCH_REGISTRY)
+        raise ConfigError(f"unknown pinch scenario {name!r} (one of {known})")
+    config = PINCH_REGISTRY[name]
+    if conditions is not None:
+        config = replace(config, conditions=conditions)
+    return config.with_overrides(overrides) if overrides else config
+
+
+def write_pinch(
+    built: BuiltPinch, out_dir: Path, metrics: dict[str, Any], result: Any
+) -> list[Path]:
+    """Write NAME.csv, NAME.png and NAME.json together (or none of them)."""
+    from bionic_reflex.plots.pinch import save_pinch_figure
+
+    name = built.config.name
+    if built.config.conditions != "ideal":
+        name = f"{name}{TAG_SEPARATOR}{built.config.conditions}"
+    payload = {"scenario": name, "run": result.info, "metrics": metrics,
+               "contact_angles_rad": list(built.contact_angles_rad)}  # fmt: skip
+    writers = {
+        f"{name}.csv": result.write_csv,
+        f"{name}.png": lambda p: save_pinch_figure(result, name, str(p)),
+        f"{name}.json": lambda p: p.write_text(json.dumps(payload, indent=2) + "\n"),
+    }
+    return write_file_set(out_dir, writers)
+
+
+def run_pinch(
+    names: Sequence[str],
+    out: Path,
+    overrides: dict[str, Any],
+    backend: str,
+    conditions: str | None = None,
+) -> list[str]:
+    """Build every scenario first (errors before anything is written), then run and write.
+
+    Under non-ideal conditions the files are named ``NAME--CONDITIONS.*``.
+    """
+    if backend != "builtin":
+        raise ConfigError(f"--backend {backend}: the pinch runs on the built-in backend only")
+    built = [build_pinch(pinch_config(n, overrides, conditions)) for n in names]
+    lines = []
+    for b in built:
+        start = time.perf_counter()
+        print(f"running {b.config.name} (builtin, {b.config.conditions}) ...", flush=True)
+        result = b.simulate()
+        metrics = pinch_metrics(result, b.plant.support.lift_time_s if b.plant.support else 0.0)
+        paths = write_pinch(b, out, metrics, result)
+        print(f"{b.config.name} (builtin): done in {time.perf_counter() - start:.2f} s")
+        for key, value in metrics.items():
+            print(
+                f"  {key:<28} {value:.6g}" if isinstance(value, float) else f"  {key:<28} {value}"
+            )
+        print("  wrote " + ", ".join(str(p) for p in paths))
+        lines.append(b.config.name)
+    return lines
+
+
+def export_pinch_mjcf(name: str, target: Path) -> None:
+    """Write a registered pinch scenario's MJCF to ``target`` (whole, or not at all)."""
+    from bionic_reflex.backends.mujoco_pinch import pinch_mjcf
+
+    text = pinch_mjcf(build_pinch(pinch_config(name)).plant)
+    partial = target.with_name(f".{target.name}.partial")
+    try:
+        partial.write_text(text)
+        os.replace(partial, target)
+    finally:
+        partial.unlink(missing_ok=True)
