@@ -88,8 +88,11 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
     add('      <joint name="object_y" type="slide" axis="0 1 0" limited="false"/>')
     add(f'      <joint name="object_phi" type="hinge" axis="0 0 1" ref="{_f(obj.angle_rad)}"/>')
     if isinstance(obj.shape, Cylinder):
+        # A capsule along Z: its side is the cylinder, and MuJoCo's sphere-capsule and
+        # box-capsule collisions are analytic (its sphere-cylinder one is a general convex
+        # search whose contact normal jitters from step to step).
         add(
-            f'      <geom name="object" type="cylinder" size="{_f(obj.shape.radius_m)} '
+            f'      <geom name="object" type="capsule" size="{_f(obj.shape.radius_m)} '
             f'{_f(DEPTH_M / 2)}" contype="0" conaffinity="0"/>'
         )
     else:

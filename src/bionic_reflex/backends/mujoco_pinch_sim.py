@@ -1,0 +1,243 @@
+"""The pinch's closed loop on MuJoCo: the built-in loop's controllers on the generated MJCF.
+
+Every control period ``T`` the same compiled steps as the built-in pinch loop
+(:mod:`bionic_reflex.control.grasp`: each finger's reflex, the grasp layer, each finger's force
+loop) read MuJoCo's state: each finger's actuated joint angle and rate, each pad contact's normal
+force (``mj_contactForce``) and the object's slip along it (the object's velocity at the contact
+point relative to the pad's centre, along the in-plane tangent, positive downwards), then
+``integration_substeps`` MuJoCo steps of ``T / integration_substeps`` follow with the torques
+held. The load steps set the object's mass (and inertia ``m k^2``); at the lift the support is
+moved away. MuJoCo's contacts are its own soft constraints (``solref`` below), not the built-in
+model's springs: the two backends agree on what the controllers achieve (held or dropped, slip,
+squeeze), not sample by sample.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from bionic_reflex._extras import require
+from bionic_reflex.backends.mujoco_pinch import pinch_mjcf
+from bionic_reflex.conditions.sensors import SensorModel
+from bionic_reflex.control.grasp import PinchController, balance_step, finger_step, reflex_demand
+from bionic_reflex.model.pinch_plant import PinchPlant
+from bionic_reflex.model.schedule import schedule_value
+from bionic_reflex.sim.pinch_kernel import PINCH_ROWS, _measure
+from bionic_reflex.sim.pinch_simulate import (
+    PinchOptions,
+    PinchResult,
+    _sensor_record,
+    base_gravity,
+)
+from bionic_reflex.sim.simulate import MAX_RECORDED_SAMPLES, SimulationError
+
+if TYPE_CHECKING:
+    import mujoco
+else:
+    mujoco = require("mujoco", "mujoco")
+
+# The contacts' impedance, constant over the penetration: with ``solref = (-k', -b')`` a
+# contact's quasi-static force is ``f = k' d^2 r / A`` (``A``: its normal row's ``efc_diagA``),
+# so ``k' = k A / d^2`` gives the plant's stiffness ``k`` (N/m); it is reset every period from the
+# current ``A`` (which moves with the pose and the mass).
+SOLIMP_D = 0.99
+# A contact slides (its slip is reported, as the built-in model's sliding state) when the object
+# moves along it faster than this (m/s): MuJoCo's sticking contact creeps far slower, and its
+# friction force can sit at the cone while sticking, so the force ratio cannot tell.
+SLIDING_SPEED_M_S = 1e-4
+
+
+class _Contact:
+    """One pad's contact with the object, read from MuJoCo's contact list."""
+
+    def __init__(self, model: mujoco.MjModel, pad: str) -> None:
+        self.pad = model.geom(pad).id
+        self.obj = model.geom("object").id
+        self._wrench = np.zeros(6)
+        self._vel = np.zeros(6)
+
+    def read(
+        self, model: mujoco.MjModel, data: mujoco.MjData, obj_xy: np.ndarray, w: float,
+        v_obj: np.ndarray, mu: float,
+    ) -> tuple[float, float, float, bool, float]:  # fmt: skip
+        """``(f_n, F_t, slip downwards, sliding, efc_diagA)`` of this pad's contact (N, N, m/s)."""
+        f_n = f_t = v_down = 0.0
+        diag_a = 0.0
+        for i in range(data.ncon):
+            c = data.contact[i]
+            if {c.geom1, c.geom2} != {self.pad, self.obj}:
+                continue
+            if c.efc_address >= 0:
+                diag_a = float(data.efc_diagA[c.efc_address])
+            mujoco.mj_contactForce(model, data, i, self._wrench)
+            frame = c.frame.reshape(3, 3)
+            sign = 1.0 if c.geom1 == self.pad else -1.0  # normal from the pad to the object
+            n = -sign * frame[0, :2]  # outward from the object, towards the pad
+            norm = math.hypot(n[0], n[1])
+            if norm == 0.0:
+                continue
+            n = n / norm
+            t = np.array([-n[1], n[0]])
+            force_on_obj = sign * (frame.T @ self._wrench[:3])[:2]
+            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_GEOM, self.pad, self._vel, 0)
+            r = c.pos[:2] - obj_xy
+            v_point = v_obj + w * np.array([-r[1], r[0]])
+            v_t = float(t @ (self._vel[3:5] - v_point))
+            f_n += float(self._wrench[0])
+            f_t = float(force_on_obj @ t)
+            v_down = v_t * float(n[0])
+        sliding = f_n > 0.0 and abs(v_down) > SLIDING_SPEED_M_S
+        return f_n, f_t, (v_down if sliding else 0.0), sliding, diag_a
+
+
+def _calibrate(model: mujoco.MjModel, pair: int, diag_a: float, k: float, c: float) -> None:
+    """Give contact pair ``pair`` the stiffness ``k`` (N/m) and damping ``c`` (N s/m)."""
+    if diag_a > 0.0:
+        scale = diag_a / SOLIMP_D**2
+        model.pair_solref[pair] = (-k * scale, -c * scale)
+
+
+def _support_diag(data: mujoco.MjData, support: int) -> float:
+    """``efc_diagA`` of the support's contact (0 without one)."""
+    for i in range(data.ncon):
+        c = data.contact[i]
+        if support in (c.geom1, c.geom2) and c.efc_address >= 0:
+            return float(data.efc_diagA[c.efc_address])
+    return 0.0
+
+
+def simulate_pinch_mujoco(
+    plant: PinchPlant,
+    controller: PinchController,
+    options: PinchOptions,
+    sensors: tuple[SensorModel, SensorModel] | None = None,
+) -> PinchResult:
+    """Run the pinch closed loop on MuJoCo; same columns as the built-in run.
+
+    The MuJoCo step is ``control_period_s / options.integration_substeps`` (s); raises
+    :class:`SimulationError` if the state becomes non-finite or MuJoCo reports instability.
+    """
+    period = controller.control_period_s
+    substeps = options.integration_substeps
+    dt = period / substeps
+    if dt > 5e-4:
+        raise ValueError(
+            f"integration_substeps: the MuJoCo step {dt:.3g} s exceeds 5e-4 s"
+        )
+    n_periods = round(options.duration_s / period)
+    record_every = max(1, round(options.record_period_s / period))
+    n_records = (n_periods + record_every - 1) // record_every
+    if n_records > MAX_RECORDED_SAMPLES:
+        raise ValueError("record_period_s: the run would record too many samples")
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant, timestep_s=dt))
+    data = mujoco.MjData(model)
+    model.pair_solimp[:] = (SOLIMP_D, SOLIMP_D, 0.001, 0.5, 2.0)
+    # The couplings as stiff as the step allows (MuJoCo's default 0.02 s lets the distal joints
+    # lag the first one under the pad's force).
+    model.eq_solref[:] = (2.0 * dt, 1.0)
+    model.eq_solimp[:] = (SOLIMP_D, SOLIMP_D, 0.001, 0.5, 2.0)
+    k_pad, c_pad = plant.contact.stiffness_n_per_m, plant.contact.damping_n_s_per_m
+    g = plant.gravity_m_s2
+    ctrl = [
+        controller.finger_control(0, base_gravity(plant.finger, g)),
+        controller.finger_control(1, base_gravity(plant.thumb, g)),
+    ]
+    grasp = controller.balance.packed()
+    gravity_on = grasp[1] > 0.5
+    balance = np.zeros(1)
+    models = sensors or (SensorModel(), SensorModel())
+    sens = [_sensor_record(m, period, n_periods) for m in models]
+    sensing = any(bool(np.any(s.params[:, 5] > 0.5)) for s in sens)
+    joints, motors = [], []
+    for name, pf, theta0 in (
+        ("finger", plant.finger, options.finger_angle_rad),
+        ("thumb", plant.thumb, options.thumb_angle_rad),
+    ):
+        cc = pf.coupling
+        lead = cc.independent[0] if cc.independent else 0
+        q = cc.basis[:, 0] * theta0 + cc.particular
+        for j, value in enumerate(q):
+            data.qpos[model.joint(f"{name}_j{j + 1}").qposadr[0]] = value
+        jnt = model.joint(f"{name}_j{lead + 1}")
+        joints.append((int(jnt.qposadr[0]), int(jnt.dofadr[0])))
+        motors.append(model.actuator(f"{name}_motor").id)
+    ox, oy, ophi = (model.joint(f"object_{a}") for a in ("x", "y", "phi"))
+    oxq, oyq, ophq = int(ox.qposadr[0]), int(oy.qposadr[0]), int(ophi.qposadr[0])
+    oxv, oyv, ophv = int(ox.dofadr[0]), int(oy.dofadr[0]), int(ophi.dofadr[0])
+    data.qpos[ophq] = plant.grasped.angle_rad
+    body = model.body("object").id
+    unit_inertia = plant.grasped.shape.unit_inertia_m2()
+    mass_t, mass_v = plant.grasped.mass_kg.arrays()
+    mass_now = float(mass_v[0])
+    lift = plant.support.lift_time_s if plant.support is not None else 0.0
+    support = model.geom("support").id if plant.support is not None else -1
+    mu = plant.contact.friction_coefficient
+    contacts = [_Contact(model, "finger_pad"), _Contact(model, "thumb_pad")]
+    x0, y0 = plant.grasped.x_m, plant.grasped.y_m
+    out = np.full((len(PINCH_ROWS), n_records), np.nan)
+    slip_dist = [0.0, 0.0]
+    col = 0
+    lifted = False
+    mujoco.mj_forward(model, data)
+    for k in range(n_periods):
+        t = k * period
+        mass = schedule_value(mass_t, mass_v, t)
+        if mass != mass_now:
+            model.body_mass[body] = mass
+            model.body_inertia[body] = mass * unit_inertia
+            mass_now = mass
+            mujoco.mj_forward(model, data)
+        if support >= 0 and not lifted and t >= lift:
+            model.geom_pos[support, 1] -= 1.0  # the support drops away
+            lifted = True
+            mujoco.mj_forward(model, data)
+        obj_xy = np.array([x0 + data.qpos[oxq], y0 + data.qpos[oyq]])
+        v_obj = np.array([data.qvel[oxv], data.qvel[oyv]])
+        w = float(data.qvel[ophv])
+        read = [c.read(model, data, obj_xy, w, v_obj, mu) for c in contacts]
+        for i in range(2):
+            _calibrate(model, i, read[i][4], k_pad, c_pad)
+        if support >= 0 and not lifted:
+            assert plant.support is not None
+            _calibrate(model, 2, _support_diag(data, support), plant.support.stiffness_n_per_m,
+                       plant.support.damping_n_s_per_m)  # fmt: skip
+        th = [float(data.qpos[q]) for q, _ in joints]
+        dth = [float(data.qvel[v]) for _, v in joints]
+        measured = [(th[i], dth[i], read[i][0], read[i][2]) for i in range(2)]
+        if sensing:
+            measured = [_measure(sens[i], k, *measured[i]) for i in range(2)]
+        dem = [reflex_demand(ctrl[i].reflex, ctrl[i].rstate, measured[i][3], measured[i][2])
+               for i in range(2)]  # fmt: skip
+        fd = balance_step(grasp, balance, t, period, dem[0], dem[1], measured[0][2],
+                          measured[1][2])  # fmt: skip
+        tau = [finger_step(ctrl[i], gravity_on, t, *measured[i][:3], fd[i]) for i in range(2)]
+        if k % record_every == 0:
+            row = (
+                t, th[0], th[1], read[0][0], read[1][0], read[0][1], read[1][1], read[0][2],
+                read[1][2], slip_dist[0], slip_dist[1], float(read[0][3]), float(read[1][3]),
+                obj_xy[0], obj_xy[1], data.qpos[ophq], w, fd[0], fd[1], tau[0], tau[1],
+                -1.0 / ctrl[0].rstate[0], -1.0 / ctrl[1].rstate[0], mass,
+                0.0 if lifted else 1.0,
+            )  # fmt: skip
+            out[:, col] = row
+            col += 1
+        if not (np.all(np.isfinite(data.qpos)) and np.all(np.isfinite(data.qvel))):
+            raise SimulationError(f"the MuJoCo pinch diverged at t = {t:.6g} s (non-finite state)")
+        for i in range(2):
+            data.ctrl[motors[i]] = tau[i]
+            slip_dist[i] += period * read[i][2]
+        mujoco.mj_step(model, data, nstep=substeps)
+        if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            raise SimulationError(f"MuJoCo reported the pinch unstable at t = {t:.6g} s")
+    columns = {name: out[i] for i, name in enumerate(PINCH_ROWS)}
+    info: dict[str, float | int | str] = {
+        "backend": "mujoco",
+        "control_period_s": period,
+        "integration_step_s": dt,
+        "duration_s": options.duration_s,
+        "contact_solimp_d": SOLIMP_D,
+    }
+    return PinchResult(columns, info)
