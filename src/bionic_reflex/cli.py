@@ -275,7 +275,7 @@ def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
 
 
 def _cmd_run_pinch(args: argparse.Namespace, completed: list[str]) -> None:
-    """``run`` of the pinch scenarios (their own registry, built-in backend)."""
+    """``run`` of the pinch scenarios (their own registry, built-in or MuJoCo backend)."""
     if args.config:
         raise ConfigError("--config: not available for the pinch scenarios yet")
     from bionic_reflex.pinch_runner import run_pinch  # matplotlib only when it runs
@@ -284,6 +284,24 @@ def _cmd_run_pinch(args: argparse.Namespace, completed: list[str]) -> None:
     out = check_output_dir(args.out)
     compile_notice()
     completed.extend(run_pinch(args.names, out, overrides, args.backend, args.conditions))
+
+
+def _cmd_compare_pinch(args: argparse.Namespace) -> None:
+    """``compare`` of a pinch scenario: its metrics on both backends, side by side."""
+    if args.config:
+        raise ConfigError("--config: not available for the pinch scenarios yet")
+    from bionic_reflex.pinch_runner import compare_pinch
+
+    overrides = dict(parse_override(o) for o in args.overrides or [])
+    out = check_output_dir(args.out)
+    compile_notice()
+    print(f"comparing {args.name}: builtin and mujoco ...", flush=True)
+    rows, paths = compare_pinch(args.name, out, overrides, args.conditions)
+    width = max(len(r[0]) for r in rows)
+    print(f"  {'metric':<{width}}  {'builtin':>12}  {'mujoco':>12}")
+    for name, a, b in rows:
+        print(f"  {name:<{width}}  {a:>12}  {b:>12}")
+    print("  wrote " + ", ".join(str(p) for p in paths))
 
 
 def _earlier_settings(out: Path, stem: str, config: ScenarioConfig) -> bool:
@@ -298,6 +316,9 @@ def _earlier_settings(out: Path, stem: str, config: ScenarioConfig) -> bool:
 def _cmd_compare(args: argparse.Namespace) -> None:
     from bionic_reflex.compare import compare_backends, compare_paths
 
+    if args.name in PINCH_REGISTRY:
+        _cmd_compare_pinch(args)
+        return
     config = _single_config(args)
     out = check_output_dir(args.out)
     stem = result_stem(config, conditions=args.conditions)

@@ -31,15 +31,34 @@ def pinch_config(
     return config.with_overrides(overrides) if overrides else config
 
 
+def pinch_stem(built: BuiltPinch, backend: str = "builtin") -> str:
+    """``NAME[--CONDITIONS][--mujoco]``: the stem of a pinch run's files."""
+    name = built.config.name
+    if built.config.conditions != "ideal":
+        name = f"{name}{TAG_SEPARATOR}{built.config.conditions}"
+    return name if backend == "builtin" else f"{name}{TAG_SEPARATOR}{backend}"
+
+
+def simulate_on(built: BuiltPinch, backend: str) -> Any:
+    """Run a built pinch on ``backend`` (``builtin`` or ``mujoco``)."""
+    if backend == "builtin":
+        return built.simulate()
+    from bionic_reflex.backends.mujoco_pinch_sim import simulate_pinch_mujoco
+
+    return simulate_pinch_mujoco(built.plant, built.controller, built.options, built.sensors)
+
+
+def _lift(built: BuiltPinch) -> float:
+    return built.plant.support.lift_time_s if built.plant.support else 0.0
+
+
 def write_pinch(
     built: BuiltPinch, out_dir: Path, metrics: dict[str, Any], result: Any
 ) -> list[Path]:
     """Write NAME.csv, NAME.png and NAME.json together (or none of them)."""
     from bionic_reflex.plots.pinch import save_pinch_figure
 
-    name = built.config.name
-    if built.config.conditions != "ideal":
-        name = f"{name}{TAG_SEPARATOR}{built.config.conditions}"
+    name = pinch_stem(built, str(result.info["backend"]))
     payload = {"scenario": name, "run": result.info, "metrics": metrics,
                "contact_angles_rad": list(built.contact_angles_rad)}  # fmt: skip
     writers = {
@@ -61,17 +80,17 @@ def run_pinch(
 
     Under non-ideal conditions the files are named ``NAME--CONDITIONS.*``.
     """
-    if backend != "builtin":
-        raise ConfigError(f"--backend {backend}: the pinch runs on the built-in backend only")
+    if backend not in ("builtin", "mujoco"):
+        raise ConfigError(f"--backend {backend}: the pinch runs on builtin or mujoco")
     built = [build_pinch(pinch_config(n, overrides, conditions)) for n in names]
     lines = []
     for b in built:
         start = time.perf_counter()
-        print(f"running {b.config.name} (builtin, {b.config.conditions}) ...", flush=True)
-        result = b.simulate()
-        metrics = pinch_metrics(result, b.plant.support.lift_time_s if b.plant.support else 0.0)
+        print(f"running {b.config.name} ({backend}, {b.config.conditions}) ...", flush=True)
+        result = simulate_on(b, backend)
+        metrics = pinch_metrics(result, _lift(b))
         paths = write_pinch(b, out, metrics, result)
-        print(f"{b.config.name} (builtin): done in {time.perf_counter() - start:.2f} s")
+        print(f"{b.config.name} ({backend}): done in {time.perf_counter() - start:.2f} s")
         for key, value in metrics.items():
             print(
                 f"  {key:<28} {value:.6g}" if isinstance(value, float) else f"  {key:<28} {value}"
@@ -92,3 +111,37 @@ def export_pinch_mjcf(name: str, target: Path) -> None:
         os.replace(partial, target)
     finally:
         partial.unlink(missing_ok=True)
+
+
+def compare_pinch(
+    name: str, out: Path, overrides: dict[str, Any], conditions: str | None = None
+) -> tuple[list[tuple[str, str, str]], list[Path]]:
+    """Run a pinch scenario on both backends; write ``STEM-compare.csv`` and ``.json`` (or none).
+
+    The table has one row per metric (metric, builtin, mujoco).
+    """
+    from bionic_reflex.sim.result import atomic_writer, write_json
+
+    built = build_pinch(pinch_config(name, overrides, conditions))
+    metrics = {b: pinch_metrics(simulate_on(built, b), _lift(built)) for b in ("builtin", "mujoco")}
+    rows = [
+        (k, _cell(metrics["builtin"].get(k)), _cell(metrics["mujoco"].get(k)))
+        for k in dict.fromkeys([*metrics["builtin"], *metrics["mujoco"]])
+    ]
+    stem = f"{pinch_stem(built)}-compare"
+
+    def write_table(path: Path) -> None:
+        with atomic_writer(path) as handle:
+            handle.write("metric,builtin,mujoco\n")
+            for row in rows:
+                handle.write(",".join(row) + "\n")
+
+    payload = {"scenario": built.config.name, **metrics}
+    paths = write_file_set(
+        out, {f"{stem}.csv": write_table, f"{stem}.json": lambda p: write_json(p, payload)}
+    )
+    return rows, paths
+
+
+def _cell(value: Any) -> str:
+    return "" if value is None else f"{value:.6g}" if isinstance(value, float) else str(value)

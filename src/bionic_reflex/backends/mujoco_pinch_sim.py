@@ -124,9 +124,7 @@ def simulate_pinch_mujoco(
     substeps = options.integration_substeps
     dt = period / substeps
     if dt > 5e-4:
-        raise ValueError(
-            f"integration_substeps: the MuJoCo step {dt:.3g} s exceeds 5e-4 s"
-        )
+        raise ValueError(f"integration_substeps: the MuJoCo step {dt:.3g} s exceeds 5e-4 s")
     n_periods = round(options.duration_s / period)
     record_every = max(1, round(options.record_period_s / period))
     n_records = (n_periods + record_every - 1) // record_every
