@@ -1,4 +1,4 @@
-"""The pinch's closed loop on MuJoCo: its files, its grip before the lift, and what does not hold."""
+"""The pinch loop on MuJoCo: its files, its grip after the grasp, and what does not hold."""
 
 from __future__ import annotations
 
