@@ -39,11 +39,18 @@ if TYPE_CHECKING:
 else:
     mujoco = require("mujoco", "mujoco")
 
-# The contacts' impedance, constant over the penetration: with ``solref = (-k', -b')`` a
-# contact's quasi-static force is ``f = k' d^2 r / A`` (``A``: its normal row's ``efc_diagA``),
-# so ``k' = k A / d^2`` gives the plant's stiffness ``k`` (N/m); it is reset every period from the
-# current ``A`` (which moves with the pose and the mass).
-SOLIMP_D = 0.99
+# The pad and support contacts' solver reference (time constant s, damping ratio) and impedance.
+# Calibrated to the plant's stiffness (``solref = (-k A / d^2, -c A / d^2)`` from each contact's
+# ``efc_diagA``) the force loop chatters against MuJoCo's contact: the force reading drops to 0
+# for a period every 10 to 20 ms and the loop restarts; with MuJoCo's default soft contact it
+# settles on the built-in model's force.
+CONTACT_SOLREF = (0.02, 1.0)
+CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
+# The friction rows' time constant (s): two MuJoCo steps at the default 1e-4 s (the least
+# MuJoCo keeps stable; at a longer step it raises it to two steps).
+FRICTION_TIMECONST_S = 2e-4
+# The couplings' impedance.
+COUPLING_D = 0.99
 # A contact slides (its slip is reported, as the built-in model's sliding state) when the object
 # moves along it faster than this (m/s): MuJoCo's sticking contact creeps far slower, and its
 # friction force can sit at the cone while sticking, so the force ratio cannot tell.
@@ -62,16 +69,13 @@ class _Contact:
     def read(
         self, model: mujoco.MjModel, data: mujoco.MjData, obj_xy: np.ndarray, w: float,
         v_obj: np.ndarray, mu: float,
-    ) -> tuple[float, float, float, bool, float]:  # fmt: skip
-        """``(f_n, F_t, slip downwards, sliding, efc_diagA)`` of this pad's contact (N, N, m/s)."""
+    ) -> tuple[float, float, float, bool]:  # fmt: skip
+        """``(f_n, F_t, slip downwards, sliding)`` of this pad's contact (N, N, m/s)."""
         f_n = f_t = v_down = 0.0
-        diag_a = 0.0
         for i in range(data.ncon):
             c = data.contact[i]
             if {c.geom1, c.geom2} != {self.pad, self.obj}:
                 continue
-            if c.efc_address >= 0:
-                diag_a = float(data.efc_diagA[c.efc_address])
             mujoco.mj_contactForce(model, data, i, self._wrench)
             frame = c.frame.reshape(3, 3)
             sign = 1.0 if c.geom1 == self.pad else -1.0  # normal from the pad to the object
@@ -90,23 +94,7 @@ class _Contact:
             f_t = float(force_on_obj @ t)
             v_down = v_t * float(n[0])
         sliding = f_n > 0.0 and abs(v_down) > SLIDING_SPEED_M_S
-        return f_n, f_t, (v_down if sliding else 0.0), sliding, diag_a
-
-
-def _calibrate(model: mujoco.MjModel, pair: int, diag_a: float, k: float, c: float) -> None:
-    """Give contact pair ``pair`` the stiffness ``k`` (N/m) and damping ``c`` (N s/m)."""
-    if diag_a > 0.0:
-        scale = diag_a / SOLIMP_D**2
-        model.pair_solref[pair] = (-k * scale, -c * scale)
-
-
-def _support_diag(data: mujoco.MjData, support: int) -> float:
-    """``efc_diagA`` of the support's contact (0 without one)."""
-    for i in range(data.ncon):
-        c = data.contact[i]
-        if support in (c.geom1, c.geom2) and c.efc_address >= 0:
-            return float(data.efc_diagA[c.efc_address])
-    return 0.0
+        return f_n, f_t, (v_down if sliding else 0.0), sliding
 
 
 def simulate_pinch_mujoco(
@@ -132,12 +120,15 @@ def simulate_pinch_mujoco(
         raise ValueError("record_period_s: the run would record too many samples")
     model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant, timestep_s=dt))
     data = mujoco.MjData(model)
-    model.pair_solimp[:] = (SOLIMP_D, SOLIMP_D, 0.001, 0.5, 2.0)
+    model.pair_solref[:] = CONTACT_SOLREF
+    model.pair_solimp[:] = CONTACT_SOLIMP
+    # MuJoCo's friction resists the sliding rate only (no stick spring): the stiffer its
+    # reference, the slower a sticking contact creeps under a tangential load.
+    model.pair_solreffriction[:] = (FRICTION_TIMECONST_S, 1.0)
     # The couplings as stiff as the step allows (MuJoCo's default 0.02 s lets the distal joints
     # lag the first one under the pad's force).
     model.eq_solref[:] = (2.0 * dt, 1.0)
-    model.eq_solimp[:] = (SOLIMP_D, SOLIMP_D, 0.001, 0.5, 2.0)
-    k_pad, c_pad = plant.contact.stiffness_n_per_m, plant.contact.damping_n_s_per_m
+    model.eq_solimp[:] = (COUPLING_D, COUPLING_D, 0.001, 0.5, 2.0)
     g = plant.gravity_m_s2
     ctrl = [
         controller.finger_control(0, base_gravity(plant.finger, g)),
@@ -196,12 +187,6 @@ def simulate_pinch_mujoco(
         v_obj = np.array([data.qvel[oxv], data.qvel[oyv]])
         w = float(data.qvel[ophv])
         read = [c.read(model, data, obj_xy, w, v_obj, mu) for c in contacts]
-        for i in range(2):
-            _calibrate(model, i, read[i][4], k_pad, c_pad)
-        if support >= 0 and not lifted:
-            assert plant.support is not None
-            _calibrate(model, 2, _support_diag(data, support), plant.support.stiffness_n_per_m,
-                       plant.support.damping_n_s_per_m)  # fmt: skip
         th = [float(data.qpos[q]) for q, _ in joints]
         dth = [float(data.qvel[v]) for _, v in joints]
         measured = [(th[i], dth[i], read[i][0], read[i][2]) for i in range(2)]
@@ -236,6 +221,6 @@ def simulate_pinch_mujoco(
         "control_period_s": period,
         "integration_step_s": dt,
         "duration_s": options.duration_s,
-        "contact_solimp_d": SOLIMP_D,
+        "contact_solref": " ".join(f"{v:g}" for v in CONTACT_SOLREF),
     }
     return PinchResult(columns, info)
