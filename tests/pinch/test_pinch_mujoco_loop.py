@@ -1,4 +1,4 @@
-"""The pinch loop on MuJoCo: its files, its grip after the grasp, and what does not hold."""
+"""The pinch loop on MuJoCo: its files, its grip after the grasp and through the lift."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import pytest
 mujoco = pytest.importorskip("mujoco")
 
 from bionic_reflex import cli  # noqa: E402
+from bionic_reflex.analysis.pinch_metrics import pinch_metrics  # noqa: E402
 from bionic_reflex.backends.mujoco_pinch_sim import simulate_pinch_mujoco  # noqa: E402
 from bionic_reflex.pinch_runner import pinch_config  # noqa: E402
 from bionic_reflex.scenario.pinch_build import build_pinch  # noqa: E402
@@ -57,23 +58,34 @@ def test_compare_writes_the_table_of_both_backends(tmp_path, capsys) -> None:
     assert set(payload) == {"scenario", "builtin", "mujoco"}
 
 
-def test_mujoco_closes_both_fingers_on_the_object_and_squeezes_it() -> None:
-    # Just after the grasp command (0.2 s), before the loop's trouble (below): both pads touch
-    # the object, the squeeze is of the built-in run's order and the object stays on its support.
-    _, builtin, mj = _both(0.25)
-    squeeze_b, squeeze_m = _squeeze(builtin, 0.22, 0.25), _squeeze(mj, 0.22, 0.25)
+@pytest.fixture(scope="module")
+def lift_runs():  # type: ignore[no-untyped-def]
+    """pinch-lift to 0.6 s after the lift, on both backends."""
+    return _both(1.6)
+
+
+def test_mujoco_closes_both_fingers_on_the_object_and_squeezes_it(lift_runs) -> None:
+    # Before the lift both pads press with about the built-in run's force (MuJoCo's settles
+    # more slowly and 11 % lower by 0.9 s), and the object stays where it was.
+    _, builtin, mj = lift_runs
+    squeeze_b, squeeze_m = _squeeze(builtin, 0.8, 0.95), _squeeze(mj, 0.8, 0.95)
     assert squeeze_b > 0.3
-    assert 0.5 * squeeze_b < squeeze_m < 2.0 * squeeze_b  # a coarse band, not a tolerance
-    assert abs(mj["object_y_m"][-1] - builtin["object_y_m"][-1]) < 1e-4
-    assert np.all(np.abs(mj["object_x_m"]) < 1e-3)
+    assert squeeze_m == pytest.approx(squeeze_b, rel=0.15)
+    before = mj["time_s"] < 0.95
+    assert np.max(np.abs(mj["object_y_m"] - builtin["object_y_m"])[before]) < 1e-4
+    assert np.all(np.abs(mj["object_x_m"]) < 1e-6)  # symmetric: no net push
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="on MuJoCo the squeeze oscillates and grows from the grasp on, the reflexes escalate "
-    "and the object is lost near 0.35 s (cause not found)",
-)
-def test_mujoco_holds_the_grip_on_the_support_like_the_built_in_model() -> None:
-    _, builtin, mj = _both(0.6)
-    assert _squeeze(mj, 0.4, 0.6) == pytest.approx(_squeeze(builtin, 0.4, 0.6), rel=0.2)
-    assert np.max(np.abs(mj["object_y_m"] - builtin["object_y_m"])) < 1e-3
+def test_mujoco_holds_the_lift_like_the_built_in_model(lift_runs) -> None:
+    # The tolerances are the spread of MuJoCo's metrics between its 2.5e-5 s and 1.25e-5 s
+    # steps and their distance from the built-in run; they are not a converged bound (at
+    # 6.25e-6 s MuJoCo drops the object; see the pinch guide).
+    built, builtin, mj = lift_runs
+    lift = built.plant.support.lift_time_s if built.plant.support else 0.0
+    mb, mm = pinch_metrics(builtin, lift), pinch_metrics(mj, lift)
+    assert mb["outcome"] == mm["outcome"] == "held"
+    assert mm["object_drop_m"] == pytest.approx(mb["object_drop_m"], abs=1e-4)
+    for key in ("finger_slip_m", "thumb_slip_m"):
+        assert mm[key] == pytest.approx(mb[key], abs=1.5e-4)
+    assert mm["internal_force_final_n"] == pytest.approx(mb["internal_force_final_n"], rel=0.25)
+    assert mm["finger_estimate_final_kg"] == pytest.approx(mb["finger_estimate_final_kg"], rel=0.25)

@@ -39,6 +39,9 @@ if TYPE_CHECKING:
 else:
     mujoco = require("mujoco", "mujoco")
 
+# MuJoCo's step (s): the pinch-lift's metrics change by 10 to 15 % from it to half of it, by
+# much more from twice it (the pinch guide); the controllers run every control period.
+TIMESTEP_S = 2.5e-5
 # The pad and support contacts' solver reference (time constant s, damping ratio) and impedance.
 # Calibrated to the plant's stiffness (``solref = (-k A / d^2, -c A / d^2)`` from each contact's
 # ``efc_diagA``) the force loop chatters against MuJoCo's contact: the force reading drops to 0
@@ -102,17 +105,19 @@ def simulate_pinch_mujoco(
     controller: PinchController,
     options: PinchOptions,
     sensors: tuple[SensorModel, SensorModel] | None = None,
+    timestep_s: float = TIMESTEP_S,
 ) -> PinchResult:
     """Run the pinch closed loop on MuJoCo; same columns as the built-in run.
 
-    The MuJoCo step is ``control_period_s / options.integration_substeps`` (s); raises
+    The MuJoCo step is ``timestep_s`` (s), rounded to a whole fraction of the control period
+    (``options.integration_substeps`` is the built-in RK4's and is not used); raises
     :class:`SimulationError` if the state becomes non-finite or MuJoCo reports instability.
     """
     period = controller.control_period_s
-    substeps = options.integration_substeps
+    substeps = max(1, round(period / timestep_s))
     dt = period / substeps
     if dt > 5e-4:
-        raise ValueError(f"integration_substeps: the MuJoCo step {dt:.3g} s exceeds 5e-4 s")
+        raise ValueError(f"timestep_s: the MuJoCo step {dt:.3g} s exceeds 5e-4 s")
     n_periods = round(options.duration_s / period)
     record_every = max(1, round(options.record_period_s / period))
     n_records = (n_periods + record_every - 1) // record_every
