@@ -77,15 +77,17 @@ def test_mujoco_closes_both_fingers_on_the_object_and_squeezes_it(lift_runs) -> 
 
 
 def test_mujoco_holds_the_lift_like_the_built_in_model(lift_runs) -> None:
-    # The tolerances are the spread of MuJoCo's metrics between its 2.5e-5 s and 1.25e-5 s
-    # steps and their distance from the built-in run; they are not a converged bound (at
-    # 6.25e-6 s MuJoCo drops the object; see the pinch guide).
+    # The tolerances come from MuJoCo's own spread over its steps 5e-5 to 6.25e-6 s (the pinch
+    # guide's convergence study): held at every step, but the drop (0.09 to 0.71 mm), the slip
+    # per contact (0.1 to 0.36 mm), the final squeeze (0.50 to 1.13 N) and the reflexes'
+    # estimates (0.054 to 0.113 kg) move without a trend: the slip at the lift is an event.
     built, builtin, mj = lift_runs
     lift = built.plant.support.lift_time_s if built.plant.support else 0.0
     mb, mm = pinch_metrics(builtin, lift), pinch_metrics(mj, lift)
     assert mb["outcome"] == mm["outcome"] == "held"
-    assert mm["object_drop_m"] == pytest.approx(mb["object_drop_m"], abs=1e-4)
+    assert mm["object_drop_m"] == pytest.approx(mb["object_drop_m"], abs=7.5e-4)
     for key in ("finger_slip_m", "thumb_slip_m"):
-        assert mm[key] == pytest.approx(mb[key], abs=1.5e-4)
-    assert mm["internal_force_final_n"] == pytest.approx(mb["internal_force_final_n"], rel=0.25)
-    assert mm["finger_estimate_final_kg"] == pytest.approx(mb["finger_estimate_final_kg"], rel=0.25)
+        assert mm[key] == pytest.approx(mb[key], abs=3.5e-4)
+    for key in ("internal_force_final_n", "finger_estimate_final_kg", "thumb_estimate_final_kg"):
+        assert 0.5 * mb[key] < mm[key] < 2.0 * mb[key]
+    assert mm["object_rotation_max_rad"] < 1e-9  # symmetric grasp: no torsional slip

@@ -39,8 +39,9 @@ if TYPE_CHECKING:
 else:
     mujoco = require("mujoco", "mujoco")
 
-# MuJoCo's step (s): the pinch-lift's metrics change by 10 to 15 % from it to half of it, by
-# much more from twice it (the pinch guide); the controllers run every control period.
+# MuJoCo's step (s). The pinch-lift is held at every step from 1e-4 to 6.25e-6 s, but its drop,
+# slip and squeeze move by factors of 2 to 8 between steps without a trend (the pinch guide);
+# at 1e-4 s the reflexes overshoot tenfold. The controllers run every control period.
 TIMESTEP_S = 2.5e-5
 # The pad and support contacts' solver reference (time constant s, damping ratio) and impedance.
 # Calibrated to the plant's stiffness (``solref = (-k A / d^2, -c A / d^2)`` from each contact's
@@ -52,7 +53,9 @@ CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
 # The friction rows' time constant (s): two MuJoCo steps at the default 1e-4 s (the least
 # MuJoCo keeps stable; at a longer step it raises it to two steps).
 FRICTION_TIMECONST_S = 2e-4
-# The couplings' impedance.
+# The couplings' time constant (s) and impedance: fixed, not tied to the step (tied to two steps,
+# the lift's outcome flipped between held and dropped from one step to the next).
+COUPLING_TIMECONST_S = 2e-4
 COUPLING_D = 0.99
 # A contact slides (its slip is reported, as the built-in model's sliding state) when the object
 # moves along it faster than this (m/s): MuJoCo's sticking contact creeps far slower, and its
@@ -132,7 +135,7 @@ def simulate_pinch_mujoco(
     model.pair_solreffriction[:] = (FRICTION_TIMECONST_S, 1.0)
     # The couplings as stiff as the step allows (MuJoCo's default 0.02 s lets the distal joints
     # lag the first one under the pad's force).
-    model.eq_solref[:] = (2.0 * dt, 1.0)
+    model.eq_solref[:] = (COUPLING_TIMECONST_S, 1.0)
     model.eq_solimp[:] = (COUPLING_D, COUPLING_D, 0.001, 0.5, 2.0)
     g = plant.gravity_m_s2
     ctrl = [
