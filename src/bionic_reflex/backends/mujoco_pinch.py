@@ -8,7 +8,7 @@ joint with gear ``r``. A mirrored thumb's base is turned half a turn about its X
 maps ``y -> -y`` and turns its hinges about -Z: the built-in model's reflection. The object moves
 in the plane on two slides and a hinge; the pads and the support touch it through contact pairs
 with the plant's friction coefficient. The closed loop on this model (``--backend mujoco``) is
-not written yet; this module gives the model and its kinematic agreement with the built-in one.
+:mod:`bionic_reflex.backends.mujoco_pinch_sim`.
 """
 
 from __future__ import annotations
