@@ -50,7 +50,6 @@ TIMESTEP_S = 2.5e-5
 # settles on the built-in model's force.
 CONTACT_SOLREF = (0.02, 1.0)
 CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
-CONTACT_MARGIN_M = 1e-3
 # The friction rows' time constant (s): two MuJoCo steps at the default 1e-4 s (the least
 # MuJoCo keeps stable; at a longer step it raises it to two steps).
 FRICTION_TIMECONST_S = 2e-4
@@ -131,11 +130,6 @@ def simulate_pinch_mujoco(
     data = mujoco.MjData(model)
     model.pair_solref[:] = CONTACT_SOLREF
     model.pair_solimp[:] = CONTACT_SOLIMP
-    # Contacts are listed from CONTACT_MARGIN_M apart but push only once touching: with MuJoCo's
-    # near-hard contact the pad sits within a micrometre of the surface, and without a margin
-    # the contact drops out of the list for a step now and then, which reads as a lost grip.
-    model.pair_margin[:] = CONTACT_MARGIN_M
-    model.pair_gap[:] = CONTACT_MARGIN_M
     # MuJoCo's friction resists the sliding rate only (no stick spring): the stiffer its
     # reference, the slower a sticking contact creeps under a tangential load.
     model.pair_solreffriction[:] = (FRICTION_TIMECONST_S, 1.0)
