@@ -8,8 +8,8 @@ index-and-data update (and each read) is therefore made under an exclusive lock 
 the cache directory, held only for the file operations.
 
 A fresh tree has no machine code cached, and the workers' first tests compile the same kernels
-at once: each compilation of a cached kernel therefore holds one lock for the tree (outside the
-cache directories, so never the file-operation lock above), and a worker that waited for it
+at once: each compilation of a cached kernel therefore holds a lock of that kernel's (outside
+the cache directories, so never the file-operation lock above), and a worker that waited for it
 loads what the other compiled from the cache instead of compiling it again. Kernels compiled at
 run time without a cache (the loop with a replaced controller step) take no lock.
 
@@ -37,12 +37,15 @@ from numba.core.compiler_lock import global_compiler_lock
 from numba.core.dispatcher import Dispatcher
 
 LOCK_NAME = "bionic-reflex-cache.lock"
-# One compile lock per source tree (another checkout's suite compiles its own kernels).
 _TREE = os.path.dirname(os.path.abspath(bionic_reflex.__file__))
-COMPILE_LOCK = os.path.join(
-    tempfile.gettempdir(),
-    f"bionic-reflex-compile-{hashlib.sha256(_TREE.encode()).hexdigest()[:16]}.lock",
-)
+
+
+def compile_lock_path(dispatcher) -> str:
+    """The compile lock of one kernel of this tree (another checkout compiles its own)."""
+    func = dispatcher.py_func
+    key = f"{_TREE}:{func.__module__}.{func.__qualname__}"
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+    return os.path.join(tempfile.gettempdir(), f"bionic-reflex-compile-{digest}.lock")
 
 # On CI (CI=true) hypothesis draws the same examples every run, so a red build is reproducible
 # and never the luck of a new draw; locally it explores new examples each run.
@@ -85,31 +88,33 @@ if fcntl is not None and not getattr(caching.IndexDataCacheFile.save, "bionic_re
 
 
 
-_compile_depth = 0  # compiles nest (a kernel's callees); the lock is taken by the outermost
+_held: set[str] = set()  # the compile locks this process holds (compiles nest: the callees)
 
 
 def _locked_compile(method):
-    """Dispatcher.compile holding :data:`COMPILE_LOCK` while it loads or compiles the kernel.
+    """Dispatcher.compile holding the kernel's lock (:func:`compile_lock_path`) while it loads or
+    compiles the kernel.
 
-    numba's compiler lock is taken first, as the compilation itself would: one thread of a
-    process compiles at a time, and no thread waits for the file lock while holding numba's.
+    One lock per kernel: two workers compiling different kernels do not wait for each other. A
+    kernel's callees are compiled inside its compilation and take their own locks; the call
+    graph has no cycle, so neither does the waiting. numba's compiler lock is taken first, as
+    the compilation itself takes it, so a process takes the two in one order.
     """
 
     @functools.wraps(method)
     def wrapper(self, sig):
-        global _compile_depth
         if isinstance(self._cache, caching.NullCache):
             return method(self, sig)
         with global_compiler_lock:
-            outermost = _compile_depth == 0
-            _compile_depth += 1
+            path = compile_lock_path(self)
+            if path in _held:
+                return method(self, sig)
+            _held.add(path)
             try:
-                if not outermost:
-                    return method(self, sig)
-                with _file_lock(COMPILE_LOCK):
+                with _file_lock(path):
                     return method(self, sig)
             finally:
-                _compile_depth -= 1
+                _held.discard(path)
 
     wrapper.bionic_reflex_locked = True
     return wrapper
