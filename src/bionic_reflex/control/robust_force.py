@@ -32,17 +32,29 @@ the measured force through a first-order low-pass and ``dz`` a dead zone. Why ea
   content at the resonance ``w_c`` by ``(w_r / w_c)^2`` (0.7 % for 12 Hz against 143 Hz) and
   settles (2 %) in ``5.83 / w_r``. Feeding the integrator ``r - f_f`` rather than ``f_d - f_f``
   keeps it from winding up while the reference moves.
-* **Rate damping** ``B_d``: damps the contact resonance when the motor is fast enough to act on
-  it. Sampled at 1 kHz with an ideal motor, ``B_d = 0.03`` N m s/rad places the slowest closed-loop
-  pole at ``|z| <= 0.90`` over 3-30 kN/m. Behind a 100 Hz motor no rate feedback damps a 143-452 Hz
-  resonance (the lag turns it into negative damping): set ``B_d = 0`` there and let the joint's
-  friction dissipate the ringing the reference filter leaves.
+* **No rate damping** by default (``B_d = 0``): behind the preset's 50 Hz motor and 1 ms
+  rate channel, rate feedback reaches the contact resonance (83-829 Hz over 1-100 kN/m) so
+  late that it is negative damping at some stiffness whatever its sign or filter; with
+  frictionless joints it drove the force to hundreds of newtons. The gains and why
+  (:mod:`bionic_reflex.control.robust_force_gains`, docs/guide/stability.md).
 * **Dead zone** on the error fed to the integrator (set it a few times the filtered force
   noise): stops the integrator's random walk on noise and its hunting against stiction.
 
-The free-space phase and the phase switch are the paper's law, unchanged (its position loop is
-well damped at 1 kHz). The state carries ``r``, ``r_dot``, ``z`` and ``f_f``; leaving contact
-resets them. A grasp that starts in contact (``primed`` false) starts with ``r = f_d``.
+**Free space** is the paper's position law (its gains) aimed at the set-point through a
+critically damped filter, plus the integral of the position error, but without the paper's
+cancellation of the measured contact torque: fed back 2 ms late, that near-unity positive
+feedback of the force pumps energy into a contact the finger grazes before the touch is
+sensed. The phase switch is the paper's.
+
+**The approach.** In the contact phase before the touch (entered because a force is demanded,
+the measured force still below the touch threshold ``f_on``), the position reference closes on
+the object's face at the rate ``w_a`` of the gap, but never slower, and never faster near the
+face, than ``v = f_on / sqrt(k_max D')``: the speed whose kinetic energy in the hardest contact
+of the design range becomes a force of ``f_on``. The touch (``f >= f_on``) starts the force
+law from the measured force. The state carries ``r``, ``r_dot``, ``z`` and ``f_f`` (the position
+reference, its rate and integral in free space and in the approach, with ``model_reference`` at
+:data:`APPROACHING`); leaving contact resets them. A grasp that starts in contact (``primed``
+false) starts with ``r = f_d``.
 """
 
 from __future__ import annotations
@@ -54,187 +66,47 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 from numba import njit
 
-from bionic_reflex._validation import (
-    OPEN_RATE,
-    Range,
-    check_field_ranges,
-    non_negative,
-    param,
-    positive,
-)
 from bionic_reflex.control.base import Measurement
-from bionic_reflex.control.impedance import (
-    PAPER_IMPEDANCE_PARAMS,
-    ForceTrackingImpedance,
-    ModelArrays,
-    impedance_law,
-)
+from bionic_reflex.control.impedance import ForceTrackingImpedance, ModelArrays, impedance_law
 from bionic_reflex.control.layout import Layout, Slot
+from bionic_reflex.control.robust_force_gains import (
+    IMPEDANCE_LAWS,
+    LAW_INDEX,
+    ROBUST_FORCE_PARAMS,
+    RobustForceGains,
+    integral_rate_for_phase_margin,
+    loop_lag_s,
+)
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 
-# The packed parameters: the paper's impedance parameters (free space and the phase switch),
-# then the law's id, then this law's parameters.
-ROBUST_FORCE_PARAMS = PAPER_IMPEDANCE_PARAMS.extend(
-    Slot("lambda", unit="1/s", doc="integral rate"),
-    Slot("b_d", unit="N m s/rad", doc="rate damping"),
-    Slot("dz", unit="N", doc="dead zone of the force integrator"),
-    Slot("z_max", unit="N", doc="bound of the force integral"),
-    Slot("beta", doc="force low-pass factor per period"),
-    Slot("a11", doc="reference filter A[0][0]"),
-    Slot("a12", unit="s", doc="reference filter A[0][1]"),
-    Slot("a21", unit="1/s", doc="reference filter A[1][0]"),
-    Slot("a22", doc="reference filter A[1][1]"),
-    Slot("b1", doc="reference filter b[0]"),
-    Slot("b2", unit="1/s", doc="reference filter b[1]"),
-    Slot("dt", unit="s", doc="control period"),
-    Slot("ki_pos", unit="N m/(rad s)", doc="free-space position integral gain"),
-    Slot("dz_pos", unit="rad", doc="dead zone of the position integrator"),
-    Slot("f_comp", unit="N m", doc="friction compensation"),
-    Slot("f_comp_rate", unit="N/s", doc="reference rate of half the compensation"),
-    Slot("gamma", doc="reference lag factor per period"),
-    Slot("p11", doc="position filter A[0][0]"),
-    Slot("p12", unit="s", doc="position filter A[0][1]"),
-    Slot("p21", unit="1/s", doc="position filter A[1][0]"),
-    Slot("p22", doc="position filter A[1][1]"),
-    Slot("pb1", doc="position filter b[0]"),
-    Slot("pb2", unit="1/s", doc="position filter b[1]"),
+__all__ = [
+    "APPROACHING",
+    "IMPEDANCE_LAWS",
+    "LAW_INDEX",
+    "ROBUST_FORCE_PARAMS",
+    "ROBUST_FORCE_STATE",
+    "ROBUST_FORCE_STATE_FIELDS",
+    "RobustForceControl",
+    "RobustForceGains",
+    "RobustForceState",
+    "dead_zone",
+    "integral_rate_for_phase_margin",
+    "loop_lag_s",
+    "robust_force_law",
+    "robust_force_step",
+]
+
+_M_J, _B_J, _K_J, _F_ON, _ACT_GAIN, _TAU_MAX, _THETA_E = ROBUST_FORCE_PARAMS.offsets(
+    "m", "b", "k", "f_on", "act_gain", "tau_max", "theta_e"
 )
-LAW_INDEX = ROBUST_FORCE_PARAMS.offset("law")
-_ACT_GAIN, _TAU_MAX = ROBUST_FORCE_PARAMS.offsets("act_gain", "tau_max")
 (
     _LAMBDA, _B_D, _DZ, _Z_MAX, _BETA, _A11, _A12, _A21, _A22, _B1, _B2, _DT, _KI_POS, _DZ_POS,
-    _F_COMP, _F_COMP_RATE, _GAMMA, _P11, _P12, _P21, _P22, _PB1, _PB2,
+    _F_COMP, _F_COMP_RATE, _GAMMA, _P11, _P12, _P21, _P22, _PB1, _PB2, _K_TOUCH, _W_APPROACH,
 ) = ROBUST_FORCE_PARAMS.offsets(*ROBUST_FORCE_PARAMS.names[LAW_INDEX + 1 :])  # fmt: skip
-IMPEDANCE_LAWS: tuple[str, ...] = ("paper", "robust")
-
-
-@dataclass(frozen=True)
-class RobustForceGains:
-    """Gains of the contact phase of :class:`RobustForceControl` (module docstring).
-
-    Parameters
-    ----------
-    integral_rate_per_s : float
-        ``lambda`` (1/s), > 0: the integral action's rate; the force error decays as
-        ``exp(-lambda t)``.
-    rate_damping_n_m_s_per_rad : float
-        ``B_d`` (N m s/rad), >= 0: joint-rate damping of the contact resonance.
-    reference_filter_hz : float
-        Natural frequency of the critically damped reference filter (Hz), > 0; ``inf`` passes
-        ``f_d`` unfiltered.
-    force_filter_hz : float
-        Cut-off of the first-order low-pass on the measured force fed to the integrator (Hz),
-        > 0; ``inf`` for none.
-    integral_dead_zone_n : float
-        Force errors smaller than this (N) are not integrated, >= 0.
-    integral_limit_n : float
-        Bound of ``|z|`` (N), > 0 (anti-windup).
-    position_integral_gain_n_m_per_rad_s : float
-        ``K_ip`` (N m/(rad s)), >= 0: integral action on the free-space position error, added to
-        the paper's free-space torque, so that joint friction does not stall the finger short
-        of its set-point; 0 for the paper's free-space law unchanged.
-    position_dead_zone_rad : float
-        Position errors smaller than this (rad) are not integrated, >= 0 (an encoder step).
-    friction_compensation_n_m : float
-        ``F_c`` (N m), >= 0: the joint's Coulomb friction reflected to ``theta1`` as the
-        controller knows it, fed forward in the direction the reference force moves,
-        ``F_c r_dot / (|r_dot| + friction_compensation_rate_n_s)``; 0 for none.
-    friction_compensation_rate_n_s : float
-        The reference rate (N/s), > 0, at which half of ``F_c`` is fed forward.
-    reference_lag_s : float
-        ``L`` (s), >= 0: the loop's lag from the reference to the filtered force measurement as
-        the controller knows it (motor lag + sensor delay and filters + ``force_filter_hz``).
-        The integrator compares the measurement with the reference through a first-order lag
-        of ``L``, so it does not wind up on the loop's own lag while the reference moves.
-    position_filter_hz : float
-        Natural frequency (Hz), > 0, of the critically damped filter of the free-space
-        set-point, so that the finger reaches the object slowly enough not to bounce off it;
-        ``inf`` passes the set-point as the paper does.
-    """
-
-    integral_rate_per_s: float = param(40.0, range=Range(0.0, 1e4, low_open=True))
-    rate_damping_n_m_s_per_rad: float = param(0.0, range=Range(0.0, 1e3))
-    reference_filter_hz: float = param(12.0, range=OPEN_RATE)
-    force_filter_hz: float = param(50.0, range=OPEN_RATE)
-    integral_dead_zone_n: float = param(0.0, range=Range(0.0, 1e3))
-    integral_limit_n: float = param(2.0, range=Range(0.0, 1e3, low_open=True))
-    position_integral_gain_n_m_per_rad_s: float = param(0.0, range=Range(0.0, 1e4))
-    position_dead_zone_rad: float = param(0.0, range=Range(0.0, math.pi))
-    friction_compensation_n_m: float = param(0.0, range=Range(0.0, 10.0))
-    friction_compensation_rate_n_s: float = param(1.0, range=Range(0.0, 1e6, low_open=True))
-    reference_lag_s: float = param(0.0, range=Range(0.0, 1.0))
-    position_filter_hz: float = param(math.inf, range=OPEN_RATE)
-
-    def __post_init__(self) -> None:
-        positive("integral_rate_per_s", self.integral_rate_per_s)
-        non_negative("rate_damping_n_m_s_per_rad", self.rate_damping_n_m_s_per_rad)
-        for name in ("reference_filter_hz", "force_filter_hz", "position_filter_hz"):
-            value = getattr(self, name)
-            if not (value > 0.0 and not math.isnan(value)):
-                raise ValueError(f"{name} must be > 0 (inf for none), got {value!r}")
-        non_negative("integral_dead_zone_n", self.integral_dead_zone_n)
-        positive("integral_limit_n", self.integral_limit_n)
-        non_negative(
-            "position_integral_gain_n_m_per_rad_s", self.position_integral_gain_n_m_per_rad_s
-        )
-        non_negative("position_dead_zone_rad", self.position_dead_zone_rad)
-        non_negative("friction_compensation_n_m", self.friction_compensation_n_m)
-        positive("friction_compensation_rate_n_s", self.friction_compensation_rate_n_s)
-        non_negative("reference_lag_s", self.reference_lag_s)
-        check_field_ranges(self)
-
-    def packed(self, control_period_s: float) -> np.ndarray:
-        """The law's block of the packed parameters (after the law's id), for compiled code.
-
-        The reference filter is discretised exactly (zero-order hold of ``f_d``): with
-        ``w = 2 pi reference_filter_hz`` and ``e = exp(-w T)``,
-        ``[r, r_dot] <- e [[1 + w T, T], [-w^2 T, 1 - w T]] [r, r_dot]``
-        ``+ [1 - e (1 + w T), w^2 T e] f_d``.
-        """
-        dt = positive("control_period_s", control_period_s)
-        reference = _critically_damped(self.reference_filter_hz, dt)
-        position = _critically_damped(self.position_filter_hz, dt)
-        beta = (
-            1.0
-            if math.isinf(self.force_filter_hz)
-            else -math.expm1(-2.0 * math.pi * self.force_filter_hz * dt)
-        )
-        values = {
-            "lambda": self.integral_rate_per_s,
-            "b_d": self.rate_damping_n_m_s_per_rad,
-            "dz": self.integral_dead_zone_n,
-            "z_max": self.integral_limit_n,
-            "beta": beta,
-            **dict(zip(("a11", "a12", "a21", "a22", "b1", "b2"), reference, strict=True)),
-            "dt": dt,
-            "ki_pos": self.position_integral_gain_n_m_per_rad_s,
-            "dz_pos": self.position_dead_zone_rad,
-            "f_comp": self.friction_compensation_n_m,
-            "f_comp_rate": self.friction_compensation_rate_n_s,
-            "gamma": (
-                -math.expm1(-dt / self.reference_lag_s) if self.reference_lag_s > 0.0 else 1.0
-            ),
-            **dict(zip(("p11", "p12", "p21", "p22", "pb1", "pb2"), position, strict=True)),
-        }
-        own = ROBUST_FORCE_PARAMS.pack(values)
-        return np.array(own[LAW_INDEX + 1 :])
-
-
-def _critically_damped(natural_hz: float, dt: float) -> tuple[float, ...]:
-    """Exact zero-order-hold discretisation of a critically damped filter at ``natural_hz``.
-
-    Returns ``(a11, a12, a21, a22, b1, b2)`` of ``[y, y'] <- A [y, y'] + b u``; ``inf`` gives
-    ``y = u``.
-    """
-    if math.isinf(natural_hz):
-        return 0.0, 0.0, 0.0, 0.0, 1.0, 0.0
-    w = 2.0 * math.pi * natural_hz
-    e = math.exp(-w * dt)
-    return (
-        e * (1.0 + w * dt), e * dt, -e * w * w * dt, e * (1.0 - w * dt),
-        1.0 - e * (1.0 + w * dt), w * w * dt * e,
-    )  # fmt: skip
+# The model reference's value in the contact phase before the touch (a force reference is
+# never negative): the law is closing on the face under position control.
+APPROACHING = -1.0
 
 
 @njit(cache=True, inline="always")
@@ -278,6 +150,27 @@ def robust_force_step(
 
 
 @njit(cache=True, inline="always")
+def _position_torque(
+    params: FloatArray, dp: float, slope: float, theta: float, dtheta: float, position: float,
+    position_rate: float, position_integral: float,
+) -> float:  # fmt: skip
+    """The actuator torque (N m) of the paper's free-space law on a moving reference.
+
+    ``position`` (rad) moving at ``position_rate`` (rad/s), plus the position integral (N m),
+    without the paper's cancellation of the measured contact torque (a late force's positive
+    feedback).
+    """
+    u = (params[_B_J] * (position_rate - dtheta) + params[_K_J] * (position - theta)) / params[_M_J]
+    tau_a = (dp * u + 0.5 * slope * dtheta * dtheta + position_integral) / params[_ACT_GAIN]
+    limit = params[_TAU_MAX]
+    if tau_a > limit:
+        return limit
+    if tau_a < -limit:
+        return -limit
+    return tau_a
+
+
+@njit(cache=True, inline="always")
 def robust_force_law(
     params: FloatArray, dp: float, slope: float, h: float, theta: float, dtheta: float,
     force: float, setpoint: float, desired_force: float, in_contact: bool, reference: float,
@@ -289,31 +182,39 @@ def robust_force_law(
     ``dp``, ``slope`` and ``h``: ``D'``, ``dD'/dtheta`` and the lever arm ``H``, as for
     :func:`~bionic_reflex.control.impedance.impedance_law`.
     """
-    # Free space: the paper's law, aimed at the set-point through the position filter, plus
-    # the integral of the position error (N m). Its (r, r_dot, integral) are the position
-    # reference (rad, rad/s) and that integral; they restart from theta on leaving contact.
+    # In free space and in the approach, (reference, reference_rate, integral) are the position
+    # reference (rad, rad/s) and the position integral (N m); they restart from theta on
+    # leaving the force law.
+    approaching = in_contact and primed and model_reference == APPROACHING
     position = reference
     position_rate = reference_rate
     position_integral = integral
-    if in_contact or not primed:
+    if not primed or (in_contact and not approaching):
         position = theta
         position_rate = 0.0
         position_integral = 0.0
-    next_position = params[_P11] * position + params[_P12] * position_rate + params[_PB1] * setpoint
-    position_rate = params[_P21] * position + params[_P22] * position_rate + params[_PB2] * setpoint
-    # The paper's law switches the phase and gives the free-space torque.
-    tau_a, now_in_contact = impedance_law(
-        params, dp, slope, h, theta, dtheta, force, next_position, desired_force, in_contact
+    # The paper's law switches the phase (its torque is not used).
+    _, now_in_contact = impedance_law(
+        params, dp, slope, h, theta, dtheta, force, setpoint, desired_force, in_contact
     )
+    dt = params[_DT]
+    # The approach speed: its kinetic energy in the hardest contact designed for is f_on. The
+    # position integral (against joint friction) runs only while the reference is that slow,
+    # so it does not wind up on the position loop's lag behind a moving reference.
+    speed = params[_F_ON] / math.sqrt(params[_K_TOUCH] * dp)
     if not now_in_contact:
-        error = dead_zone(next_position - theta, params[_DZ_POS])
-        position_integral += params[_KI_POS] * params[_DT] * error
-        tau_a += position_integral / params[_ACT_GAIN]
-        limit = params[_TAU_MAX]
-        if tau_a > limit:
-            tau_a = limit
-        elif tau_a < -limit:
-            tau_a = -limit
+        next_position = (
+            params[_P11] * position + params[_P12] * position_rate + params[_PB1] * setpoint
+        )
+        position_rate = (
+            params[_P21] * position + params[_P22] * position_rate + params[_PB2] * setpoint
+        )
+        if abs(position_rate) <= speed:
+            error = dead_zone(next_position - theta, params[_DZ_POS])
+            position_integral += params[_KI_POS] * dt * error
+        tau_a = _position_torque(
+            params, dp, slope, theta, dtheta, next_position, 0.0, position_integral
+        )
         return tau_a, False, next_position, position_rate, position_integral, force, 0.0, True
     if not primed:
         # A grasp that starts in contact starts settled at the demanded force.
@@ -322,9 +223,25 @@ def robust_force_law(
         integral = 0.0
         filtered_force = force
         model_reference = force
-    elif not in_contact:
-        # Entering contact: the reference starts from the force the finger presses with now.
-        reference = force if force > 0.0 else 0.0
+    elif not in_contact or approaching:
+        if force < params[_F_ON]:
+            # Not touching yet: close on the face at the rate w_a of the gap, never faster than
+            # the speed that the hardest contact turns into f_on, and at that speed past it.
+            sign = 1.0 if h >= 0.0 else -1.0
+            rate = params[_W_APPROACH] * (params[_THETA_E] - position) * sign
+            if rate < speed:
+                rate = speed
+            rate *= sign
+            next_position = position + dt * rate
+            if abs(rate) <= speed:
+                error = dead_zone(next_position - theta, params[_DZ_POS])
+                position_integral += params[_KI_POS] * dt * error
+            tau_a = _position_torque(
+                params, dp, slope, theta, dtheta, next_position, rate, position_integral
+            )
+            return tau_a, True, next_position, rate, position_integral, force, APPROACHING, True
+        # The touch: the reference starts from the force the finger presses with now.
+        reference = force
         reference_rate = 0.0
         integral = 0.0
         filtered_force = force
@@ -334,7 +251,7 @@ def robust_force_law(
     filtered_force += params[_BETA] * (force - filtered_force)
     model_reference += params[_GAMMA] * (r - model_reference)
     error = dead_zone(model_reference - filtered_force, params[_DZ])
-    integral += params[_LAMBDA] * params[_DT] * error
+    integral += params[_LAMBDA] * dt * error
     limit_z = params[_Z_MAX]
     if integral > limit_z:
         integral = limit_z

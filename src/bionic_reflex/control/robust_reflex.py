@@ -31,10 +31,12 @@ delay common to ``v`` and ``f_e`` does not bias it. Why each piece:
   before the estimate has a window to work with; it vanishes when the slip stops.
 * **Safety margin**: ``f_d = (1 + margin) m_hat g + K_v (v - v_th)_+`` holds the object with
   ``margin`` to spare, so sensor and model errors below it do not let it slip.
-* **Relaxation from above**: until a slip has confirmed it, the estimate decays at
-  ``relaxation_rate_per_s`` while the object sticks. An initial estimate that is too high thus
-  relaxes until the object starts to slip (at ``m_hat = m / (1 + margin)``), which the window then
-  measures; once confirmed, the estimate holds (no information arrives while sticking).
+* **No relaxation by default**: while the object sticks no information arrives, and a sticking
+  object may not be loading the grip at all (it rests on its support before a lift). Decaying
+  the estimate then relaxes it for lack of a load the reflex cannot feel (from 50 to 30 g before
+  the lift of ``grasp-and-lift``, which then slid 4.3-4.7 mm). With ``relaxation_rate_per_s``
+  above 0, an estimate no slip has confirmed decays at that rate while the object sticks, until
+  the object slips (at ``m_hat = m / (1 + margin)``), which the window then measures.
 """
 
 from __future__ import annotations
@@ -90,7 +92,8 @@ class RobustReflexParams:
     slip_feedforward_n_s_per_m : float
         ``K_v`` (N s/m), >= 0: grip force per m/s of slip above the dead zone.
     relaxation_rate_per_s : float
-        Decay rate (1/s), >= 0, of an estimate no slip has confirmed yet, while sticking.
+        Decay rate (1/s), >= 0, of an estimate no slip has confirmed yet, while sticking; 0
+        (default) for none: the reflex cannot tell a grip too firm from a load not yet lifted.
     min_window_s : float
         Slip time (s), > 0, before the window's estimate is used: ``D >= g min_window_s``.
     slip_lag_s : float
@@ -106,7 +109,7 @@ class RobustReflexParams:
     slip_noise_rms_m_s: float = param(0.0, range=Range(0.0, 10.0))
     detection_sigmas: float = param(5.0, range=Range(0.0, 100.0, low_open=True))
     slip_feedforward_n_s_per_m: float = param(10.0, range=Range(0.0, 1e6))
-    relaxation_rate_per_s: float = param(0.5, range=Range(0.0, 1e3))
+    relaxation_rate_per_s: float = param(0.0, range=Range(0.0, 1e3))
     min_window_s: float = param(3e-3, range=Range(0.0, 10.0, low_open=True))
     slip_lag_s: float = param(0.0, range=Range(0.0, 1.0))  # and at most 64 control periods
     feedforward_limit: float = param(0.25, range=Range(0.0, 100.0, low_open=True))
