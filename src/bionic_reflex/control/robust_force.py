@@ -161,8 +161,8 @@ def _position_torque(
     feedback).
     """
     u = (params[_B_J] * (position_rate - dtheta) + params[_K_J] * (position - theta)) / params[_M_J]
-    tau_a = (dp * u + 0.5 * slope * dtheta * dtheta + position_integral) / params[_ACT_GAIN]
-    limit = params[_TAU_MAX]
+    tau_a: float = (dp * u + 0.5 * slope * dtheta * dtheta + position_integral) / params[_ACT_GAIN]
+    limit: float = params[_TAU_MAX]
     if tau_a > limit:
         return limit
     if tau_a < -limit:
