@@ -49,8 +49,9 @@ sensed. The phase switch is the paper's.
 **The approach.** In the contact phase before the touch (entered because a force is demanded,
 the measured force still below the touch threshold ``f_on``), the position reference closes on
 the object's face at the rate ``w_a`` of the gap, but never slower, and never faster near the
-face, than ``v = f_on / sqrt(k_max D')``: the speed whose kinetic energy in the hardest contact
-of the design range becomes a force of ``f_on``. The touch (``f >= f_on``) starts the force
+face, than ``v = max(f_d / 2, f_on) / sqrt(k_max D')``: the speed whose kinetic energy in the
+hardest contact of the design range becomes a force of half the demand, so that the impact
+stays below 1.5 times the demanded force. The touch (``f >= f_on``) starts the force
 law from the measured force. The state carries ``r``, ``r_dot``, ``z`` and ``f_f`` (the position
 reference, its rate and integral in free space and in the approach, with ``model_reference`` at
 :data:`APPROACHING`); leaving contact resets them. A grasp that starts in contact (``primed``
@@ -198,10 +199,14 @@ def robust_force_law(
         params, dp, slope, h, theta, dtheta, force, setpoint, desired_force, in_contact
     )
     dt = params[_DT]
-    # The approach speed: its kinetic energy in the hardest contact designed for is f_on. The
+    # The approach speed: its kinetic energy in the hardest contact designed for is half the
+    # demanded force (at least f_on), so that the impact stays below 1.5 times the demand. The
     # position integral (against joint friction) runs only while the reference is that slow,
     # so it does not wind up on the position loop's lag behind a moving reference.
-    speed = params[_F_ON] / math.sqrt(params[_K_TOUCH] * dp)
+    impact = 0.5 * desired_force
+    if impact < params[_F_ON]:
+        impact = params[_F_ON]
+    speed = impact / math.sqrt(params[_K_TOUCH] * dp)
     if not now_in_contact:
         next_position = (
             params[_P11] * position + params[_P12] * position_rate + params[_PB1] * setpoint

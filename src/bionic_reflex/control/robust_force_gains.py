@@ -18,9 +18,9 @@ one; :mod:`bionic_reflex.analysis.stability` checks the margins they give):
   60 ms target with room for the integrator to remove joint friction;
 * **reference lag** ``T_L``: the integrator compares the force with the reference through it;
 * **approach**: before the touch, the finger closes at most at the speed whose kinetic energy
-  in the hardest contact of the design range (``approach_stiffness_n_per_m``) would produce the
-  touch threshold, ``v = f_on / sqrt(k_max D')`` (rad/s), so that an impact adds at most
-  ``f_on`` to the force.
+  in the hardest contact of the design range (``approach_stiffness_n_per_m``) would produce
+  half the demanded force, ``v = max(f_d / 2, f_on) / sqrt(k_max D')`` (rad/s), so that the
+  impact stays below 1.5 times the demand.
 """
 
 from __future__ import annotations
@@ -154,8 +154,9 @@ class RobustForceGains:
         approach to the face in the contact phase before the touch.
     approach_stiffness_n_per_m : float
         ``k_max`` (N/m), > 0: the hardest contact the approach is made for. Before the touch
-        the finger closes on the face at most at ``f_on / sqrt(k_max D')`` rad/s (``f_on`` the
-        touch threshold, ``D'`` the finger's inertia on ``theta1``).
+        the finger closes on the face at most at ``max(f_d / 2, f_on) / sqrt(k_max D')`` rad/s
+        (``f_d`` the demanded force, ``f_on`` the touch threshold, ``D'`` the finger's inertia
+        on ``theta1``).
     """
 
     integral_rate_per_s: float = param(20.0, range=Range(0.0, 1e4, low_open=True))
