@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any
 
@@ -128,7 +129,8 @@ def test_the_dominant_mode_rings_in_simulation_as_predicted() -> None:
     crossings = t[1:][np.sign(e[1:]) != np.sign(e[:-1])]
     frequency = 1.0 / (2.0 * float(np.mean(np.diff(crossings[:8]))))
     assert frequency == pytest.approx(predicted.dominant_hz, rel=0.05)
-    peaks = [float(np.max(np.abs(e[(t >= a) & (t < b)]))) for a, b in zip(crossings[:6], crossings[1:7], strict=True)]  # fmt: skip
+    halves = itertools.pairwise(crossings[:7])
+    peaks = [float(np.max(np.abs(e[(t >= a) & (t < b)]))) for a, b in halves]
     decrement = math.log(peaks[0] / peaks[4]) / 2.0  # two periods
     zeta = decrement / math.sqrt(4.0 * math.pi**2 + decrement**2)
     assert zeta == pytest.approx(predicted.dominant_damping, abs=0.03)
