@@ -1,7 +1,7 @@
 """Stability margins of the robust force loop, from its exact discrete-time linearisation.
 
 The loop of ``impedance.law = "robust"`` in contact, after the touch, linearised at rest
-(``h(theta)`` at the object angle, the slope term ``C' theta_dot`` zero at rest, the dead zone
+(the law's lever arm is ``H(theta1e)``, the slope term ``C' theta_dot`` zero at rest, the dead zone
 and the clips inactive), at the control rate ``T``:
 
 * the plant: the reduced finger ``D' theta_dd = tau_m - b' theta_d - H f_e`` on the contact spring

@@ -12,9 +12,10 @@ This law does not feed the measured force back at high gain. In the contact phas
 
     r   = critically damped second-order filter of f_d   (natural frequency w_r),
     z  <- clip(z + lambda T dz(r - f_f), +-z_max)          (integral of the force error),
-    tau' = h(theta) (r + z) - B_d theta_dot + C' theta_dot,
+    tau' = h_e (r + z) - B_d theta_dot + C' theta_dot,
 
-with ``h(theta) = H(theta)`` the lever arm at the measured angle (gain scheduling), ``f_f``
+with ``h_e = H(theta1e)`` the lever arm at the object angle (not at the late, quantised
+measured angle: that is a late position feedback of ``H' f``), ``f_f``
 the measured force through a first-order low-pass and ``dz`` a dead zone. Why each piece:
 
 * **Contact feed-forward** ``h r``: at rest the reduced model gives ``tau' = H f_e`` whatever
@@ -51,7 +52,10 @@ the measured force still below the touch threshold ``f_on``), the position refer
 the object's face at the rate ``w_a`` of the gap, but never slower, and never faster near the
 face, than ``v = max(f_d / 2, f_on) / sqrt(k_max D')``: the speed whose kinetic energy in the
 hardest contact of the design range becomes a force of half the demand, so that the impact
-stays below 1.5 times the demanded force. The touch (``f >= f_on``) starts the force
+stays below 1.5 times the demanded force; once the reference is past the face the law also
+presses with the touch threshold's torque ``h_e f_on`` while the finger is all but still
+(below half that speed), so that a finger resting on the face
+below the threshold (held by stiction) reaches it. The touch (``f >= f_on``) starts the force
 law from the measured force. The state carries ``r``, ``r_dot``, ``z`` and ``f_f`` (the position
 reference, its rate and integral in free space and in the approach, with ``model_reference`` at
 :data:`APPROACHING`); leaving contact resets them. A grasp that starts in contact (``primed``
@@ -103,7 +107,7 @@ _M_J, _B_J, _K_J, _F_ON, _ACT_GAIN, _TAU_MAX, _THETA_E = ROBUST_FORCE_PARAMS.off
 )
 (
     _LAMBDA, _B_D, _DZ, _Z_MAX, _BETA, _A11, _A12, _A21, _A22, _B1, _B2, _DT, _KI_POS, _DZ_POS,
-    _F_COMP, _F_COMP_RATE, _GAMMA, _P11, _P12, _P21, _P22, _PB1, _PB2, _K_TOUCH, _W_APPROACH,
+    _F_COMP, _F_COMP_RATE, _GAMMA, _P11, _P12, _P21, _P22, _PB1, _PB2, _K_TOUCH, _W_APPROACH, _H_E,
 ) = ROBUST_FORCE_PARAMS.offsets(*ROBUST_FORCE_PARAMS.names[LAW_INDEX + 1 :])  # fmt: skip
 # The model reference's value in the contact phase before the touch (a force reference is
 # never negative): the law is closing on the face under position control.
@@ -241,8 +245,14 @@ def robust_force_law(
             if abs(rate) <= speed:
                 error = dead_zone(next_position - theta, params[_DZ_POS])
                 position_integral += params[_KI_POS] * dt * error
+            press = 0.0
+            if sign * (next_position - params[_THETA_E]) > 0.0 and abs(dtheta) < 0.5 * speed:
+                # The reference is past the face and the finger all but still: it is on the
+                # face or nearly, held by stiction below the touch threshold; press with the
+                # threshold's torque.
+                press = params[_H_E] * params[_F_ON]
             tau_a = _position_torque(
-                params, dp, slope, theta, dtheta, next_position, rate, position_integral
+                params, dp, slope, theta, dtheta, next_position, rate, position_integral + press
             )
             return tau_a, True, next_position, rate, position_integral, force, APPROACHING, True
         # The touch: the reference starts from the force the finger presses with now.
@@ -263,9 +273,11 @@ def robust_force_law(
     elif integral < -limit_z:
         integral = -limit_z
     friction = params[_F_COMP] * r_dot / (abs(r_dot) + params[_F_COMP_RATE])
-    tau_reduced = (
-        h * (r + integral) + friction - params[_B_D] * dtheta + 0.5 * slope * dtheta * dtheta
-    )
+    # The lever arm at the object angle, not at the measured one: H(theta) at a late, quantised
+    # angle is a late position feedback of H' f, which pumps the contact resonance (2/s at
+    # 1 kN/m and 5 N). At rest the integrator removes the difference (under 1.5 % at 32 mrad).
+    damping = params[_B_D] * dtheta - 0.5 * slope * dtheta * dtheta
+    tau_reduced = params[_H_E] * (r + integral) + friction - damping
     tau_a = tau_reduced / params[_ACT_GAIN]
     limit = params[_TAU_MAX]
     if tau_a > limit:
@@ -347,7 +359,11 @@ class RobustForceControl:
 
     def __post_init__(self) -> None:
         packed = np.concatenate(
-            [self.paper.packed(), [1.0], self.gains.packed(self.control_period_s)]
+            [
+                self.paper.packed(),
+                [1.0],
+                self.gains.packed(self.control_period_s, self.paper.lever_arm_m_per_rad),
+            ]
         )
         object.__setattr__(self, "_packed", packed)
 

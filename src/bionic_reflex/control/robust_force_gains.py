@@ -69,6 +69,7 @@ ROBUST_FORCE_PARAMS = PAPER_IMPEDANCE_PARAMS.extend(
     Slot("pb2", unit="1/s", doc="position filter b[1]"),
     Slot("k_touch", unit="N/m", doc="hardest contact the approach speed is set for"),
     Slot("w_approach", unit="1/s", doc="rate of the approach to the face"),
+    Slot("h_e", unit="m/rad", doc="lever arm H(theta1e) of the contact feed-forward"),
 )
 LAW_INDEX = ROBUST_FORCE_PARAMS.offset("law")
 IMPEDANCE_LAWS: tuple[str, ...] = ("paper", "robust")
@@ -192,8 +193,11 @@ class RobustForceGains:
         positive("approach_stiffness_n_per_m", self.approach_stiffness_n_per_m)
         check_field_ranges(self)
 
-    def packed(self, control_period_s: float) -> np.ndarray:
+    def packed(self, control_period_s: float, lever_arm_m_per_rad: float) -> np.ndarray:
         """The law's block of the packed parameters (after the law's id), for compiled code.
+
+        ``lever_arm_m_per_rad`` is ``H(theta1e)`` of the controller's model (m/rad): the lever
+        arm of the contact feed-forward.
 
         The reference filter is discretised exactly (zero-order hold of ``f_d``): with
         ``w = 2 pi reference_filter_hz`` and ``e = exp(-w T)``,
@@ -225,6 +229,7 @@ class RobustForceGains:
             ),
             **dict(zip(("p11", "p12", "p21", "p22", "pb1", "pb2"), position, strict=True)),
             "k_touch": self.approach_stiffness_n_per_m,
+            "h_e": lever_arm_m_per_rad,
             # inf (no position filter): close at the approach speed from anywhere.
             "w_approach": (
                 0.0
