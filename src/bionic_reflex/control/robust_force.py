@@ -1,12 +1,8 @@
 """A force loop for a real hand: contact feed-forward, integral action and a reference filter.
 
 The paper's contact law (:mod:`bionic_reflex.control.impedance`) cancels the measured contact
-torque ``tau_c = H f_e`` with a gain of ``1 - D'/M_j`` (0.996 for the paper's gains) and closes
-the force error through ``D'/M_j``, 1/270. Sampled at ``T``, the cancellation lags the contact
-spring by half a period, which acts as a damping of about ``H^2 k_e T / (2 D')`` and makes the
-loop slow at 1 kHz (637 ms of 2 % settling); against a delayed, noisy force sensor the
-near-unity positive feedback of ``tau_c`` is worse still. Any torque the controller's model
-does not know (joint friction) is amplified by ``M_j/(D' H)``, about 1 700 N per N m.
+torque with a gain of ``1 - D'/M_j`` and closes the force error through ``D'/M_j`` (1/270): slow
+at 1 kHz, and a near-unity positive feedback of a late, noisy force (docs/robust-laws.md).
 
 This law does not feed the measured force back at high gain. In the contact phase
 
@@ -23,11 +19,8 @@ the measured force through a first-order low-pass and ``dz`` a dead zone. Why ea
   every stiffness; the force then follows ``r`` with the contact's own dynamics (a resonance
   ``sqrt(H^2 k_e / D')`` of 143-452 Hz for 3-30 kN/m, far above the reference's bandwidth).
 * **Integral action** at ``lambda``: removes what the feed-forward does not know (joint
-  friction, a model error in ``H``, a tendon drag). With ``z`` as the only feedback of the
-  force, the quasi-static loop is ``z_{k+1} = z_k - lambda T (z_{k-d} + disturbance)``: a
-  first-order pole at ``1 - lambda T`` that does not depend on ``k_e``, and stays well inside the
-  unit circle for a delay of ``d`` periods while ``lambda T d`` is small (0.12 for
-  ``lambda = 40/s``, 3 ms).
+  friction, a model error in ``H``); its rate follows from the loop's phase margin
+  (:func:`~bionic_reflex.control.robust_force_gains.integral_rate_for_phase_margin`).
 * **Reference filter**: a force step through the feed-forward excites the undamped contact
   resonance at full amplitude. A critically damped filter at ``w_r`` attenuates the step's
   content at the resonance ``w_c`` by ``(w_r / w_c)^2`` (0.7 % for 12 Hz against 143 Hz) and
@@ -66,14 +59,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.impedance import ForceTrackingImpedance, ModelArrays, impedance_law
-from bionic_reflex.control.layout import Layout, Slot
 from bionic_reflex.control.robust_force_gains import (
     IMPEDANCE_LAWS,
     LAW_INDEX,
@@ -81,6 +73,11 @@ from bionic_reflex.control.robust_force_gains import (
     RobustForceGains,
     integral_rate_for_phase_margin,
     loop_lag_s,
+)
+from bionic_reflex.control.robust_force_state import (
+    ROBUST_FORCE_STATE,
+    ROBUST_FORCE_STATE_FIELDS,
+    RobustForceState,
 )
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
@@ -285,56 +282,6 @@ def robust_force_law(
     elif tau_a < -limit:
         tau_a = -limit
     return tau_a, True, r, r_dot, integral, filtered_force, model_reference, True
-
-
-# The law's part of the grip controller's packed state (beyond the phase), by field of
-# RobustForceState.
-ROBUST_FORCE_STATE = Layout(
-    Slot("r_ref", unit="N", doc="filtered reference r (rad in free space)"),
-    Slot("r_ref_rate", unit="N/s", doc="its rate r_dot (rad/s in free space)"),
-    Slot("r_int", unit="N", doc="integral z (N m in free space)"),
-    Slot("r_ff", unit="N", doc="low-passed measured force f_f"),
-    Slot("r_rm", unit="N", doc="reference through the loop's lag"),
-    Slot("r_primed", doc="flag: 0 until the first sample"),
-)
-ROBUST_FORCE_STATE_FIELDS = {
-    "r_ref": "reference_force_n",
-    "r_ref_rate": "reference_rate_n_s",
-    "r_int": "integral_n",
-    "r_ff": "filtered_force_n",
-    "r_rm": "model_reference_n",
-    "r_primed": "primed",
-}
-
-
-class RobustForceState(NamedTuple):
-    """State of :class:`RobustForceControl`.
-
-    Attributes
-    ----------
-    in_contact : bool
-        Phase (True: contact).
-    reference_force_n : float
-        Filtered reference ``r`` (N); in free space the filtered position set-point (rad).
-    reference_rate_n_s : float
-        Its rate ``r_dot`` (N/s; rad/s in free space).
-    integral_n : float
-        Integral action: ``z`` (N) in contact; in free space the position integral (N m).
-    filtered_force_n : float
-        Low-passed measured force ``f_f`` (N).
-    model_reference_n : float
-        The reference through the loop's lag ``L``, the integrator's target (N).
-    primed : bool
-        False until the first sample.
-    """
-
-    in_contact: bool = False
-    reference_force_n: float = 0.0
-    reference_rate_n_s: float = 0.0
-    integral_n: float = 0.0
-    filtered_force_n: float = 0.0
-    model_reference_n: float = 0.0
-    primed: bool = False
 
 
 @dataclass(frozen=True)
