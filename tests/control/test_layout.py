@@ -58,7 +58,7 @@ def test_the_laws_extend_the_paper_layouts_after_the_law_id() -> None:
     assert PAPER_REFLEX_PARAMS.offset("law") == REFLEX_PARAMS.size
     assert ROBUST_REFLEX_PARAMS.slots[: PAPER_REFLEX_PARAMS.size] == PAPER_REFLEX_PARAMS.slots
     # The kernels' constants are the layouts' offsets.
-    assert robust_force._W_APPROACH == ROBUST_FORCE_PARAMS.size - 1
+    assert robust_force._H_E == ROBUST_FORCE_PARAMS.size - 1
     assert robust_reflex._FF_MAX == ROBUST_REFLEX_PARAMS.size - 1
     assert grip._X_HISTORY + HISTORY_LENGTH == GRIP_STATE.size == grip.N_STATE
     assert grip._ANGLE_LIM == 0 and grip._SLIP_LIM == LIMITS.size - 1

@@ -58,18 +58,19 @@ def test_init_and_step_are_pure_and_round_trip_through_the_packed_state(robust):
 
 
 def test_contact_feed_forward_is_the_lever_arm_times_the_reference(robust):
-    """At rest in contact with no error to integrate, ``tau_a = H(theta) f_d / (L^T r)``.
+    """At rest in contact with no error to integrate, ``tau_a = H(theta1e) f_d / (L^T r)``.
 
-    Oracle: ``ReducedFinger.contact_gain`` at the measured angle (gain scheduling on ``h``), for
-    angles on both sides of ``theta1e``. Fails if the feed-forward uses the wrong lever arm, a
-    stale angle, or feeds back the measured force at high gain like the paper's law.
+    Oracle: ``ReducedFinger.contact_gain`` at the object angle, whatever the measured angle on
+    either side of ``theta1e`` (a lever arm at the late, quantised measured angle is a late
+    position feedback that pumps the contact resonance). Fails if the feed-forward uses the
+    wrong lever arm, or feeds back the measured force at high gain like the paper's law.
     """
     law = _law(robust, rate_damping_n_m_s_per_rad=0.0)
     reduced = robust.plant.reduced
     face = robust.plant.face
     act = float(reduced.actuation_gain(robust.plant.actuation_vector)[0])
     for theta in (0.49, 0.5, 0.512):
-        h = float(reduced.contact_gain([theta], face.normal)[0])
+        h = float(reduced.contact_gain([0.5], face.normal)[0])
         state = RobustForceState(True, 2.0, 0.0, 0.0, 2.0, 2.0, True)
         tau, nxt = law.step(state, Measurement(0.0, theta, 0.0, 2.0, 0.0), 0.5, 2.0)
         assert tau == pytest.approx(h * 2.0 / act, rel=1e-12)
