@@ -147,9 +147,9 @@ def contact_on_force_n(law: str, off_force_n: float, force_noise_rms_n: float) -
 def reference_filter_hz(reflex_enabled: bool) -> float:
     """The robust force law's reference filter (Hz): 120 with a reflex, else its default.
 
-    The declared 15 Hz serves commanded force steps (the contact resonance attenuated to 1.1 %
-    at 3 kN/m, 62 ms of 2 % settling); with a reflex the force must follow its demand within
-    the reflex's arrest time (:data:`REFLEX_REFERENCE_FILTER_HZ`).
+    The declared default serves commanded force steps (its design:
+    :mod:`bionic_reflex.control.robust_force_gains`); with a reflex the force must follow its
+    demand within the reflex's arrest time (:data:`REFLEX_REFERENCE_FILTER_HZ`).
     """
     if reflex_enabled:
         return REFLEX_REFERENCE_FILTER_HZ
