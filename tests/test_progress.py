@@ -72,18 +72,18 @@ def test_the_simulation_kernels_are_found() -> None:
         and obj.targetoptions.get("inline", "never") == "never"
     ]
     assert kernels  # the compiled loop lives there
-    assert _numba_cache.uncached_kernels.__defaults__ == ("bionic_reflex.sim.",)
+    assert _numba_cache.uncached_kernels.__defaults__ == ("bionic_reflex.sim.", ())
 
 
 def test_compile_notice_prints_once(monkeypatch) -> None:
     module = importlib.reload(progress)  # a fresh "noticed" flag
-    monkeypatch.setattr(module, "uncached_kernels", lambda: ["bionic_reflex.sim.simulate.k"])
+    monkeypatch.setattr(module, "uncached_kernels", lambda exclude=(): ["bionic_reflex.sim.simulate.k"])
     stream = io.StringIO()
     assert module.compile_notice(stream) is True
     assert module.compile_notice(stream) is False
     assert stream.getvalue() == f"bionic-reflex: {COMPILE_NOTICE}\n"
     fresh = importlib.reload(progress)
-    monkeypatch.setattr(fresh, "uncached_kernels", lambda: [])
+    monkeypatch.setattr(fresh, "uncached_kernels", lambda exclude=(): [])
     assert fresh.compile_notice(io.StringIO()) is False
 
 
@@ -128,3 +128,14 @@ def test_mujoco_loop_reports_its_progress() -> None:
     assert calls[-1][0] == calls[-1][1] == calls[0][1]
     assert abs(calls[-1][1] - 0.05) < 1e-9
     assert float(result.time_s[-1]) <= calls[-1][1]
+
+
+def test_a_single_finger_command_ignores_the_pinch_kernels(monkeypatch) -> None:
+    """The pinch's loop is imported with the CLI but never run by a single-finger command, so
+    its missing cache must not print the notice before a one-line error (or ever)."""
+    import bionic_reflex.sim.pinch_kernel  # noqa: F401 - imported as the CLI imports it
+
+    names = _numba_cache.uncached_kernels(exclude=progress.PINCH_KERNELS)
+    assert not [n for n in names if n.startswith("bionic_reflex.sim.pinch_")]
+    everything = _numba_cache.uncached_kernels()
+    assert names == [n for n in everything if not n.startswith("bionic_reflex.sim.pinch_")]

@@ -108,8 +108,12 @@ def configure() -> None:
     )
 
 
-def uncached_kernels(prefix: str = "bionic_reflex.sim.") -> list[str]:
+def uncached_kernels(
+    prefix: str = "bionic_reflex.sim.", exclude: tuple[str, ...] = ()
+) -> list[str]:
     """The kernels of the imported ``prefix`` modules (the simulation's) not compiled yet.
+
+    Modules whose names start with one of ``exclude`` are left out (another command's kernels).
 
     A kernel here is a numba dispatcher with ``cache=True`` that is not inlined (inlined ones are
     compiled into their callers). Its first call compiles it (seconds each; about 30 s for the
@@ -128,7 +132,7 @@ def uncached_kernels(prefix: str = "bionic_reflex.sim.") -> list[str]:
 
     missing = []
     for name, module in list(sys.modules.items()):
-        if not name.startswith(prefix) or module is None:
+        if not name.startswith(prefix) or name.startswith(exclude) or module is None:
             continue
         for attr, obj in list(vars(module).items()):
             if not isinstance(obj, Dispatcher) or obj.py_func.__module__ != name:

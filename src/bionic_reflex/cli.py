@@ -35,7 +35,7 @@ import numpy as np
 from bionic_reflex import __version__
 from bionic_reflex._extras import MissingExtraError
 from bionic_reflex.cli_study import EXIT_INTERRUPTED, add_parsers, cmd_export_c, cmd_sweep, cmd_tune
-from bionic_reflex.progress import Progress, compile_notice
+from bionic_reflex.progress import PINCH_KERNELS, Progress, compile_notice
 from bionic_reflex.report import detail_rows, headline_table, headlines
 from bionic_reflex.runner import (
     check_backend,
@@ -173,7 +173,7 @@ def _configs(names: Sequence[str], args: argparse.Namespace) -> list[ScenarioCon
     for c in configs:  # first: a missing extra is one line, before the compile notice
         check_backend(c, "mujoco" if args.command in ("compare", "export-mjcf") else backend)
     if args.command == "compare" or (args.command == "run" and backend == "builtin"):
-        compile_notice()  # building and running compile the kernels in a fresh install
+        compile_notice(exclude=PINCH_KERNELS)  # building and running compile the kernels
     for c in configs:
         build(c)  # every error surfaces before any simulation runs or any file is written
     names_seen = [c.name for c in configs]

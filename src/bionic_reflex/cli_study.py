@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, TypeVar
 
 from bionic_reflex import __version__
 from bionic_reflex._extras import require
-from bionic_reflex.progress import compile_notice
+from bionic_reflex.progress import PINCH_KERNELS, compile_notice
 from bionic_reflex.runner import check_output_dir, check_result_targets
 from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.config import ConfigError, load_toml, parse_override
@@ -184,7 +184,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     executor = make_executor(args.executor, args.workers, args.scheduler, args.wait_workers)
     print(f"sweep {args.spec} -> {out} ({args.executor}, {executor.n_workers} workers)", flush=True)
     if spec.backend == "builtin":
-        compile_notice()
+        compile_notice(exclude=PINCH_KERNELS)
     outcome = _stoppable(
         executor,
         SweepInterrupted,
@@ -267,7 +267,7 @@ def _run_tune(args: argparse.Namespace, spec: TuneSpec) -> int:
         flush=True,
     )
     if spec.sweep.backend == "builtin":
-        compile_notice()
+        compile_notice(exclude=PINCH_KERNELS)
     outcome = _stoppable(
         executor,
         TuneInterrupted,

@@ -20,16 +20,19 @@ DELAY_S = 2.0  # work shorter than this shows no progress
 LINE_EVERY_S = 5.0  # interval of the one-line updates when stderr is not a terminal
 
 _noticed = False
+# The pinch's own loop: a single-finger command never compiles it.
+PINCH_KERNELS = ("bionic_reflex.sim.pinch_",)
 
 
-def compile_notice(stream: TextIO | None = None) -> bool:
+def compile_notice(stream: TextIO | None = None, exclude: tuple[str, ...] = ()) -> bool:
     """Print :data:`COMPILE_NOTICE` once per process if a kernel has no cached machine code.
 
     Call it after the modules whose kernels a command runs are imported and before the first
-    call. Returns whether the notice was printed.
+    call; ``exclude`` names module prefixes whose kernels the command does not run. Returns
+    whether the notice was printed.
     """
     global _noticed
-    if _noticed or not uncached_kernels():
+    if _noticed or not uncached_kernels(exclude=exclude):
         return False
     _noticed = True
     stream = stream if stream is not None else sys.stderr
@@ -132,4 +135,4 @@ class Progress:
         self.close()
 
 
-__all__ = ["COMPILE_NOTICE", "Progress", "compile_notice"]
+__all__ = ["COMPILE_NOTICE", "PINCH_KERNELS", "Progress", "compile_notice"]

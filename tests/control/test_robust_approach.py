@@ -14,19 +14,9 @@ import pytest
 from bionic_reflex.analysis.real_hand_claims import force_rest_error_claim, force_settling_claim
 from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.config import ScenarioConfig
-from bionic_reflex.scenario.registry import REGISTRY, robust_overrides
+from bionic_reflex.scenario.derive import resolved
+from bionic_reflex.scenario.registry import REGISTRY
 
-# The keys the laws now own (their defaults); the rest of robust_overrides is what the
-# controller takes from its sensors' data sheet.
-_LAW_OWNS = {
-    "impedance.integral_rate_per_s",
-    "impedance.rate_damping_n_m_s_per_rad",
-    "impedance.force_filter_hz",
-    "impedance.reference_lag_s",
-    "impedance.position_integral_gain_n_m_per_rad_s",
-    "impedance.position_filter_hz",
-    "reflex.relaxation_rate_per_s",
-}
 _FRICTIONLESS = {
     "actuation.joint_coulomb_friction_n_m": (0.0, 0.0, 0.0),
     "actuation.joint_static_friction_n_m": (0.0, 0.0, 0.0),
@@ -36,12 +26,9 @@ _GRAVITY = 9.81
 
 
 def _robust(name: str, **overrides: Any) -> ScenarioConfig:
+    """``name`` under the preset with the robust force law, its derived keys resolved."""
     base = REGISTRY[name].with_conditions("real-hand")
-    keys = robust_overrides(base)
-    if not base.reflex.enabled:
-        keys.pop("impedance.reference_filter_hz")  # the law's own 25 Hz
-    own = {k: v for k, v in keys.items() if k not in _LAW_OWNS}
-    return base.with_overrides({**own, "impedance.law": "robust", **overrides})
+    return resolved(base.with_overrides({"impedance.law": "robust", **overrides}))
 
 
 def _grasp(seed: int, **overrides: Any) -> tuple[ScenarioConfig, Any]:

@@ -156,6 +156,33 @@ def reference_filter_hz(reflex_enabled: bool) -> float:
     return float(_default(RobustForceGains, "reference_filter_hz"))
 
 
+# The robust force law's joint-rate damping where nothing lags the rate feedback (N m s/rad).
+UNDELAYED_RATE_DAMPING_N_M_S_PER_RAD = 0.01
+
+
+@_rule(
+    "impedance.rate_damping_n_m_s_per_rad",
+    "sensors.theta1_rate_delay_s",
+    "sensors.theta1_rate_bandwidth_hz",
+    "actuation.motor_bandwidth_hz",
+)
+def rate_damping_n_m_s_per_rad(
+    rate_delay_s: float, rate_bandwidth_hz: float, motor_bandwidth_hz: float
+) -> float:
+    """Joint-rate damping (N m s/rad): 0.01 when the rate channel and the motor do not lag, else 0.
+
+    Rate feedback damps the contact resonance only when it reaches the joint in phase. Behind a
+    motor lag or a late, filtered rate channel it reaches the resonance (83-829 Hz for 1-100
+    kN/m) lagging by more than 90 degrees at some stiffness of that range, and is negative
+    damping there (:mod:`bionic_reflex.control.robust_force_gains`); with ideal sensors and
+    motor it is the only dissipation a frictionless finger has.
+    """
+    ideal = rate_delay_s == 0.0 and math.isinf(rate_bandwidth_hz) and math.isinf(motor_bandwidth_hz)
+    if ideal:
+        return UNDELAYED_RATE_DAMPING_N_M_S_PER_RAD
+    return float(_default(RobustForceGains, "rate_damping_n_m_s_per_rad"))
+
+
 @_rule("reflex.safety_margin", "reflex.law")
 def safety_margin(law: str) -> float:
     """The grip margin: 10 % for the robust reflex, the paper's 0 for its law.
