@@ -21,13 +21,13 @@ PERIOD_S = 1e-3
 
 
 def _measure(model: SensorModel, true_values: np.ndarray) -> np.ndarray:
-    """Run :func:`sense` over ``true_values`` (n, 4); return the measurements (n, 4)."""
+    """Run :func:`sense` over ``true_values`` (n, channels); return the measurements."""
     n = true_values.shape[0]
     params = model.packed(PERIOD_S)
     noise = model.noise(n)
     filt, line = model.memory(PERIOD_S)
     out = np.empty_like(true_values)
-    measured = np.zeros(4)
+    measured = np.zeros(len(CHANNELS))
     for k in range(n):
         sense(params, noise, k, filt, line, np.ascontiguousarray(true_values[k]), measured)
         out[k] = measured
@@ -46,13 +46,13 @@ def test_ideal_sensors_pass_the_true_values_unchanged():
 
     Fails if the ideal path does arithmetic on the value (the ideal run must stay bit-identical).
     """
-    x = np.array([[0.5, -0.0, 1e-300, -3.25], [np.pi, 2.0, 5.0, 1e-17]])
+    x = np.array([[0.5, -0.0, 1e-300, -3.25, -0.0], [np.pi, 2.0, 5.0, 1e-17, 1e-300]])
     y = _measure(SensorModel(), x)
     assert np.array_equal(y.view(np.int64), x.view(np.int64))
     assert SensorModel().is_ideal
 
 
-@pytest.mark.parametrize("channel", range(4))
+@pytest.mark.parametrize("channel", range(len(CHANNELS)))
 def test_noise_rms_matches_the_setting_within_its_sampling_error(channel):
     """Over 20 000 periods the RMS of (measured - true) is sigma within 4 standard errors
     (sigma / sqrt(2 n)), and its mean is 0 within 4 sigma / sqrt(n).
@@ -60,13 +60,13 @@ def test_noise_rms_matches_the_setting_within_its_sampling_error(channel):
     Fails if the noise is scaled wrongly, biased or correlated with the wrong channel.
     """
     sigma, n = 0.02, 20_000
-    x = np.full((n, 4), 0.3)
+    x = np.full((n, len(CHANNELS)), 0.3)
     y = _measure(_only(channel, noise_rms=sigma), x)
     error = y[:, channel] - x[:, channel]
     rms = float(np.sqrt(np.mean(error**2)))
     assert abs(rms - sigma) < 4.0 * sigma / math.sqrt(2.0 * n)
     assert abs(float(np.mean(error))) < 4.0 * sigma / math.sqrt(n)
-    others = [c for c in range(4) if c != channel]
+    others = [c for c in range(len(CHANNELS)) if c != channel]
     assert np.array_equal(y[:, others], x[:, others])
 
 
@@ -78,7 +78,7 @@ def test_delay_shifts_the_signal_by_exactly_the_stated_periods(delay_s, periods)
     Fails on an off-by-one in the delay line or a different rounding than the one documented.
     """
     n = 60
-    x = np.zeros((n, 4))
+    x = np.zeros((n, len(CHANNELS)))
     x[:, 1] = np.arange(n, dtype=float)
     model = _only(1, delay_s=delay_s)
     assert model.delay_periods(PERIOD_S)[1] == periods
@@ -93,7 +93,7 @@ def test_quantisation_step_is_respected():
     Fails if quantisation truncates instead of rounding, or is applied before the bias.
     """
     q, bias = 1e-3, 2.5e-4
-    x = np.zeros((2000, 4))
+    x = np.zeros((2000, len(CHANNELS)))
     x[:, 2] = np.linspace(-0.3, 0.7, 2000)
     y = _measure(_only(2, quantisation_step=q, bias=bias), x)[:, 2]
     levels = y / q
@@ -109,7 +109,7 @@ def test_bandwidth_gives_the_exact_first_order_step_response():
     """
     fc = 50.0
     n = 200
-    x = np.zeros((n, 4))
+    x = np.zeros((n, len(CHANNELS)))
     x[1:, 3] = 1.0
     y = _measure(_only(3, bandwidth_hz=fc), x)[:, 3]
     k = np.arange(n)
@@ -205,3 +205,35 @@ def test_noise_beyond_its_memory_bound_is_refused_before_anything_runs(tmp_path,
     assert "sensor noise" in err[0] and not out.exists()
     with pytest.raises(ValueError, match="sensor noise exceed the bound"):
         SensorModel(slip_velocity=SensorChannel(noise_rms=1e-3)).noise(MAX_NOISY_PERIODS + 2)
+
+
+def test_the_tangential_channel_leaves_the_other_channels_noise_as_it_was():
+    """Each existing channel's noise is ``default_rng([seed, i])`` whether or not the tangential
+    channel (added last) is noisy, so existing noisy runs keep their streams for a seed.
+
+    Fails if the new channel were inserted before the others or drew from a shared generator.
+    """
+    n = 500
+    base = [SensorChannel(noise_rms=0.1 * (i + 1)) for i in range(len(CHANNELS) - 1)]
+    quiet = SensorModel(*base, SensorChannel(), seed=11).noise(n)
+    loud = SensorModel(*base, SensorChannel(noise_rms=0.3), seed=11).noise(n)
+    for i in range(len(CHANNELS) - 1):
+        oracle = 0.1 * (i + 1) * np.random.default_rng([11, i]).standard_normal(n)
+        assert np.array_equal(quiet[i], oracle)
+        assert np.array_equal(loud[i], oracle)
+    assert np.all(quiet[-1] == 0.0)
+    assert np.array_equal(loud[-1], 0.3 * np.random.default_rng([11, 4]).standard_normal(n))
+    assert CHANNELS[-1] == ("tangential_force", "n")
+
+
+def test_the_tangential_channel_has_every_non_ideality_of_the_others():
+    """Delay and quantisation on the tangential channel act on it alone, as on any channel."""
+    index = len(CHANNELS) - 1
+    model = _only(index, delay_s=3e-3, quantisation_step=0.01)
+    x = np.zeros((20, len(CHANNELS)))
+    x[:, index] = np.where(np.arange(20) >= 5, 0.123, 0.0)
+    x[:, 2] = 1.0
+    y = _measure(model, x)
+    assert np.array_equal(y[:, 2], x[:, 2])
+    expected = np.where(np.arange(20) >= 8, 0.12, 0.0)
+    np.testing.assert_allclose(y[:, index], expected, rtol=0, atol=1e-15)

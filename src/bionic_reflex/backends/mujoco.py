@@ -14,6 +14,7 @@ Examples
 from __future__ import annotations
 
 from bionic_reflex.backends.mujoco_contact import ContactCalibration, touch_angle
+from bionic_reflex.backends.mujoco_grasp import MujocoGrasp, measured_contact_stiffness
 from bionic_reflex.backends.mujoco_model import (
     MAX_TIMESTEP_S,
     BuiltModel,
@@ -22,11 +23,7 @@ from bionic_reflex.backends.mujoco_model import (
     export_mjcf,
     mjcf_xml,
 )
-from bionic_reflex.backends.mujoco_sim import (
-    MujocoGrasp,
-    measured_contact_stiffness,
-    simulate_mujoco,
-)
+from bionic_reflex.backends.mujoco_sim import simulate_mujoco
 
 __all__ = [
     "MAX_TIMESTEP_S",

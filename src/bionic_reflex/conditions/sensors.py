@@ -1,7 +1,8 @@
 """What the controller measures: noisy, biased, quantised, delayed, band-limited sensors.
 
-Each of the four measured channels (``theta1``, its rate, the contact force, the slip velocity)
-turns the true value ``x_k`` at control period ``k`` into the measurement ``y_k`` in this order:
+Each of the five measured channels (``theta1``, its rate, the contact force, the slip velocity,
+the tangential force) turns the true value ``x_k`` at control period ``k`` into the measurement
+``y_k`` in this order:
 
 1. **bandwidth**: a first-order low-pass of cut-off ``f_c``,
    ``s_k = s_{k-1} + a (x_k - s_{k-1})`` with ``a = 1 - exp(-2 pi f_c T)`` (the exact response
@@ -16,11 +17,21 @@ Before the run the sensors are at rest at the initial true values (the filter st
 ``x_0``, the delay line is filled with it). The noise is drawn on the controller's side before
 the run, so every backend that feeds the controller sees the same noise sequence for a seed.
 Defaults are ideal: ``y_k = x_k`` exactly, with no arithmetic on the value.
+
+**The tangential (shear) channel** is the third axis of a 3-axis fingertip force sensor: the
+friction force the object exerts on the fingertip along the face, in the face's tangent out of
+the finger plane (the world's Z axis, the slip direction), positive along -Z, the way the load
+pulls (the object's weight drags the fingertip down). While the object hangs and sticks it reads
+the load the fingertip carries, ``mu m g`` (``m = m'/mu``; ``mu`` is
+``object.friction_coefficient``); while it slips, the kinetic friction ``mu f_e``; while a
+support holds the object (before ``object.lift_time_s``) or the object is fixed, 0. The in-plane
+tangential axis reads 0 (the contact is frictionless in the finger plane) and is not a channel.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 
 import numpy as np
@@ -30,8 +41,8 @@ from bionic_reflex._validation import OPEN_RATE, TIME, Range, check_field_ranges
 from bionic_reflex.control.base import whole_periods
 from bionic_reflex.model.finger import FloatArray
 
-# The noise is drawn before the run (four float64 channels: 32 bytes a control period), so a run
-# with noise is bounded tighter than the loop's own bound: 1e7 periods are 320 MB.
+# The noise is drawn before the run (five float64 channels: 40 bytes a control period), so a run
+# with noise is bounded tighter than the loop's own bound: 1e7 periods are 400 MB.
 MAX_NOISY_PERIODS = 10_000_000
 
 # The measured channels: (name, unit suffix of the config keys), in the packed order.
@@ -40,6 +51,7 @@ CHANNELS: tuple[tuple[str, str], ...] = (
     ("theta1_rate", "rad_s"),
     ("contact_force", "n"),
     ("slip_velocity", "m_s"),
+    ("tangential_force", "n"),
 )
 # The largest plausible noise, bias or quantisation step of each channel, in its unit.
 CHANNEL_SPANS: dict[str, float] = {
@@ -47,6 +59,7 @@ CHANNEL_SPANS: dict[str, float] = {
     "theta1_rate": 1e3,
     "contact_force": 1e3,
     "slip_velocity": 10.0,
+    "tangential_force": 1e3,
 }
 # Columns of the packed parameters.
 _NOISE, _BIAS, _STEP, _DELAY, _ALPHA, _ACTIVE = range(6)
@@ -117,12 +130,12 @@ class SensorChannel:
 
 @dataclass(frozen=True)
 class SensorModel:
-    """The four measured channels and the seed of their noise.
+    """The five measured channels and the seed of their noise.
 
     Parameters
     ----------
-    theta1, theta1_rate, contact_force, slip_velocity : SensorChannel
-        In rad, rad/s, N and m/s.
+    theta1, theta1_rate, contact_force, slip_velocity, tangential_force : SensorChannel
+        In rad, rad/s, N, m/s and N (the tangential force: module docstring).
     seed : int
         Seed of the noise (>= 0); the same seed gives the same noise on every backend.
     """
@@ -131,6 +144,7 @@ class SensorModel:
     theta1_rate: SensorChannel = field(default_factory=SensorChannel)
     contact_force: SensorChannel = field(default_factory=SensorChannel)
     slip_velocity: SensorChannel = field(default_factory=SensorChannel)
+    tangential_force: SensorChannel = field(default_factory=SensorChannel)
     seed: int = param(0, range=Range(0, 2**63 - 1))
 
     def __post_init__(self) -> None:
@@ -156,9 +170,22 @@ class SensorModel:
                     raise ValueError(message)
         check_field_ranges(self)
 
+    @classmethod
+    def from_channels(cls, channels: Sequence[SensorChannel], seed: int = 0) -> SensorModel:
+        """The model of ``channels`` in the order of :data:`CHANNELS`, with ``seed``."""
+        if len(channels) != len(CHANNELS):
+            raise ValueError(f"expected {len(CHANNELS)} channels, got {len(channels)}")
+        return cls(**dict(zip((name for name, _ in CHANNELS), channels, strict=True)), seed=seed)
+
     def channels(self) -> tuple[SensorChannel, ...]:
         """The channels in the packed order of :data:`CHANNELS`."""
-        return (self.theta1, self.theta1_rate, self.contact_force, self.slip_velocity)
+        return (
+            self.theta1,
+            self.theta1_rate,
+            self.contact_force,
+            self.slip_velocity,
+            self.tangential_force,
+        )
 
     @property
     def is_ideal(self) -> bool:
@@ -198,7 +225,7 @@ class SensorModel:
                 )
 
     def packed(self, control_period_s: float) -> np.ndarray:
-        """Parameters for compiled code, (4, 6): noise, bias, step, delay, alpha, active."""
+        """Parameters for compiled code, (5, 6): noise, bias, step, delay, alpha, active."""
         out = np.zeros((len(CHANNELS), 6))
         delays = self.delay_periods(control_period_s)
         for i, channel in enumerate(self.channels()):
@@ -223,11 +250,12 @@ class SensorModel:
         return any(c.noise_rms > 0.0 for c in self.channels())
 
     def noise(self, n_periods: int) -> np.ndarray:
-        """The noise of each channel at each control period, (4, n) in the channel's unit.
+        """The noise of each channel at each control period, (5, n) in the channel's unit.
 
         Channel ``i`` draws from ``numpy.random.default_rng([seed, i])``, so its sequence depends
-        on the seed and the channel only. A channel without noise gets zeros. Without any noise
-        the array is (4, 0), which compiled code treats as zero.
+        on the seed and the channel only: a channel added at the end leaves the others' streams
+        as they were. A channel without noise gets zeros. Without any noise the array is (5, 0),
+        which compiled code treats as zero.
         """
         sigmas = [c.noise_rms for c in self.channels()]
         if not any(s > 0.0 for s in sigmas):
@@ -244,7 +272,7 @@ class SensorModel:
         return out
 
     def memory(self, control_period_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """Fresh sensor memory ``(filter state (4,), delay line (4, max delay + 1))``."""
+        """Fresh sensor memory ``(filter state (5,), delay line (5, max delay + 1))``."""
         depth = max(self.delay_periods(control_period_s)) + 1
         return np.zeros(len(CHANNELS)), np.zeros((len(CHANNELS), depth))
 
@@ -254,7 +282,7 @@ def sense(
     params: FloatArray, noise: FloatArray, k: int, filt: FloatArray, line: FloatArray,
     true_values: FloatArray, measured: FloatArray,
 ) -> None:  # fmt: skip
-    """Measure the four channels at control period ``k`` (compiled); fills ``measured``.
+    """Measure the channels at control period ``k`` (compiled); fills ``measured``.
 
     ``filt`` and ``line`` are the sensor memory (:meth:`SensorModel.memory`), updated in place;
     at ``k == 0`` they are set to rest at ``true_values``.

@@ -8,7 +8,10 @@ force). The object sticks while friction can hold it (``f_e >= m g``). The slip 
 
 The object moves out of the finger plane, so it does not change the fingertip's penetration: the
 finger drives the object through ``f_e`` and the object does not act back on the planar model
-(the tangential friction load on the fingertip is out of plane and is not modelled).
+(the tangential friction load on the fingertip is out of plane and does not move the finger).
+That friction load is what a 3-axis fingertip sensor's tangential axis reads
+(:func:`fingertip_friction_n`); it needs the fingertip's own friction coefficient ``mu``, which
+the dynamics, written in ``m = m'/mu``, do not.
 """
 
 from __future__ import annotations
@@ -40,16 +43,21 @@ class SlippingObject:
     lift_time_s : float
         The object rests on a support, which holds it whatever the grip, until this time (s,
         >= 0); from then on it hangs on the grasp. 0: no support.
+    friction_coefficient : float
+        ``mu`` of the fingertip against the object (> 0). Only the tangential force the fingertip
+        feels depends on it (:func:`fingertip_friction_n`); the slip dynamics are in ``m``.
     """
 
     mass_over_mu_kg: Schedule
     gravity_m_s2: float = param(STANDARD_GRAVITY_M_S2, range=GRAVITY_RANGE)
     can_slip: bool = True
     lift_time_s: float = param(0.0, range=TIME)
+    friction_coefficient: float = param(1.0, range=Range(0.0, 10.0, low_open=True))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity_m_s2", positive("gravity_m_s2", self.gravity_m_s2))
         object.__setattr__(self, "lift_time_s", non_negative("lift_time_s", self.lift_time_s))
+        positive("friction_coefficient", self.friction_coefficient)
         for t, v in zip(self.mass_over_mu_kg.times_s, self.mass_over_mu_kg.values, strict=True):
             if v <= 0.0:
                 raise ValueError(f"object.mass_over_mu_kg must be > 0, got {v!r} at {t} s")
@@ -80,3 +88,29 @@ def object_step(
         # Stops within the step at t* = v / -a; it covers v t* / 2.
         return 0.0, distance + 0.5 * velocity * velocity / (-accel)
     return v_new, distance + 0.5 * (velocity + v_new) * dt
+
+
+@njit(cache=True, inline="always")
+def fingertip_friction_n(
+    velocity: float,
+    normal_force: float,
+    mass_over_mu: float,
+    gravity: float,
+    friction_coefficient: float,
+    hanging: bool,
+) -> float:
+    """Friction force (N) the object exerts on the fingertip along -Z (the load's direction).
+
+    A slipping object (``v > 0``) drags with the kinetic friction ``mu f_e``; a sticking one
+    with the load the fingertip carries, ``mu m g`` (``m = m'/mu`` lumps the contacts, so
+    ``mu m g`` is the fingertip's share of the weight), at most the friction capacity
+    ``mu f_e``. An object that does not hang on the grasp (on its support, or fixed) pulls
+    on nothing: 0.
+    """
+    if not hanging:
+        return 0.0
+    capacity = normal_force if normal_force > 0.0 else 0.0
+    if velocity > 0.0:
+        return friction_coefficient * capacity
+    load = mass_over_mu * gravity
+    return friction_coefficient * (load if load < capacity else capacity)

@@ -176,8 +176,9 @@ def build(config: ScenarioConfig) -> BuiltScenario:
             c.object.mass_over_mu_times_s, c.object.mass_over_mu_kg, "mass_over_mu_kg"
         )
         grasped = SlippingObject(
-            schedule, c.object.gravity_m_s2, c.object.can_slip, c.object.lift_time_s
-        )
+            schedule, c.object.gravity_m_s2, c.object.can_slip, c.object.lift_time_s,
+            c.object.friction_coefficient,
+        )  # fmt: skip
     act = c.actuation
     with _section("actuation"):
         try:
@@ -275,8 +276,7 @@ def sensor_model(config: ScenarioConfig) -> SensorModel:
     for name, unit in CHANNELS:
         keys = SensorChannel().config_keys(name, unit)
         channels.append(SensorChannel(**{f: getattr(section, k) for f, k in keys.items()}))
-    theta1, theta1_rate, contact_force, slip_velocity = channels  # CHANNELS' order
-    return SensorModel(theta1, theta1_rate, contact_force, slip_velocity, seed=section.seed)
+    return SensorModel.from_channels(channels, seed=section.seed)
 
 
 def _rename(message: str, names: dict[str, str]) -> str:

@@ -21,6 +21,16 @@ _VISCOUS_N_M_S_PER_RAD = 1e-4
 # A 12-bit absolute encoder on the joint: 2 pi / 4096 rad.
 _ENCODER_STEP_RAD = 2.0 * math.pi / 4096.0
 
+# One axis of the 3-axis fingertip force sensor (both the normal and the tangential channel):
+# 20 mN RMS noise, 5 mN bias, 1 mN steps, 2 ms late, 100 Hz (docs/guide/real-hand.md).
+_FORCE_AXIS: dict[str, float] = {
+    "noise_rms_n": 0.02,
+    "bias_n": 0.005,
+    "quantisation_step_n": 1e-3,
+    "delay_s": 2e-3,
+    "bandwidth_hz": 100.0,
+}
+
 # The plant is integrated at 0.1 ms (10 RK4 steps a 1 ms control period), as in the paper's
 # 10 kHz runs: at one step a period RK4 is at its stability limit against a 30 kN/m contact, so
 # the preset changes the controller's world, not the numerics.
@@ -32,15 +42,13 @@ _REAL_HAND: dict[str, Any] = {
     "sensors.theta1_rate_noise_rms_rad_s": 0.01,
     "sensors.theta1_rate_delay_s": 1e-3,
     "sensors.theta1_rate_bandwidth_hz": 100.0,
-    "sensors.contact_force_noise_rms_n": 0.02,
-    "sensors.contact_force_bias_n": 0.005,
-    "sensors.contact_force_quantisation_step_n": 1e-3,
-    "sensors.contact_force_delay_s": 2e-3,
-    "sensors.contact_force_bandwidth_hz": 100.0,
+    **{f"sensors.contact_force_{key}": value for key, value in _FORCE_AXIS.items()},
     "sensors.slip_velocity_noise_rms_m_s": 5e-4,
     "sensors.slip_velocity_quantisation_step_m_s": 1e-4,
     "sensors.slip_velocity_delay_s": 0.020,
     "sensors.slip_velocity_bandwidth_hz": 50.0,
+    # The tangential axis of the same 3-axis fingertip sensor has the normal axis's figures.
+    **{f"sensors.tangential_force_{key}": value for key, value in _FORCE_AXIS.items()},
     "sensors.seed": 0,
     "actuation.joint_coulomb_friction_n_m": (_COULOMB_N_M,) * 3,
     "actuation.joint_static_friction_n_m": (_STATIC_N_M,) * 3,
@@ -56,9 +64,9 @@ PRESETS: MappingProxyType[str, tuple[str, MappingProxyType[str, Any]]] = Mapping
             MappingProxyType({}),
         ),
         "real-hand": (
-            "a real hand: 1 kHz control (plant integrated at 0.1 ms); force sensor 20 mN RMS "
-            "noise, 5 mN bias, 1 mN steps, 100 Hz, 2 ms late; slip seen 20 ms late, 0.5 mm/s "
-            "RMS noise, 50 Hz; 12-bit joint encoder; "
+            "a real hand: 1 kHz control (plant integrated at 0.1 ms); 3-axis force sensor 20 mN "
+            "RMS noise, 5 mN bias, 1 mN steps, 100 Hz, 2 ms late on each axis; slip seen 20 ms "
+            "late, 0.5 mm/s RMS noise, 50 Hz; 12-bit joint encoder; "
             "joint friction 10 % of the holding torque, with stiction; 50 Hz motor",
             MappingProxyType(_REAL_HAND),
         ),

@@ -117,7 +117,7 @@ ObjectSection = make_section(
             "mass_over_mu_kg", _FLOATS, (0.05, 0.07, 0.08), range=Range(1e-4, 1e3),
             doc="m = m'/mu (kg) from each switching time on; the paper: 50, 70, 80 g.",
         ),
-        *taken(SlippingObject, ["lift_time_s"]),
+        *taken(SlippingObject, ["lift_time_s", "friction_coefficient"]),
         own(
             "crush_limit_n", float, 0.0, range=Range(0.0, 1e4),
             doc=(
@@ -129,7 +129,8 @@ ObjectSection = make_section(
     ],
     note=(
         "m/mu schedule: mass_over_mu_kg[i] holds from mass_over_mu_times_s[i] on; a support "
-        "holds the object until lift_time_s (0: none); crush_limit_n: a contact force above it "
+        "holds the object until lift_time_s (0: none); friction_coefficient: the fingertip's mu, "
+        "which scales only the tangential force it feels; crush_limit_n: a contact force above it "
         "crushes the object (0: 3 x the largest m g)"
     ),
 )  # fmt: skip

@@ -19,7 +19,7 @@ from bionic_reflex.control.grip import STATE_A_HAT, STATE_IN_CONTACT, grip_law, 
 from bionic_reflex.model.contact import spring_normal_force
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
-from bionic_reflex.model.friction import object_step
+from bionic_reflex.model.friction import fingertip_friction_n, object_step
 from bionic_reflex.model.schedule import schedule_value
 from bionic_reflex.sim.records import (
     ActuationRecord,
@@ -37,7 +37,7 @@ if TYPE_CHECKING:
 RESULT_ROWS = tuple(COLUMNS)
 (
     _T, _TH, _TH_D, _DTH, _F, _F_D, _V, _Z, _M, _M_HAT, _TAU, _PHASE,
-    _TH_MEAS, _DTH_MEAS, _F_MEAS, _V_MEAS,
+    _TH_MEAS, _DTH_MEAS, _F_MEAS, _V_MEAS, _FT, _FT_MEAS,
 ) = (
     RESULT_ROWS.index(name)
     for name in (
@@ -45,7 +45,7 @@ RESULT_ROWS = tuple(COLUMNS)
         "desired_force_n", "slip_velocity_m_s", "slip_distance_m", "m_over_mu_kg",
         "m_over_mu_estimate_kg", "actuator_torque_n_m", "in_contact",
         "theta1_rad_measured", "theta1_rate_rad_s_measured", "contact_force_n_measured",
-        "slip_velocity_m_s_measured",
+        "slip_velocity_m_s_measured", "tangential_force_n", "tangential_force_n_measured",
     )
 )  # fmt: skip
 
@@ -130,6 +130,7 @@ def simulate_kernel(
     lengths, masses, coms, inertias = plant.lengths, plant.masses, plant.coms, plant.inertias
     basis, offset, face, contact = plant.basis, plant.offset, plant.face, plant.contact
     can_slip, lift_time, gravity = plant.can_slip, plant.lift_time, plant.gravity
+    friction_mu = plant.friction_coefficient
     mass_times, mass_values = plant.mass_times, plant.mass_values
     theta0, dtheta0 = plant.theta0, plant.dtheta0
     actuation_gain, torque_limit = actuation.gain, actuation.torque_limit
@@ -172,15 +173,22 @@ def simulate_kernel(
         if stop[0] != 0:
             return 2, k, -1, 0.0
         t = k * control_period
-        m_theta, m_rate, m_force, m_velocity = theta, dtheta, force, velocity
+        m_true = schedule_value(mass_times, mass_values, t)
+        # The support holds the object until the lift; then it hangs on the grasp.
+        slipping_allowed = can_slip and t >= lift_time
+        shear = fingertip_friction_n(
+            velocity, force, m_true, gravity, friction_mu, slipping_allowed
+        )
+        m_theta, m_rate, m_force, m_velocity, m_shear = theta, dtheta, force, velocity, shear
         if sensing:
             true_values[0] = theta
             true_values[1] = dtheta
             true_values[2] = force
             true_values[3] = velocity
+            true_values[4] = shear
             sense(sensor_params, noise, k, sensor_filter, sensor_line, true_values, measured)
             m_theta, m_rate = measured[0], measured[1]
-            m_force, m_velocity = measured[2], measured[3]
+            m_force, m_velocity, m_shear = measured[2], measured[3], measured[4]
         if share_terms:
             tau_a, f_d, setpoint = grip_law(
                 imp, reflex, use_reflex, sp_t, sp_v, fd_t, fd_v, lim, state,
@@ -195,7 +203,6 @@ def simulate_kernel(
             tau_a = torque_limit
         elif tau_a < -torque_limit:
             tau_a = -torque_limit
-        m_true = schedule_value(mass_times, mass_values, t)
         if k % record_every == 0:
             out[_T, col] = t
             out[_TH, col] = theta
@@ -213,6 +220,8 @@ def simulate_kernel(
             out[_DTH_MEAS, col] = m_rate
             out[_F_MEAS, col] = m_force
             out[_V_MEAS, col] = m_velocity
+            out[_FT, col] = shear
+            out[_FT_MEAS, col] = m_shear
             col += 1
         checks = (theta, dtheta, force, velocity, tau_a, f_d)
         for q in range(6):
@@ -221,8 +230,6 @@ def simulate_kernel(
         if abs(theta) > RUNAWAY_ANGLE_RAD:
             return 1, k, 0, theta
         tau_reduced = actuation_gain * tau_a
-        # The support holds the object until the lift; then it hangs on the grasp.
-        slipping_allowed = can_slip and t >= lift_time
         if k == 0:
             motor = tau_reduced  # a lagging motor starts at rest at the first command
         for _ in range(substeps):

@@ -34,6 +34,8 @@ class PlantRecord(NamedTuple):
         Time the support releases the object (s).
     gravity : float
         Gravity on the object (m/s^2).
+    friction_coefficient : float
+        The fingertip's ``mu`` against the object: scales the tangential force it feels.
     mass_times, mass_values : numpy.ndarray
         The schedule of ``m/mu`` (s, kg).
     theta0, dtheta0 : float
@@ -51,6 +53,7 @@ class PlantRecord(NamedTuple):
     can_slip: bool
     lift_time: float
     gravity: float
+    friction_coefficient: float
     mass_times: np.ndarray
     mass_values: np.ndarray
     theta0: float
@@ -87,8 +90,8 @@ class SensorRecord(NamedTuple):
     params, noise, filter, line : numpy.ndarray
         The sensor model's packed parameters, drawn noise and memories (all channels inactive
         for ideal sensors).
-    sensed : numpy.ndarray, shape (2, 4)
-        Scratch for the true and the measured values of the four channels.
+    sensed : numpy.ndarray, shape (2, 5)
+        Scratch for the true and the measured values of the five channels.
     """
 
     params: np.ndarray

@@ -37,6 +37,8 @@ COLUMNS: dict[str, str] = {
     "theta1_rate_rad_s_measured": "rad/s",
     "contact_force_n_measured": "N",
     "slip_velocity_m_s_measured": "m/s",
+    "tangential_force_n": "N",
+    "tangential_force_n_measured": "N",
 }
 # The measured channels: true column -> the column of what the controller measured.
 MEASURED: dict[str, str] = {
@@ -44,6 +46,7 @@ MEASURED: dict[str, str] = {
     "theta1_rate_rad_s": "theta1_rate_rad_s_measured",
     "contact_force_n": "contact_force_n_measured",
     "slip_velocity_m_s": "slip_velocity_m_s_measured",
+    "tangential_force_n": "tangential_force_n_measured",
 }
 
 
@@ -55,7 +58,9 @@ class SimulationResult:
     the free-space set-point; ``in_contact`` is the impedance phase (1: contact, K = 0);
     ``m_over_mu_estimate_kg`` is NaN when the reflex is off. The ``*_measured`` columns are
     what the controller read from its sensors at the same instants (equal to the true values
-    with ideal sensors; see :mod:`bionic_reflex.conditions.sensors`).
+    with ideal sensors; see :mod:`bionic_reflex.conditions.sensors`). ``tangential_force_n``
+    is the friction force the object exerts on the fingertip along -Z (N), what a 3-axis
+    fingertip sensor's tangential axis reads.
 
     Attributes
     ----------
@@ -79,6 +84,8 @@ class SimulationResult:
     theta1_rate_rad_s_measured: np.ndarray
     contact_force_n_measured: np.ndarray
     slip_velocity_m_s_measured: np.ndarray
+    tangential_force_n: np.ndarray
+    tangential_force_n_measured: np.ndarray
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
