@@ -220,7 +220,7 @@ def _simulate_mujoco(
             true_values[:] = sensed
             sense(sensor_params, noise, k, sensor_filter, sensor_line, true_values, measured)
             sensed = tuple(float(v) for v in measured)
-        command, state = controller.step(state, Measurement(t, *sensed[:4]))
+        command, state = controller.step(state, Measurement(t, *sensed))
         f_d = command.desired_force_n
         tau = min(max(command.actuator_torque_n_m, -limit), limit)
         if lagging and k == 0:

@@ -37,6 +37,9 @@ class Measurement(NamedTuple):
         Normal contact force magnitude ``|f_e|`` (N), from a fingertip force sensor.
     slip_velocity_m_s : float
         Object slip velocity along -Z (m/s), from a slip/velocity sensor (paper ref. [11]).
+    tangential_force_n : float
+        Friction force of the object on the fingertip along -Z (N), the tangential axis of a
+        3-axis fingertip force sensor (:mod:`bionic_reflex.conditions.sensors`).
     """
 
     time_s: float
@@ -44,6 +47,7 @@ class Measurement(NamedTuple):
     theta1_rate_rad_s: float
     contact_force_n: float
     slip_velocity_m_s: float = 0.0
+    tangential_force_n: float = 0.0
 
 
 @runtime_checkable

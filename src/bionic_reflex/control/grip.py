@@ -19,8 +19,9 @@ sample.
 (:class:`~bionic_reflex.control.impedance.ForceTrackingImpedance`) or the robust force law
 (:class:`~bionic_reflex.control.robust_force.RobustForceControl`); the reflex is the paper's
 (:class:`~bionic_reflex.control.reflex.BionicReflex`) or the robust one
-(:class:`~bionic_reflex.control.robust_reflex.RobustReflex`). Each packed parameter vector
-carries its law's id after the paper's parameters (0: paper, 1: robust), and the packed state
+(:class:`~bionic_reflex.control.robust_reflex.RobustReflex`) or the one that follows the load
+(:class:`~bionic_reflex.control.load_reflex.LoadReflex`). Each packed parameter vector carries
+its law's id after the paper's parameters (0: paper, 1: robust, 2: load), and the packed state
 has room for every law (and records which laws it holds), so one compiled step serves every
 combination; with the paper's laws it runs exactly the paper's arithmetic.
 """
@@ -51,6 +52,12 @@ from bionic_reflex.control.impedance import (
     impedance_law,
 )
 from bionic_reflex.control.layout import Layout
+from bionic_reflex.control.load_reflex import (
+    LOAD_REFLEX_PARAMS,
+    LOAD_REFLEX_STATE,
+    LoadReflex,
+    load_reflex_step,
+)
 from bionic_reflex.control.reflex import (
     PAPER_REFLEX_PARAMS,
     BionicReflex,
@@ -99,7 +106,9 @@ _R_REF, _R_REF_RATE, _R_INT, _R_FF, _R_RM, _R_PRIMED = GRIP_STATE.offsets(*ROBUS
     _X_COMMIT, _X_CONFIRMED, _X_WINDOW, _X_SF, _X_ST, _X_VS, _X_VP, _X_FP, _X_POS, _X_SUM,
     _X_PRIMED, _X_HISTORY,
 ) = GRIP_STATE.offsets(*ROBUST_REFLEX_STATE.names)  # fmt: skip
-# Where each packed parameter vector carries its law's id (0: paper, 1: robust).
+# The first slot of the load law's part of the state.
+_L_BASE = GRIP_STATE.offset(LOAD_REFLEX_STATE.names[0])
+# Where each packed parameter vector carries its law's id (0: paper, 1: robust, 2: load).
 IMPEDANCE_LAW_INDEX = PAPER_IMPEDANCE_PARAMS.offset("law")
 REFLEX_LAW_INDEX = PAPER_REFLEX_PARAMS.offset("law")
 REFLEX_GRASP_TIME = PAPER_REFLEX_PARAMS.offset("t_grasp")
@@ -119,11 +128,13 @@ GripKernelArgs = tuple[
 
 @njit(cache=True, inline="always")
 def measurement_ok(
-    limits: FloatArray, t: float, theta: float, dtheta: float, force: float, velocity: float
-) -> bool:
+    limits: FloatArray, t: float, theta: float, dtheta: float, force: float, velocity: float,
+    shear: float,
+) -> bool:  # fmt: skip
     """True if every measurement is finite and within its range (compiled).
 
-    NaN fails every comparison, and the limits are finite, so NaN and inf are rejected too.
+    NaN fails every comparison, and the limits are finite, so NaN and inf are rejected too. The
+    tangential force is bounded by the contact force's largest reading.
     """
     ok: bool = (
         np.isfinite(t)
@@ -132,6 +143,7 @@ def measurement_ok(
         and force >= limits[_FORCE_MIN]
         and force <= limits[_FORCE_MAX]
         and abs(velocity) <= limits[_SLIP_LIM]
+        and abs(shear) <= limits[_FORCE_MAX]
     )
     return ok
 
@@ -142,7 +154,7 @@ def grip_step(
     masses: FloatArray, coms: FloatArray, inertias: FloatArray, basis: FloatArray,
     offset: FloatArray, direction: FloatArray, sp_times: FloatArray, sp_values: FloatArray,
     fd_times: FloatArray, fd_values: FloatArray, limits: FloatArray, state: FloatArray,
-    t: float, theta: float, dtheta: float, force: float, velocity: float,
+    t: float, theta: float, dtheta: float, force: float, velocity: float, shear: float,
 ) -> tuple[float, float, float]:  # fmt: skip
     """One control period of the grip controller (compiled); updates ``state`` in place.
 
@@ -155,7 +167,7 @@ def grip_step(
     )
     tau_a, f_d, setpoint = grip_law(
         imp, reflex, use_reflex, sp_times, sp_values, fd_times, fd_values, limits, state,
-        t, theta, dtheta, force, velocity, dp, slope, jx * direction[0] + jy * direction[1],
+        t, theta, dtheta, force, velocity, shear, dp, slope, jx * direction[0] + jy * direction[1],
     )  # fmt: skip
     return tau_a, f_d, setpoint
 
@@ -165,7 +177,7 @@ def grip_law(
     imp: FloatArray, reflex: FloatArray, use_reflex: bool, sp_times: FloatArray,
     sp_values: FloatArray, fd_times: FloatArray, fd_values: FloatArray, limits: FloatArray,
     state: FloatArray, t: float, theta: float, dtheta: float, force: float, velocity: float,
-    dp: float, slope: float, h: float,
+    shear: float, dp: float, slope: float, h: float,
 ) -> tuple[float, float, float]:  # fmt: skip
     """:func:`grip_step` given the controller model's terms at ``theta``.
 
@@ -174,7 +186,7 @@ def grip_law(
     (:func:`~bionic_reflex.control.impedance.impedance_law`). A loop that already has them, for
     the same model at the same angle, passes them instead of computing them again.
     """
-    if not measurement_ok(limits, t, theta, dtheta, force, velocity):
+    if not measurement_ok(limits, t, theta, dtheta, force, velocity, shear):
         state[_FAULT] = 1.0
         state[_PRIMED] = 0.0
         if state[_X_WINDOW] > 0.5 and -1.0 / state[_A_HAT] > state[_X_COMMIT]:
@@ -188,7 +200,10 @@ def grip_law(
         return state[_TAU_SAFE], state[_FD_SAFE], state[_SP_SAFE]
     state[_FAULT] = 0.0
     setpoint = schedule_value(sp_times, sp_values, t)
-    if use_reflex and reflex[REFLEX_LAW_INDEX] > 0.5:
+    if use_reflex and reflex[REFLEX_LAW_INDEX] > 1.5:
+        f_d, m_load = load_reflex_step(reflex, state, _L_BASE, velocity, force, shear)
+        state[_A_HAT] = -1.0 / m_load
+    elif use_reflex and reflex[REFLEX_LAW_INDEX] > 0.5:
         f_d, m_used, m_c, confirmed, window, s_f, s_t, v_s, v_p, f_p, pos, h_sum, primed_x = (
             robust_reflex_step(
                 reflex, state, _X_HISTORY, -1.0 / state[_A_HAT], state[_X_COMMIT],
@@ -258,7 +273,7 @@ class GripController:
         Free-space set-point of ``theta1`` (rad).
     desired_force_n : Schedule
         Desired grip force (N), used when ``reflex`` is None.
-    reflex : BionicReflex, RobustReflex or None
+    reflex : BionicReflex, RobustReflex, LoadReflex or None
         When given, it sets the desired force.
     control_period_s : float
         Period of ``step`` (s); must equal the reflex's.
@@ -269,7 +284,7 @@ class GripController:
     impedance: ForceTrackingImpedance | RobustForceControl
     setpoint_rad: Schedule
     desired_force_n: Schedule
-    reflex: BionicReflex | RobustReflex | None
+    reflex: BionicReflex | RobustReflex | LoadReflex | None
     control_period_s: float
     limits: MeasurementLimits = MeasurementLimits()  # noqa: RUF009 (frozen)
     if TYPE_CHECKING:  # derived in __post_init__; declared for the type checker only
@@ -284,7 +299,7 @@ class GripController:
             )
         if self.reflex is None:
             reflex_packed = np.append(ReflexParams().packed(self.control_period_s), 0.0)
-        elif isinstance(self.reflex, RobustReflex):
+        elif isinstance(self.reflex, (RobustReflex, LoadReflex)):
             reflex_packed = self.reflex.packed()
         else:
             reflex_packed = np.append(self.reflex.packed(), 0.0)
@@ -341,9 +356,11 @@ class GripController:
             if isinstance(self.impedance, RobustForceControl)
             else (PAPER_IMPEDANCE_PARAMS)
         )
-        reflex = (
-            ROBUST_REFLEX_PARAMS if isinstance(self.reflex, RobustReflex) else (PAPER_REFLEX_PARAMS)
-        )
+        reflex = PAPER_REFLEX_PARAMS
+        if isinstance(self.reflex, RobustReflex):
+            reflex = ROBUST_REFLEX_PARAMS
+        elif isinstance(self.reflex, LoadReflex):
+            reflex = LOAD_REFLEX_PARAMS
         return {"imp": imp, "reflex": reflex, "limits": LIMITS, "state": GRIP_STATE}
 
     def step(self, state: GripState, measurement: Measurement) -> tuple[GripCommand, GripState]:
@@ -357,5 +374,6 @@ class GripController:
             float(measurement.theta1_rate_rad_s),
             float(measurement.contact_force_n),
             float(measurement.slip_velocity_m_s),
+            float(measurement.tangential_force_n),
         )
         return GripCommand(float(tau_a), float(f_d), float(setpoint)), self.unpack_state(packed)

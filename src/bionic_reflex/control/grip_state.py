@@ -19,6 +19,11 @@ import numpy as np
 from bionic_reflex._validation import Range, check_field_ranges, param
 from bionic_reflex.control.impedance import IMPEDANCE_STATE, ImpedanceState
 from bionic_reflex.control.layout import Layout, Slot
+from bionic_reflex.control.load_reflex import (
+    LOAD_REFLEX_STATE,
+    LOAD_REFLEX_STATE_FIELDS,
+    LoadReflexState,
+)
 from bionic_reflex.control.reflex import REFLEX_STATE, REFLEX_STATE_FIELDS, ReflexState
 from bionic_reflex.control.robust_force import (
     ROBUST_FORCE_STATE,
@@ -41,13 +46,14 @@ FAULT_STATE = Layout(
 # Which laws the state holds, for unpacking; the kernels do not read them.
 LAW_IDS = Layout(
     Slot("imp_law", doc="force law held: 0 paper, 1 robust"),
-    Slot("reflex_law", doc="reflex held: 0 paper, 1 robust"),
+    Slot("reflex_law", doc="reflex held: 0 paper, 1 robust, 2 load"),
 )
 # The packed state: room for every law, so one compiled step serves every combination. The
 # robust reflex's estimate in use is the paper reflex's a_hat.
 GRIP_STATE = Layout.compose(
-    IMPEDANCE_STATE, REFLEX_STATE, FAULT_STATE, LAW_IDS, ROBUST_FORCE_STATE, ROBUST_REFLEX_STATE
-)
+    IMPEDANCE_STATE, REFLEX_STATE, FAULT_STATE, LAW_IDS, ROBUST_FORCE_STATE, ROBUST_REFLEX_STATE,
+    LOAD_REFLEX_STATE,
+)  # fmt: skip
 N_STATE = GRIP_STATE.size
 # The packed measurement limits.
 LIMITS = Layout(
@@ -139,7 +145,7 @@ class GripState(NamedTuple):
     ----------
     impedance : ImpedanceState or RobustForceState
         Phase (and memory) of the force law.
-    reflex : ReflexState or RobustReflexState
+    reflex : ReflexState, RobustReflexState or LoadReflexState
         Estimate and memory of the reflex (kept, unused, when the reflex is off).
     fault : bool
         True if the last measurement was rejected (non-finite or out of range).
@@ -148,7 +154,7 @@ class GripState(NamedTuple):
     """
 
     impedance: ImpedanceState | RobustForceState
-    reflex: ReflexState | RobustReflexState
+    reflex: ReflexState | RobustReflexState | LoadReflexState
     fault: bool = False
     safe_command: GripCommand = _NO_COMMAND
 
@@ -180,6 +186,9 @@ def pack_state(state: GripState) -> np.ndarray:
     if isinstance(rx, RobustReflexState):
         values["reflex_law"] = 1.0
         fields = ROBUST_REFLEX_STATE_FIELDS
+    elif isinstance(rx, LoadReflexState):
+        values["reflex_law"] = 2.0
+        fields = LOAD_REFLEX_STATE_FIELDS
     else:
         fields = REFLEX_STATE_FIELDS
     for slot, field in fields.items():
@@ -219,10 +228,20 @@ def unpack_state(packed: np.ndarray) -> GripState:
             },
         )
     like: object
-    if _scalar(v["reflex_law"]) > 0.5:
+    reflex: ReflexState | RobustReflexState | LoadReflexState
+    if _scalar(v["reflex_law"]) > 1.5:
+        like = LoadReflexState(0.0)
+        reflex = LoadReflexState(
+            a_hat_per_kg=_scalar(v["a_hat"]),
+            **{
+                f: _read(v[s], getattr(like, f))
+                for s, f in LOAD_REFLEX_STATE_FIELDS.items()
+            },
+        )
+    elif _scalar(v["reflex_law"]) > 0.5:
         like = RobustReflexState(0.0, 0.0)
         fields = ROBUST_REFLEX_STATE_FIELDS
-        reflex: ReflexState | RobustReflexState = RobustReflexState(
+        reflex = RobustReflexState(
             a_hat_per_kg=_scalar(v["a_hat"]),
             **{f: _read(v[s], getattr(like, f)) for s, f in fields.items()},
         )

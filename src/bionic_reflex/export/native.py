@@ -193,13 +193,26 @@ class CController:
         return BoundStep(c_grip_step, (target, *leading[1:]))
 
     def replay(self, measurements: np.ndarray, in_contact: bool = False) -> tuple[np.ndarray, ...]:
-        """Step the C controller through ``measurements`` (n, 5), from its initial state.
+        """Step the C controller through ``measurements`` (n, 5 or 6), from its initial state.
 
-        Returns ``(commands (n, 3), faults (n,), states (n, n_state))`` after each step.
+        The columns are :class:`~bionic_reflex.control.base.Measurement`'s fields; without the
+        sixth (the tangential force) it reads 0. Returns ``(commands (n, 3), faults (n,),
+        states (n, n_state))`` after each step.
         """
-        meas = np.ascontiguousarray(measurements, dtype=np.float64)
+        meas = _full_measurements(measurements)
         state = self.init_packed(in_contact)
         return _replay_c(self.raw_step, self.params_address, meas, state, self.n_state)
+
+
+def _full_measurements(measurements: np.ndarray) -> np.ndarray:
+    """``measurements`` with every field of :class:`Measurement` (missing trailing ones 0)."""
+    meas = np.ascontiguousarray(measurements, dtype=np.float64)
+    n_fields = len(Measurement._fields)
+    if meas.ndim == 2 and meas.shape[1] < n_fields:
+        meas = np.ascontiguousarray(
+            np.hstack([meas, np.zeros((meas.shape[0], n_fields - meas.shape[1]))])
+        )
+    return meas
 
 
 class BoundStep(NamedTuple):
@@ -224,17 +237,19 @@ def _run_c(
     dtheta: float,
     force: float,
     velocity: float,
+    shear: float,
 ) -> tuple[float, float, float]:
     """One C step in ``dtype`` on the float64 packed ``state``; returns the command in float64."""
     c_state = np.empty(n_state, dtype)
     for i in range(n_state):
         c_state[i] = state[i]
-    meas = np.empty(5, dtype)
+    meas = np.empty(6, dtype)
     meas[0] = t
     meas[1] = theta
     meas[2] = dtheta
     meas[3] = force
     meas[4] = velocity
+    meas[5] = shear
     cmd = np.zeros(3, dtype)
     raw_step(params_address, c_state.ctypes.data, meas.ctypes.data, cmd.ctypes.data)
     for i in range(n_state):
@@ -249,18 +264,18 @@ def c_grip_step(*args: Any) -> tuple[float, float, float]:
     ``args[0]`` is ``(C step function, parameters' address, whether the build is float, state
     length)`` (:meth:`CController.compiled_step`); the step function is a ctypes pointer passed
     at run time, so one compiled loop serves every library. The other kernel parameters are
-    ignored; the last six arguments are the packed state and the measurement.
+    ignored; the last seven arguments are the packed state and the measurement.
     """
     raw_step, params_address, single, n_state = args[0]
-    state = args[-6]
+    state = args[-7]
     if single:
         return _run_c(
             raw_step, params_address, n_state, np.float32, state,
-            args[-5], args[-4], args[-3], args[-2], args[-1],
+            args[-6], args[-5], args[-4], args[-3], args[-2], args[-1],
         )  # fmt: skip
     return _run_c(
         raw_step, params_address, n_state, np.float64, state,
-        args[-5], args[-4], args[-3], args[-2], args[-1],
+        args[-6], args[-5], args[-4], args[-3], args[-2], args[-1],
     )  # fmt: skip
 
 
@@ -302,7 +317,7 @@ def _replay_c(
 def replay_python(
     controller: GripController, measurements: np.ndarray, in_contact: bool = False
 ) -> tuple[np.ndarray, ...]:
-    """Step the Python controller through ``measurements`` (n, 5); same outputs as C's replay."""
+    """Step the Python controller through ``measurements`` (n, 5 or 6); as C's replay does."""
     state = controller.init(in_contact)
     n = len(measurements)
     commands = np.zeros((n, 3))

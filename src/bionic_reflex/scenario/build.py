@@ -27,12 +27,18 @@ from bionic_reflex.control import (
     MeasurementLimits,
     ReflexParams,
 )
+from bionic_reflex.control.load_reflex import (
+    ALL_REFLEX_LAWS,
+    LoadReflex,
+    LoadReflexParams,
+    load_sensing,
+)
 from bionic_reflex.control.robust_force import (
     IMPEDANCE_LAWS,
     RobustForceControl,
     RobustForceGains,
 )
-from bionic_reflex.control.robust_reflex import REFLEX_LAWS, RobustReflex, RobustReflexParams
+from bionic_reflex.control.robust_reflex import RobustReflex, RobustReflexParams
 from bionic_reflex.model.constraints import CouplingConstraints, ReducedFinger
 from bionic_reflex.model.contact import ContactFace, SpringContact
 from bionic_reflex.model.finger import PlanarFinger
@@ -206,17 +212,22 @@ def build(config: ScenarioConfig) -> BuiltScenario:
     # The reflex's keys are checked even when it is off, so a bad value never passes silently.
     with _section("reflex"):
         params = _params(ReflexParams, c.reflex, gravity_m_s2=c.object.gravity_m_s2)
-    if c.reflex.law not in REFLEX_LAWS:
+    if c.reflex.law not in ALL_REFLEX_LAWS:
         raise ConfigError(
-            f"reflex.law must be one of {', '.join(REFLEX_LAWS)}, got {c.reflex.law!r}"
+            f"reflex.law must be one of {', '.join(ALL_REFLEX_LAWS)}, got {c.reflex.law!r}"
         )
     with _section("reflex"):
         robust = _params(RobustReflexParams, c.reflex)
         robust.alignment_periods(period)
-    reflex: BionicReflex | RobustReflex | None = None
+        load = _params(LoadReflexParams, c.reflex)
+    reflex: BionicReflex | RobustReflex | LoadReflex | None = None
     if c.reflex.enabled:
         with _section("reflex"):
-            if c.reflex.law == "robust":
+            if c.reflex.law == "load":
+                s = sensor_model(c)
+                sensing = load_sensing(s.tangential_force, s.contact_force, s.slip_velocity, period)
+                reflex = LoadReflex(params, load, sensing, period)
+            elif c.reflex.law == "robust":
                 reflex = RobustReflex(params, robust, period)
             else:
                 reflex = BionicReflex(params, period)

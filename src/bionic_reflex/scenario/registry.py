@@ -222,3 +222,30 @@ def resolve(name_or_config: str | ScenarioConfig, **overrides: Any) -> ScenarioC
     """
     config = get_scenario(name_or_config)
     return config.with_overrides(overrides) if overrides else config
+
+
+# The load-following reflex (reflex.law = "load", control/load_reflex.py) under real-hand, on the
+# robust force loop: the slip-reflex steps (+40 %, +14 %), a doubling and a halving of the load.
+# The 40 % margin is the buffer a human grip keeps over its slip force
+# (docs/guide/load-following.md).
+_LOAD = {"reflex.law": "load", "reflex.safety_margin": 0.4}
+for _suffix, _steps in (("", None), ("-double", (0.05, 0.10)), ("-halve", (0.05, 0.025))):
+    _load = REGISTRY["slip-reflex-real-hand-robust"].with_overrides(_LOAD)
+    if _steps is not None:
+        _load = _load.with_overrides(
+            {
+                "object.mass_over_mu_times_s": (0.0, 2.0),
+                "object.mass_over_mu_kg": _steps,
+                "simulation.duration_s": 4.0,
+            }
+        )
+    REGISTRY[f"slip-reflex-real-hand-load{_suffix}"] = replace(
+        _load,
+        name=f"slip-reflex-real-hand-load{_suffix}",
+        description=(
+            "slip-reflex-real-hand-robust with the grip following the measured tangential load "
+            "(reflex.law = 'load', 40 % margin)"
+            + ("" if _steps is None else f"; m/mu steps from 50 g to {_steps[1] * 1e3:g} g at 2 s")
+            + "."
+        ),
+    )

@@ -25,6 +25,7 @@ from bionic_reflex._validation import REACH, TIME, Range
 from bionic_reflex.conditions.sensors import CHANNEL_SPANS, CHANNELS, SensorChannel, SensorModel
 from bionic_reflex.control.grip import MeasurementLimits
 from bionic_reflex.control.impedance import ImpedanceGains
+from bionic_reflex.control.load_reflex import LoadReflexParams
 from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_force import RobustForceGains
 from bionic_reflex.control.robust_reflex import RobustReflexParams
@@ -166,19 +167,22 @@ ReflexSection = make_section(
         own(
             "law", str, "paper",
             doc=(
-                "The reflex law: 'paper' (Eqs. (15)-(23)) or 'robust' (control/robust_reflex.py); "
-                "the keys after it are the robust law's (it shares the estimate's bounds, the "
-                "threshold floor, the safety margin and the grasp time, and does not use alpha, "
-                "b or the filter)."
+                "The reflex law: 'paper' (Eqs. (15)-(23)), 'robust' (control/robust_reflex.py) or "
+                "'load' (control/load_reflex.py: the grip follows the tangential force); the "
+                "load_* keys are the load law's, the other keys after it the robust law's (both "
+                "share the estimate's bounds, the threshold floor, the safety margin and the "
+                "grasp time, and do not use alpha, b or the filter)."
             ),
         ),
         *taken(RobustReflexParams),
+        *taken(LoadReflexParams),
     ],
     note=(
         "adaptive gain alpha in 1/(N^2 s); b in 1/s; slip_threshold_m_s: the slip sensor's "
         "noise floor (0 for an ideal sensor); grasp_time_s: no grip force is demanded before it; "
         "force_ceiling_n (0: none) caps the demand at force_ceiling_n - ceiling_lead_s df/dt; "
-        "law = 'paper' | 'robust' (the keys after law are the robust law's)"
+        "law = 'paper' | 'robust' | 'load' (load_* keys: the load law's; the other keys after "
+        "law: the robust law's)"
     ),
 )  # fmt: skip
 

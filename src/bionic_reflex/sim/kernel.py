@@ -192,12 +192,13 @@ def simulate_kernel(
         if share_terms:
             tau_a, f_d, setpoint = grip_law(
                 imp, reflex, use_reflex, sp_t, sp_v, fd_t, fd_v, lim, state,
-                t, m_theta, m_rate, m_force, m_velocity, dp, slope, jx * c_p[0] + jy * c_p[1],
+                t, m_theta, m_rate, m_force, m_velocity, m_shear, dp, slope,
+                jx * c_p[0] + jy * c_p[1],
             )  # fmt: skip
         else:
             tau_a, f_d, setpoint = grip_step(
                 imp, reflex, use_reflex, c_l, c_m, c_c, c_i, c_b, c_o, c_p, sp_t, sp_v, fd_t,
-                fd_v, lim, state, t, m_theta, m_rate, m_force, m_velocity,
+                fd_v, lim, state, t, m_theta, m_rate, m_force, m_velocity, m_shear,
             )  # fmt: skip
         if tau_a > torque_limit:
             tau_a = torque_limit

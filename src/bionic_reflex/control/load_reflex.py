@@ -1,0 +1,449 @@
+"""A grip that follows the load: the tangential force estimated, friction learnt at slips.
+
+Human grasping couples grip to load (Johansson and Westling 1984): the grip force rises and
+falls in parallel with the load force, at a ratio set by the friction of the surfaces plus a
+safety margin, the friction is learnt from the slips that occur, and a slip that does occur
+triggers a fast grip increase. This law does the same with the tangential (shear) channel of a
+3-axis fingertip force sensor (:mod:`bionic_reflex.conditions.sensors`):
+
+    f_d = (1 + margin) L_hat / mu_hat + boost,
+
+* **Load estimate** ``L_hat``: a steady-state Kalman filter on the load ``L`` and its rate, with
+  the white-noise-acceleration (constant-velocity) model of tracking, augmented with the
+  sensor's own first-order filter state ``s`` (``s_k = s_{k-1} + a (L_k - s_{k-1})``), so the
+  filter's lag is in the model rather than a bias of the estimate. The measurement is
+  ``y_k = s_{k-d} + noise``: the filter runs on the delayed time line and its estimate is
+  predicted forward over the known ``d`` periods (only upwards: the grip rises ahead of a rising
+  load and falls with a falling one). Its measurement noise is the channel's noise and
+  quantisation (``sigma^2 + q^2 / 12``) and its lag the channel's delay and bandwidth, taken
+  from the run's ``[sensors]`` at build time (:func:`load_sensing`); the process noise sets the
+  filter's bandwidth, ``load_tracking_hz``. The gains come from the Riccati recursion iterated
+  to its fixed point, so the compiled step is a fixed-gain filter.
+* **Friction** ``mu_hat``: the normal force is filtered the same way, and the ratio of the two
+  estimates held at its peak for the slip channel's lag (a peak detector with a hold time).
+  The ratio never exceeds ``mu`` (Coulomb) and equals it while the object slips, so when the
+  slip channel reports a slip, ``mu_hat`` takes the ratio of that time (aligned in a ring by
+  the slip channel's lag, the largest over the slip), once the slip has lasted three of the
+  filter's time constants; one slip moves it by at most a factor ``MU_STEP``.
+* **Slip backup**: above ``v_th = max(slip_threshold_m_s, load_detection_sigmas sigma_v)`` the
+  boost ``load_slip_gain_n_s_per_m (v - v_th)`` (at most ``load_slip_boost_limit`` of the
+  holding force) raises the grip as the other reflexes do.
+* **Release**: the holding force follows a rising load at once and a falling one with the
+  time constant ``load_release_time_s`` (a grip released gently, as people do, and a demand
+  the force loop can follow without undershooting into a slip).
+* **Preload**: until the estimated load has reached half the initial estimate's, the grip holds
+  the initial estimate's force (an object on its support loads the fingertip only at the lift).
+
+The recorded estimate ``m_hat`` is ``L_hat / (mu_hat g)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple, Protocol
+
+import numpy as np
+from numba import njit
+
+from bionic_reflex._validation import Range, check_field_ranges, param, positive
+from bionic_reflex.control.base import whole_periods
+from bionic_reflex.control.layout import Layout, Slot
+from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, ReflexParams
+from bionic_reflex.control.robust_reflex import HISTORY_LENGTH, MAX_ALIGNMENT_PERIODS, REFLEX_LAWS
+from bionic_reflex.model.finger import FloatArray
+
+LOAD_LAW = "load"
+# Every reflex law by name; the packed id is the index (0 paper, 1 robust, 2 load).
+ALL_REFLEX_LAWS: tuple[str, ...] = (*REFLEX_LAWS, LOAD_LAW)
+LOAD_LAW_ID = float(ALL_REFLEX_LAWS.index(LOAD_LAW))
+# Bounds of the friction estimate.
+MU_MIN, MU_MAX = 0.05, 5.0
+
+
+def _filter_slots(prefix: str, what: str) -> tuple[Slot, ...]:
+    return (
+        Slot(f"{prefix}_model", size=9, doc=f"{what} filter's transition matrix, row-major"),
+        Slot(f"{prefix}_gain", size=3, doc=f"{what} filter's steady-state Kalman gain"),
+        Slot(f"{prefix}_lead", unit="s", doc=f"{what} channel's delay, predicted over"),
+    )
+
+
+LOAD_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
+    *_filter_slots("lt", "tangential"),
+    *_filter_slots("ln", "normal"),
+    Slot("l_mu0", doc="initial friction estimate"),
+    Slot("l_m0", unit="kg", doc="initial estimate of m/mu, for the preload"),
+    Slot("l_vth", unit="m/s", doc="slip detection threshold"),
+    Slot("l_kv", unit="N s/m", doc="slip boost gain"),
+    Slot("l_boost", doc="slip boost bound per holding force"),
+    Slot("l_align", doc="slip channel's lag behind the tangential one, in periods"),
+    Slot("l_tmin", unit="s", doc="least slip time that measures mu"),
+    Slot("l_release", doc="fraction of a fall in the holding force followed per period"),
+)
+_DT, _G, _M_MIN, _M_MAX, _MARGIN = LOAD_REFLEX_PARAMS.offsets("dt", "g", "m_min", "m_max", "margin")
+_LAW = LOAD_REFLEX_PARAMS.offset("law")
+_LT_A, _LT_K, _LT_LEAD, _LN_A, _LN_K, _LN_LEAD = LOAD_REFLEX_PARAMS.offsets(
+    "lt_model", "lt_gain", "lt_lead", "ln_model", "ln_gain", "ln_lead"
+)
+_MU0, _M0, _VTH, _KV, _BOOST, _ALIGN, _TMIN, _RELEASE = LOAD_REFLEX_PARAMS.offsets(
+    "l_mu0", "l_m0", "l_vth", "l_kv", "l_boost", "l_align", "l_tmin", "l_release"
+)
+# A slip's measurement moves the friction estimate by at most this factor either way.
+MU_STEP = 1.5
+
+# The law's part of the grip controller's packed state (the estimate in use is a_hat).
+LOAD_REFLEX_STATE = Layout(
+    Slot("l_xt", size=3, unit="N, N/s, N", doc="load, its rate, the sensor filter's state"),
+    Slot("l_xn", size=3, unit="N, N/s, N", doc="normal force, its rate, the filter's state"),
+    Slot("l_mu", doc="friction estimate"),
+    Slot("l_hold", unit="N", doc="holding force demanded at the last period"),
+    Slot("l_ep", doc="largest aligned ratio of the slip being seen"),
+    Slot("l_len", unit="s", doc="how long the slip has been seen"),
+    Slot("l_pos", doc="the ratio ring's next slot (whole number)"),
+    Slot("l_ring", size=HISTORY_LENGTH, doc="ring of the last tangential-to-normal ratios"),
+    Slot("l_loaded", doc="flag: the load has been seen"),
+    Slot("l_primed", doc="flag: 0 until the first sample"),
+)
+_XT, _XN, _MU, _HOLDF, _EP, _LEN, _POS, _RING, _LOADED, _PRIMED = LOAD_REFLEX_STATE.offsets(
+    *LOAD_REFLEX_STATE.names
+)
+LOAD_REFLEX_STATE_FIELDS = {
+    "l_xt": "load_filter",
+    "l_xn": "normal_filter",
+    "l_mu": "friction_estimate",
+    "l_hold": "holding_force_n",
+    "l_ep": "slip_ratio",
+    "l_len": "slip_time_s",
+    "l_pos": "ring_position",
+    "l_ring": "ratio_ring",
+    "l_loaded": "loaded",
+    "l_primed": "primed",
+}
+
+
+@dataclass(frozen=True)
+class LoadReflexParams:
+    """Design parameters of :class:`LoadReflex` (the sensor figures come from ``[sensors]``).
+
+    Parameters
+    ----------
+    load_friction_estimate : float
+        Initial ``mu_hat``, before any slip has measured it (> 0): a low value grips harder.
+    load_tracking_hz : float
+        Bandwidth of the load filter (Hz, > 0): the process noise is ``R T (2 pi f)^4``.
+    load_detection_sigmas : float
+        The slip channel's detection threshold in its noise RMS (> 0).
+    load_slip_gain_n_s_per_m : float
+        Slip boost per m/s above the threshold (N s/m, >= 0).
+    load_slip_boost_limit : float
+        Bound of the slip boost as a fraction of the holding force (>= 0).
+    load_release_time_s : float
+        Time constant (s, > 0) with which the holding force follows a falling load; a rising
+        load is followed at once.
+    """
+
+    load_friction_estimate: float = param(1.0, range=Range(MU_MIN, MU_MAX))
+    load_tracking_hz: float = param(30.0, range=Range(0.0, 1e4, low_open=True))
+    load_detection_sigmas: float = param(5.0, range=Range(0.0, 100.0, low_open=True))
+    load_slip_gain_n_s_per_m: float = param(60.0, range=Range(0.0, 1e6))
+    load_slip_boost_limit: float = param(0.1, range=Range(0.0, 100.0))
+    load_release_time_s: float = param(0.2, range=Range(0.0, 100.0, low_open=True))
+
+    def __post_init__(self) -> None:
+        check_field_ranges(self)
+
+
+class ChannelLag(NamedTuple):
+    """What the load law takes from one force channel: noise variance and lag."""
+
+    variance: float  # N^2: noise RMS^2 + quantisation step^2 / 12
+    alpha: float  # the channel's first-order filter coefficient per period (1: none)
+    delay_periods: int
+    time_constant_s: float  # of the filter; 0 for none
+
+
+class LoadSensing(NamedTuple):
+    """The sensor figures :class:`LoadReflex` is derived from (:func:`load_sensing`)."""
+
+    tangential: ChannelLag
+    normal: ChannelLag
+    slip_noise_rms_m_s: float
+    slip_lag_s: float  # how much later the slip channel reports than the tangential one
+
+
+class SensorFigures(Protocol):
+    """A sensor channel's figures (:class:`~bionic_reflex.conditions.sensors.SensorChannel`)."""
+
+    @property
+    def noise_rms(self) -> float: ...
+    @property
+    def quantisation_step(self) -> float: ...
+    @property
+    def delay_s(self) -> float: ...
+    @property
+    def bandwidth_hz(self) -> float: ...
+
+
+def _lag(channel: SensorFigures, period_s: float) -> ChannelLag:
+    delay_periods = whole_periods(channel.delay_s, period_s)  # as the sensors round it
+    fc = channel.bandwidth_hz
+    alpha = 1.0 if math.isinf(fc) else -math.expm1(-2.0 * math.pi * fc * period_s)
+    tau = 0.0 if math.isinf(fc) else 1.0 / (2.0 * math.pi * fc)
+    variance = channel.noise_rms**2 + channel.quantisation_step**2 / 12.0
+    return ChannelLag(variance, alpha, delay_periods, tau)
+
+
+def load_sensing(
+    tangential_force: SensorFigures,
+    contact_force: SensorFigures,
+    slip_velocity: SensorFigures,
+    control_period_s: float,
+) -> LoadSensing:
+    """The load law's view of a run's sensors, derived at build time from ``[sensors]``.
+
+    Pass the sensor model's channels (``SensorModel.tangential_force`` and so on).
+    """
+    tangential = _lag(tangential_force, control_period_s)
+    normal = _lag(contact_force, control_period_s)
+    slip = _lag(slip_velocity, control_period_s)
+    slip_lag = (slip.delay_periods * control_period_s + slip.time_constant_s) - (
+        tangential.delay_periods * control_period_s + tangential.time_constant_s
+    )
+    return LoadSensing(tangential, normal, slip_velocity.noise_rms, max(0.0, slip_lag))
+
+
+def kalman_design(lag: ChannelLag, tracking_hz: float, period_s: float) -> np.ndarray:
+    """``(A row-major (9,), K (3,))`` of the steady-state filter of one channel, concatenated.
+
+    State ``(x, x_dot, s)``; ``s`` the sensor filter's state, measured. White-noise
+    acceleration of density ``q = R T omega^4`` (``omega = 2 pi tracking_hz``), which puts the
+    continuous filter's bandwidth at ``omega``; the discrete ``Q`` is its exact integral over a
+    period, entering ``s`` through ``a``. ``R`` is floored at 1e-12 N^2 (an ideal channel).
+    """
+    t, a = period_s, lag.alpha
+    big_a = np.array([[1.0, t, 0.0], [0.0, 1.0, 0.0], [a, a * t, 1.0 - a]])
+    r = max(lag.variance, 1e-12)
+    q = r * t * (2.0 * math.pi * tracking_hz) ** 4
+    q2 = q * np.array([[t**3 / 3.0, t**2 / 2.0], [t**2 / 2.0, t]])
+    m = np.array([[1.0, 0.0], [0.0, 1.0], [a, 0.0]])
+    big_q = m @ q2 @ m.T
+    c = np.array([0.0, 0.0, 1.0])
+    p = np.eye(3) * r
+    gain = np.zeros(3)
+    for _ in range(20_000):
+        p_pred = big_a @ p @ big_a.T + big_q
+        new_gain = p_pred @ c / (c @ p_pred @ c + r)
+        p = (np.eye(3) - np.outer(new_gain, c)) @ p_pred
+        if np.allclose(new_gain, gain, rtol=1e-13, atol=0.0):
+            gain = new_gain
+            break
+        gain = new_gain
+    return np.concatenate([big_a.ravel(), gain])
+
+
+@njit(cache=True, inline="always")
+def _filter_step(params: FloatArray, pa: int, pk: int, state: FloatArray, x: int, y: float) -> None:
+    """Predict and correct one channel's filter state ``state[x : x + 3]`` with ``y``."""
+    z0 = state[x]
+    z1 = state[x + 1]
+    z2 = state[x + 2]
+    p0 = params[pa] * z0 + params[pa + 1] * z1 + params[pa + 2] * z2
+    p1 = params[pa + 3] * z0 + params[pa + 4] * z1 + params[pa + 5] * z2
+    p2 = params[pa + 6] * z0 + params[pa + 7] * z1 + params[pa + 8] * z2
+    e = y - p2
+    state[x] = p0 + params[pk] * e
+    state[x + 1] = p1 + params[pk + 1] * e
+    state[x + 2] = p2 + params[pk + 2] * e
+
+
+@njit(cache=True, inline="always")
+def load_reflex_step(
+    params: FloatArray, state: FloatArray, base: int, velocity: float, force: float,
+    shear: float,
+) -> tuple[float, float]:  # fmt: skip
+    """One period of the load law (compiled); updates ``state[base + ...]`` in place.
+
+    Returns ``(f_d, m_hat)`` (N, kg).
+    """
+    g = params[_G]
+    xt = base + _XT
+    xn = base + _XN
+    if state[base + _PRIMED] < 0.5:
+        state[xt] = shear
+        state[xt + 1] = 0.0
+        state[xt + 2] = shear
+        state[xn] = force
+        state[xn + 1] = 0.0
+        state[xn + 2] = force
+        state[base + _MU] = params[_MU0]
+        for j in range(HISTORY_LENGTH):
+            state[base + _RING + j] = 0.0
+        state[base + _POS] = 0.0
+        state[base + _EP] = 0.0
+        state[base + _LEN] = 0.0
+        state[base + _HOLDF] = 0.0
+        state[base + _PRIMED] = 1.0
+    else:
+        _filter_step(params, _LT_A, _LT_K, state, xt, shear)
+        _filter_step(params, _LN_A, _LN_K, state, xn, force)
+    # Friction: the ratio at the delayed time, aligned with the slip channel in a ring (its
+    # slots found by comparison, so the ring needs no integer conversion: the C export's subset).
+    lr_ratio = 0.0
+    if state[xn] > 1e-6:
+        lr_ratio = state[xt] / state[xn]
+    lr_position = state[base + _POS]
+    lr_read = lr_position - params[_ALIGN]
+    if lr_read < 0.0:
+        lr_read += HISTORY_LENGTH
+    lr_aligned = lr_ratio
+    for j in range(HISTORY_LENGTH):
+        if params[_ALIGN] > 0.0 and j == lr_read:
+            lr_aligned = state[base + _RING + j]
+    for j in range(HISTORY_LENGTH):
+        if j == lr_position:
+            state[base + _RING + j] = lr_ratio
+    lr_position += 1.0
+    if lr_position >= HISTORY_LENGTH:
+        lr_position -= HISTORY_LENGTH
+    state[base + _POS] = lr_position
+    lr_excess = velocity - params[_VTH]
+    if lr_excess > 0.0:
+        # A slip, seen a lag late: the ratio of that time is the friction limit, mu. The
+        # largest over the slip stands once the slip has lasted long enough to measure it.
+        if state[base + _LEN] <= 0.0 or lr_aligned > state[base + _EP]:
+            state[base + _EP] = lr_aligned
+        state[base + _LEN] += params[_DT]
+    else:
+        lr_excess = 0.0
+        if state[base + _LEN] >= params[_TMIN]:
+            lr_mu = state[base + _EP]
+            if lr_mu > MU_STEP * state[base + _MU]:
+                lr_mu = MU_STEP * state[base + _MU]
+            elif lr_mu * MU_STEP < state[base + _MU]:
+                lr_mu = state[base + _MU] / MU_STEP
+            if lr_mu < MU_MIN:
+                lr_mu = MU_MIN
+            elif lr_mu > MU_MAX:
+                lr_mu = MU_MAX
+            state[base + _MU] = lr_mu
+        state[base + _LEN] = 0.0
+    lr_mu_hat = state[base + _MU]
+    # The load now: the delayed estimate predicted forward over the delay, upwards only.
+    lr_load = state[xt]
+    lr_rate = state[xt + 1]
+    if lr_rate > 0.0:
+        lr_load += lr_rate * params[_LT_LEAD]
+    lr_preload = params[_MU0] * params[_M0] * g
+    if state[base + _LOADED] < 0.5:
+        if lr_load >= 0.5 * lr_preload:
+            state[base + _LOADED] = 1.0
+        else:
+            lr_load = lr_preload * lr_mu_hat / params[_MU0]
+    lr_m_hat = lr_load / (lr_mu_hat * g)
+    if lr_m_hat < params[_M_MIN]:
+        lr_m_hat = params[_M_MIN]
+    elif lr_m_hat > params[_M_MAX]:
+        lr_m_hat = params[_M_MAX]
+    lr_holding = (1.0 + params[_MARGIN]) * lr_m_hat * g
+    # Up at once, down with the release time (a falling demand the force loop follows gently).
+    if state[base + _HOLDF] > 0.0 and lr_holding < state[base + _HOLDF]:
+        lr_holding = state[base + _HOLDF] + (lr_holding - state[base + _HOLDF]) * params[_RELEASE]
+        lr_m_hat = lr_holding / ((1.0 + params[_MARGIN]) * g)
+    state[base + _HOLDF] = lr_holding
+    lr_boost = params[_KV] * lr_excess
+    if lr_boost > params[_BOOST] * lr_holding:
+        lr_boost = params[_BOOST] * lr_holding
+    return lr_holding + lr_boost, lr_m_hat
+
+
+class LoadReflexState(NamedTuple):
+    """State of :class:`LoadReflex` (the packed slots of :data:`LOAD_REFLEX_STATE`)."""
+
+    a_hat_per_kg: float
+    load_filter: tuple[float, ...] = (0.0, 0.0, 0.0)
+    normal_filter: tuple[float, ...] = (0.0, 0.0, 0.0)
+    friction_estimate: float = 0.0
+    holding_force_n: float = 0.0
+    slip_ratio: float = 0.0
+    slip_time_s: float = 0.0
+    ring_position: float = 0.0
+    ratio_ring: tuple[float, ...] = (0.0,) * HISTORY_LENGTH
+    loaded: bool = False
+    primed: bool = False
+
+    @property
+    def mass_over_mu_estimate_kg(self) -> float:
+        """``m_hat`` in use (kg)."""
+        return -1.0 / self.a_hat_per_kg
+
+
+@dataclass(frozen=True)
+class LoadReflex:
+    """Grip that follows the load (module docstring).
+
+    Parameters
+    ----------
+    params : ReflexParams
+        Shared: initial estimate (the preload), bounds, the threshold floor, gravity, margin.
+    load : LoadReflexParams
+    sensing : LoadSensing
+        The run's sensor figures (:func:`load_sensing`).
+    control_period_s : float
+    """
+
+    params: ReflexParams
+    load: LoadReflexParams
+    sensing: LoadSensing
+    control_period_s: float
+    if TYPE_CHECKING:  # derived in __post_init__
+        _packed: FloatArray = field(init=False)
+
+    def __post_init__(self) -> None:
+        period = positive("control_period_s", self.control_period_s)
+        s, lp = self.sensing, self.load
+        v_th = max(self.params.slip_threshold_m_s, lp.load_detection_sigmas * s.slip_noise_rms_m_s)
+        align = min(whole_periods(s.slip_lag_s, period), MAX_ALIGNMENT_PERIODS)
+        values: dict[str, float | list[float]] = {
+            "l_mu0": lp.load_friction_estimate,
+            "l_m0": self.params.initial_estimate_kg,
+            "l_vth": v_th,
+            "l_kv": lp.load_slip_gain_n_s_per_m,
+            "l_boost": lp.load_slip_boost_limit,
+            "l_align": float(align),
+            # Three of the ratio filter's time constants of slip: its ratio has reached mu.
+            "l_tmin": 3.0 / (2.0 * math.pi * lp.load_tracking_hz) + period,
+            "l_release": -math.expm1(-period / lp.load_release_time_s),
+        }
+        for prefix, lag in (("lt", s.tangential), ("ln", s.normal)):
+            design = kalman_design(lag, lp.load_tracking_hz, period)
+            values[f"{prefix}_model"] = list(design[:9])
+            values[f"{prefix}_gain"] = list(design[9:])
+            values[f"{prefix}_lead"] = lag.delay_periods * period
+        own = np.array(LOAD_REFLEX_PARAMS.pack(values)[_LAW + 1 :])
+        packed = np.concatenate([self.params.packed(period), [LOAD_LAW_ID], own])
+        object.__setattr__(self, "_packed", packed)
+
+    def packed(self) -> np.ndarray:
+        """Parameters for compiled code (a copy): the paper's, the law's id (2), the law's own."""
+        return self._packed.copy()
+
+    def init(self) -> LoadReflexState:
+        """Initial state: the initial estimate, nothing measured yet."""
+        m0 = self.params.initial_estimate_kg
+        return LoadReflexState(a_hat_per_kg=-1.0 / m0)
+
+
+__all__ = [
+    "ALL_REFLEX_LAWS",
+    "LOAD_LAW",
+    "LOAD_REFLEX_PARAMS",
+    "LOAD_REFLEX_STATE",
+    "LoadReflex",
+    "LoadReflexParams",
+    "LoadReflexState",
+    "LoadSensing",
+    "kalman_design",
+    "load_reflex_step",
+    "load_sensing",
+]
