@@ -243,8 +243,13 @@ def kalman_design(lag: ChannelLag, tracking_hz: float, period_s: float) -> np.nd
 
 
 @njit(cache=True, inline="always")
-def _filter_step(params: FloatArray, pa: int, pk: int, state: FloatArray, x: int, y: float) -> None:
-    """Predict and correct one channel's filter state ``state[x : x + 3]`` with ``y``."""
+def _filter_step(
+    params: FloatArray, pa: int, pk: int, state: FloatArray, x: int, y: float
+) -> float:
+    """Predict and correct one channel's filter state ``state[x : x + 3]`` with ``y``.
+
+    Returns the innovation (N).
+    """
     z0 = state[x]
     z1 = state[x + 1]
     z2 = state[x + 2]
@@ -255,6 +260,7 @@ def _filter_step(params: FloatArray, pa: int, pk: int, state: FloatArray, x: int
     state[x] = p0 + params[pk] * e
     state[x + 1] = p1 + params[pk + 1] * e
     state[x + 2] = p2 + params[pk + 2] * e
+    return e
 
 
 @njit(cache=True, inline="always")
@@ -285,8 +291,8 @@ def load_reflex_step(
         state[base + _HOLDF] = 0.0
         state[base + _PRIMED] = 1.0
     else:
-        _filter_step(params, _LT_A, _LT_K, state, xt, shear)
-        _filter_step(params, _LN_A, _LN_K, state, xn, force)
+        _e_t = _filter_step(params, _LT_A, _LT_K, state, xt, shear)
+        _e_n = _filter_step(params, _LN_A, _LN_K, state, xn, force)
     # Friction: the ratio at the delayed time, aligned with the slip channel in a ring (its
     # slots found by comparison, so the ring needs no integer conversion: the C export's subset).
     lr_ratio = 0.0
