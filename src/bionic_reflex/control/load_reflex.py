@@ -99,14 +99,15 @@ LOAD_REFLEX_STATE = Layout(
     Slot("l_mu", doc="friction estimate"),
     Slot("l_hold", unit="N", doc="holding force demanded at the last period"),
     Slot("l_ep", doc="largest aligned ratio of the slip being seen"),
+    Slot("l_mu_start", doc="friction estimate when the slip was first seen"),
     Slot("l_len", unit="s", doc="how long the slip has been seen"),
     Slot("l_pos", doc="the ratio ring's next slot (whole number)"),
     Slot("l_ring", size=HISTORY_LENGTH, doc="ring of the last tangential-to-normal ratios"),
     Slot("l_loaded", doc="flag: the load has been seen"),
     Slot("l_primed", doc="flag: 0 until the first sample"),
 )
-_XT, _XN, _MU, _HOLDF, _EP, _LEN, _POS, _RING, _LOADED, _PRIMED = LOAD_REFLEX_STATE.offsets(
-    *LOAD_REFLEX_STATE.names
+_XT, _XN, _MU, _HOLDF, _EP, _MU_START, _LEN, _POS, _RING, _LOADED, _PRIMED = (
+    LOAD_REFLEX_STATE.offsets(*LOAD_REFLEX_STATE.names)
 )
 LOAD_REFLEX_STATE_FIELDS = {
     "l_xt": "load_filter",
@@ -114,6 +115,7 @@ LOAD_REFLEX_STATE_FIELDS = {
     "l_mu": "friction_estimate",
     "l_hold": "holding_force_n",
     "l_ep": "slip_ratio",
+    "l_mu_start": "slip_start_friction",
     "l_len": "slip_time_s",
     "l_pos": "ring_position",
     "l_ring": "ratio_ring",
@@ -316,23 +318,27 @@ def load_reflex_step(
     lr_excess = velocity - params[_VTH]
     if lr_excess > 0.0:
         # A slip, seen a lag late: the ratio of that time is the friction limit, mu. The
-        # largest over the slip stands once the slip has lasted long enough to measure it.
-        if state[base + _LEN] <= 0.0 or lr_aligned > state[base + _EP]:
+        # largest over the slip stands once the slip has lasted long enough to measure it
+        # (and goes on standing while the slip lasts: a grip too weak to arrest it learns).
+        if state[base + _LEN] <= 0.0:
+            state[base + _EP] = lr_aligned
+            state[base + _MU_START] = state[base + _MU]
+        elif lr_aligned > state[base + _EP]:
             state[base + _EP] = lr_aligned
         state[base + _LEN] += params[_DT]
-    else:
-        lr_excess = 0.0
         if state[base + _LEN] >= params[_TMIN]:
             lr_mu = state[base + _EP]
-            if lr_mu > MU_STEP * state[base + _MU]:
-                lr_mu = MU_STEP * state[base + _MU]
-            elif lr_mu * MU_STEP < state[base + _MU]:
-                lr_mu = state[base + _MU] / MU_STEP
+            if lr_mu > MU_STEP * state[base + _MU_START]:
+                lr_mu = MU_STEP * state[base + _MU_START]
+            elif lr_mu * MU_STEP < state[base + _MU_START]:
+                lr_mu = state[base + _MU_START] / MU_STEP
             if lr_mu < MU_MIN:
                 lr_mu = MU_MIN
             elif lr_mu > MU_MAX:
                 lr_mu = MU_MAX
             state[base + _MU] = lr_mu
+    else:
+        lr_excess = 0.0
         state[base + _LEN] = 0.0
     lr_mu_hat = state[base + _MU]
     # The load now: the delayed estimate predicted forward over the delay, upwards only.
@@ -372,6 +378,7 @@ class LoadReflexState(NamedTuple):
     friction_estimate: float = 0.0
     holding_force_n: float = 0.0
     slip_ratio: float = 0.0
+    slip_start_friction: float = 0.0
     slip_time_s: float = 0.0
     ring_position: float = 0.0
     ratio_ring: tuple[float, ...] = (0.0,) * HISTORY_LENGTH
