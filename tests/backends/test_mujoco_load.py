@@ -21,6 +21,7 @@ def test_the_load_law_holds_the_40_percent_step_on_mujoco():
         **{
             "simulation.duration_s": 1.5,
             "object.mass_over_mu_times_s": (0.0, 0.5),
+            "object.mass_over_mu_kg": (0.05, 0.07),
             "sensors.seed": 1000,
         },
     )

@@ -9,6 +9,7 @@ from bionic_reflex.control import grip, robust_force, robust_reflex
 from bionic_reflex.control.grip_state import GRIP_STATE, LIMITS
 from bionic_reflex.control.impedance import IMPEDANCE_PARAMS, PAPER_IMPEDANCE_PARAMS
 from bionic_reflex.control.layout import Layout, Slot
+from bionic_reflex.control.load_reflex import LOAD_REFLEX_PARAMS, LOAD_REFLEX_STATE
 from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, REFLEX_PARAMS
 from bionic_reflex.control.robust_force import ROBUST_FORCE_PARAMS
 from bionic_reflex.control.robust_reflex import HISTORY_LENGTH, ROBUST_REFLEX_PARAMS
@@ -60,7 +61,9 @@ def test_the_laws_extend_the_paper_layouts_after_the_law_id() -> None:
     # The kernels' constants are the layouts' offsets.
     assert robust_force._PB2 == ROBUST_FORCE_PARAMS.size - 1
     assert robust_reflex._FF_MAX == ROBUST_REFLEX_PARAMS.size - 1
-    assert grip._X_HISTORY + HISTORY_LENGTH == GRIP_STATE.size == grip.N_STATE
+    assert grip._X_HISTORY + HISTORY_LENGTH == grip._L_BASE
+    assert grip._L_BASE + LOAD_REFLEX_STATE.size == GRIP_STATE.size == grip.N_STATE
+    assert LOAD_REFLEX_PARAMS.slots[: PAPER_REFLEX_PARAMS.size] == PAPER_REFLEX_PARAMS.slots
     assert grip._ANGLE_LIM == 0 and grip._SLIP_LIM == LIMITS.size - 1
 
 
