@@ -191,6 +191,9 @@ def test_closed_loop_float_agrees_and_meets_the_claims(exported, name):
     if name.endswith("-robust"):
         _robust_float_agrees_and_meets_the_targets(built, controllers, ref)
         return
+    if "-real-hand-load" in name:
+        _load_float_agrees_and_holds(built, controllers, ref)
+        return
     # The demand m_hat (g + b v) carries float's slip-velocity error times m b: a faster reflex
     # than the paper's b = 20 widens the band in proportion (fragile-object-ceiling, b = 150:
     # 4.6e-4 N where float's slip velocity is 4e-5 m/s off, with or without the ceiling).
@@ -220,6 +223,35 @@ def test_closed_loop_float_agrees_and_meets_the_claims(exported, name):
             assert step["arrested"]
             assert 0.0 <= step["creep_rate_m_s"] <= 2e-5
             assert abs(step["estimate_error_pct"]) <= 3.0
+
+
+def _load_float_agrees_and_holds(built, controllers, ref):
+    """The load-following law in float: open loop on the double run's measurements (with the
+    tangential force) within 1e-2 of the double build's peak (its fixed-gain filters and the
+    friction learnt at slip onsets carry float's rounding over the 15 s run), and the float
+    closed loop under the
+    scenario's sensors holds every load step within 1 mm (as the robust laws, its decisions at
+    slip onsets make a closed-loop comparison sample by sample meaningless)."""
+    from bionic_reflex.analysis import real_hand_claims as claims
+
+    meas = np.column_stack(
+        [ref.time_s, ref.theta1_rad, ref.theta1_rate_rad_s, ref.contact_force_n,
+         ref.slip_velocity_m_s, ref.tangential_force_n]
+    )  # fmt: skip
+    in_contact = built.options.initial_in_contact
+    double, _, _ = controllers["double"].replay(meas, in_contact)
+    single, _, _ = controllers["float"].replay(meas, in_contact)
+    assert np.array_equal(double[:, 0], ref.actuator_torque_n_m)
+    for j in (0, 1):
+        peak = np.max(np.abs(double[:, j]))
+        error = np.max(np.abs(single[:, j] - double[:, j]))
+        assert error <= 1e-2 * peak, (j, error / peak)
+    got = simulate(
+        built.plant, built.controller, built.options, controllers["float"].compiled_step(),
+        sensors=built.sensors,
+    )  # fmt: skip
+    slips = claims.slip_distance_claim(built.config, got).measured
+    assert all(0.0 <= z <= 1.0e-3 for z in slips), slips
 
 
 def _robust_float_agrees_and_meets_the_targets(built, controllers, ref):
