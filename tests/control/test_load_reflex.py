@@ -17,7 +17,7 @@ import scipy.linalg
 from bionic_reflex import cli
 from bionic_reflex.analysis import real_hand_claims as claims
 from bionic_reflex.conditions.sensors import SensorChannel
-from bionic_reflex.control.load_reflex import ChannelLag, kalman_design, load_sensing
+from bionic_reflex.control.load_design import ChannelLag, kalman_design, load_sensing
 from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.registry import resolve
 
