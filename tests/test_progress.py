@@ -77,7 +77,8 @@ def test_the_simulation_kernels_are_found() -> None:
 
 def test_compile_notice_prints_once(monkeypatch) -> None:
     module = importlib.reload(progress)  # a fresh "noticed" flag
-    monkeypatch.setattr(module, "uncached_kernels", lambda exclude=(): ["bionic_reflex.sim.simulate.k"])
+    kernels = ["bionic_reflex.sim.simulate.k"]
+    monkeypatch.setattr(module, "uncached_kernels", lambda exclude=(): kernels)
     stream = io.StringIO()
     assert module.compile_notice(stream) is True
     assert module.compile_notice(stream) is False

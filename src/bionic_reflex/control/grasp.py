@@ -94,9 +94,10 @@ def finger_command(
         lengths, masses, coms, inertias, basis, offset, theta
     )
     fd_values[0] = desired
+    # No slip and no shear reading: the grasp layer sets the demand, the reflex is off here.
     tau, _, _ = grip_law(
         imp, reflex, False, sp_times, sp_values, fd_times, fd_values, limits, state, t, theta,
-        dtheta, force, 0.0, dp, slope, jx * direction[0] + jy * direction[1],
+        dtheta, force, 0.0, 0.0, dp, slope, jx * direction[0] + jy * direction[1],
     )  # fmt: skip
     return tau
 

@@ -27,12 +27,18 @@ from bionic_reflex.control import (
     MeasurementLimits,
     ReflexParams,
 )
+from bionic_reflex.control.load_reflex import (
+    ALL_REFLEX_LAWS,
+    LoadReflex,
+    LoadReflexParams,
+    load_sensing,
+)
 from bionic_reflex.control.robust_force import (
     IMPEDANCE_LAWS,
     RobustForceControl,
     RobustForceGains,
 )
-from bionic_reflex.control.robust_reflex import REFLEX_LAWS, RobustReflex, RobustReflexParams
+from bionic_reflex.control.robust_reflex import RobustReflex, RobustReflexParams
 from bionic_reflex.model.constraints import CouplingConstraints, ReducedFinger
 from bionic_reflex.model.contact import ContactFace, SpringContact
 from bionic_reflex.model.finger import PlanarFinger
@@ -177,8 +183,9 @@ def _build(c: ScenarioConfig) -> BuiltScenario:
             c.object.mass_over_mu_times_s, c.object.mass_over_mu_kg, "mass_over_mu_kg"
         )
         grasped = SlippingObject(
-            schedule, c.object.gravity_m_s2, c.object.can_slip, c.object.lift_time_s
-        )
+            schedule, c.object.gravity_m_s2, c.object.can_slip, c.object.lift_time_s,
+            c.object.friction_coefficient,
+        )  # fmt: skip
     act = c.actuation
     with _section("actuation"):
         try:
@@ -206,17 +213,22 @@ def _build(c: ScenarioConfig) -> BuiltScenario:
     # The reflex's keys are checked even when it is off, so a bad value never passes silently.
     with _section("reflex"):
         params = _params(ReflexParams, c.reflex, gravity_m_s2=c.object.gravity_m_s2)
-    if c.reflex.law not in REFLEX_LAWS:
+    if c.reflex.law not in ALL_REFLEX_LAWS:
         raise ConfigError(
-            f"reflex.law must be one of {', '.join(REFLEX_LAWS)}, got {c.reflex.law!r}"
+            f"reflex.law must be one of {', '.join(ALL_REFLEX_LAWS)}, got {c.reflex.law!r}"
         )
     with _section("reflex"):
         robust = _params(RobustReflexParams, c.reflex)
         robust.alignment_periods(period)
-    reflex: BionicReflex | RobustReflex | None = None
+        load = _params(LoadReflexParams, c.reflex)
+    reflex: BionicReflex | RobustReflex | LoadReflex | None = None
     if c.reflex.enabled:
         with _section("reflex"):
-            if c.reflex.law == "robust":
+            if c.reflex.law == "load":
+                s = sensor_model(c)
+                sensing = load_sensing(s.tangential_force, s.contact_force, s.slip_velocity, period)
+                reflex = LoadReflex(params, load, sensing, period)
+            elif c.reflex.law == "robust":
                 reflex = RobustReflex(params, robust, period)
             else:
                 reflex = BionicReflex(params, period)
@@ -276,8 +288,7 @@ def sensor_model(config: ScenarioConfig) -> SensorModel:
     for name, unit in CHANNELS:
         keys = SensorChannel().config_keys(name, unit)
         channels.append(SensorChannel(**{f: getattr(section, k) for f, k in keys.items()}))
-    theta1, theta1_rate, contact_force, slip_velocity = channels  # CHANNELS' order
-    return SensorModel(theta1, theta1_rate, contact_force, slip_velocity, seed=section.seed)
+    return SensorModel.from_channels(channels, seed=section.seed)
 
 
 def _rename(message: str, names: dict[str, str]) -> str:

@@ -25,6 +25,7 @@ from bionic_reflex._validation import REACH, TIME, Range
 from bionic_reflex.conditions.sensors import CHANNEL_SPANS, CHANNELS, SensorChannel, SensorModel
 from bionic_reflex.control.grip import MeasurementLimits
 from bionic_reflex.control.impedance import ImpedanceGains
+from bionic_reflex.control.load_reflex import LoadReflexParams
 from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_force import RobustForceGains
 from bionic_reflex.control.robust_reflex import RobustReflexParams
@@ -118,7 +119,7 @@ ObjectSection = make_section(
             "mass_over_mu_kg", _FLOATS, (0.05, 0.07, 0.08), range=Range(1e-4, 1e3),
             doc="m = m'/mu (kg) from each switching time on; the paper: 50, 70, 80 g.",
         ),
-        *taken(SlippingObject, ["lift_time_s"]),
+        *taken(SlippingObject, ["lift_time_s", "friction_coefficient"]),
         own(
             "crush_limit_n", float, 0.0, range=Range(0.0, 1e4),
             doc=(
@@ -130,7 +131,8 @@ ObjectSection = make_section(
     ],
     note=(
         "m/mu schedule: mass_over_mu_kg[i] holds from mass_over_mu_times_s[i] on; a support "
-        "holds the object until lift_time_s (0: none); crush_limit_n: a contact force above it "
+        "holds the object until lift_time_s (0: none); friction_coefficient: the fingertip's mu, "
+        "which scales only the tangential force it feels; crush_limit_n: a contact force above it "
         "crushes the object (0: 3 x the largest m g)"
     ),
 )  # fmt: skip
@@ -166,19 +168,22 @@ ReflexSection = make_section(
         own(
             "law", str, "paper",
             doc=(
-                "The reflex law: 'paper' (Eqs. (15)-(23)) or 'robust' (control/robust_reflex.py); "
-                "the keys after it are the robust law's (it shares the estimate's bounds, the "
-                "threshold floor, the safety margin and the grasp time, and does not use alpha, "
-                "b or the filter)."
+                "The reflex law: 'paper' (Eqs. (15)-(23)), 'robust' (control/robust_reflex.py) or "
+                "'load' (control/load_reflex.py: the grip follows the tangential force); the "
+                "load_* keys are the load law's, the other keys after it the robust law's (both "
+                "share the estimate's bounds, the threshold floor, the safety margin and the "
+                "grasp time, and do not use alpha, b or the filter)."
             ),
         ),
         *taken(RobustReflexParams),
+        *taken(LoadReflexParams),
     ], RULES),
     note=(
         "adaptive gain alpha in 1/(N^2 s); b in 1/s; slip_threshold_m_s: the slip sensor's "
         "noise floor (0 for an ideal sensor); grasp_time_s: no grip force is demanded before it; "
         "force_ceiling_n (0: none) caps the demand at force_ceiling_n - ceiling_lead_s df/dt; "
-        "law = 'paper' | 'robust' (the keys after law are the robust law's)"
+        "law = 'paper' | 'robust' | 'load' (load_* keys: the load law's; the other keys after "
+        "law: the robust law's)"
     ),
 )  # fmt: skip
 
