@@ -22,8 +22,8 @@ n_trials = 6
 metric = "slip_per_event_m"
 statistic = "p95"
 [[constraints]]
-metric = "held_fraction"
-min = 1.0
+metric = "dropped_fraction"
+max = 0.0
 [[constraints]]
 metric = "peak_force_n"
 statistic = "max"

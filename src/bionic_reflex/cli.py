@@ -278,10 +278,13 @@ def _cmd_run_pinch(args: argparse.Namespace, completed: list[str]) -> None:
     """``run`` of the pinch scenarios (their own registry, built-in or MuJoCo backend)."""
     if args.config:
         raise ConfigError("--config: not available for the pinch scenarios yet")
-    from bionic_reflex.pinch_runner import run_pinch  # matplotlib only when it runs
+    from bionic_reflex.pinch_runner import pinch_config, run_pinch  # matplotlib when it runs
+    from bionic_reflex.scenario.pinch_build import build_pinch
 
     overrides = dict(parse_override(o) for o in args.overrides or [])
     out = check_output_dir(args.out)
+    for name in args.names:  # a bad input is one line, before the compile notice
+        build_pinch(pinch_config(name, overrides, args.conditions))
     compile_notice()
     completed.extend(run_pinch(args.names, out, overrides, args.backend, args.conditions))
 
@@ -290,10 +293,12 @@ def _cmd_compare_pinch(args: argparse.Namespace) -> None:
     """``compare`` of a pinch scenario: its metrics on both backends, side by side."""
     if args.config:
         raise ConfigError("--config: not available for the pinch scenarios yet")
-    from bionic_reflex.pinch_runner import compare_pinch
+    from bionic_reflex.pinch_runner import compare_pinch, pinch_config
+    from bionic_reflex.scenario.pinch_build import build_pinch
 
     overrides = dict(parse_override(o) for o in args.overrides or [])
     out = check_output_dir(args.out)
+    build_pinch(pinch_config(args.name, overrides, args.conditions))  # errors before the notice
     compile_notice()
     print(f"comparing {args.name}: builtin and mujoco ...", flush=True)
     rows, paths = compare_pinch(args.name, out, overrides, args.conditions)

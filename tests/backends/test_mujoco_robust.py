@@ -19,20 +19,21 @@ SLIP = {
     "object.mass_over_mu_times_s": [0.0, 1.0],
     "object.mass_over_mu_kg": [0.05, 0.07],
 }
+# The first step after the speed-limited approach has touched (about 0.5 s from the open finger).
 FORCE = {
-    "simulation.duration_s": 1.4,
-    "command.force_times_s": [0.0, 0.3, 0.85],
+    "simulation.duration_s": 1.7,
+    "command.force_times_s": [0.0, 0.6, 1.15],
     "command.force_n": [0.0, 2.0, 5.0],
 }
 
 
 def test_robust_reflex_agrees_on_both_backends():
-    """+40 % load step: slip distance within 25 %, arrest within 10 ms, grip overshoot within
-    0.06, estimate within 2 % of each other; both arrest within 70 ms and estimate within 10 %.
+    """+40 % load step: slip distance within 30 %, arrest within 15 ms, grip overshoot within
+    0.08, estimate within 2 % of each other; both arrest within 80 ms and estimate within 10 %.
 
     MuJoCo's soft contact and its joint friction loss (one level, no breakaway above Coulomb)
-    change the slide by up to a fifth (measured over seeds 0-2: 1.7-2.0 mm on MuJoCo against
-    1.9-2.1 mm built-in; arrest 51-56 against 53-58 ms).
+    change the slide by up to a quarter (measured over seeds 0-2: 2.3-2.8 mm on MuJoCo against
+    2.0-2.3 mm built-in; arrest 63-72 against 56-59 ms; overshoot 0.13-0.16 against 0.19-0.22).
     """
     config = resolve("slip-reflex-real-hand-robust").with_overrides(SLIP)
     out = {}
@@ -48,12 +49,12 @@ def test_robust_reflex_agrees_on_both_backends():
             )
         ]
     (z_b, t_b, o_b, e_b), (z_m, t_m, o_m, e_m) = out["builtin"], out["mujoco"]
-    assert z_m == pytest.approx(z_b, rel=0.25)
-    assert abs(t_m - t_b) <= 0.01
-    assert abs(o_m - o_b) <= 0.06
+    assert z_m == pytest.approx(z_b, rel=0.3)
+    assert abs(t_m - t_b) <= 0.015
+    assert abs(o_m - o_b) <= 0.08
     assert abs(e_m - e_b) <= 0.02
     for t, e in ((t_b, e_b), (t_m, e_m)):
-        assert 0.023 <= t <= 0.07
+        assert 0.023 <= t <= 0.08
         assert e <= 0.1
 
 

@@ -16,6 +16,7 @@ import scipy.linalg
 
 from bionic_reflex import cli
 from bionic_reflex.analysis import real_hand_claims as claims
+from bionic_reflex.analysis.metrics import HELD_SLIDE_M
 from bionic_reflex.conditions.sensors import SensorChannel
 from bionic_reflex.control.load_design import ChannelLag, kalman_design, load_sensing
 from bionic_reflex.scenario.build import build
@@ -99,7 +100,7 @@ def test_friction_is_learnt_at_a_slip():
         "slip-reflex-real-hand-load-double", 1000,
         **{"object.friction_coefficient": 0.6, "reflex.load_friction_estimate": 1.0},
     )  # fmt: skip
-    assert r.slip_distance_m[-1] < claims.DROPPED_DISTANCE_M
+    assert r.slip_distance_m[-1] < HELD_SLIDE_M
     assert r.slip_distance_m[-1] > 0.0
     assert abs(_settled(config, r, 2.0, 0.10)) <= 0.15
 

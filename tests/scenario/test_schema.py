@@ -25,6 +25,7 @@ from bionic_reflex.control.grip import MeasurementLimits
 from bionic_reflex.control.impedance import ImpedanceGains
 from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_force import RobustForceGains
+from bionic_reflex.control.load_design import LoadReflexParams
 from bionic_reflex.control.robust_reflex import RobustReflexParams
 from bionic_reflex.control.tuning import DERIVE, RULES
 from bionic_reflex.model.contact import SpringContact
@@ -214,6 +215,7 @@ def _base_objects() -> dict[type, object]:
         ReflexParams: ReflexParams(),
         RobustForceGains: RobustForceGains(),
         RobustReflexParams: RobustReflexParams(),
+        LoadReflexParams: LoadReflexParams(),
         MeasurementLimits: MeasurementLimits(),
         SensorModel: SensorModel(),
     }

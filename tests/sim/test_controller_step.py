@@ -59,6 +59,6 @@ def test_loop_sharing_the_plant_terms_gives_the_run_bit_for_bit(name, overrides)
     built = build(resolve(name, **overrides))
     shared = simulate(built.plant, built.controller, built.options)
     own = simulate(built.plant, built.controller, built.options, controller_step=grip_step)
-    assert np.nanmax(shared.slip_distance_m) > 1e-4  # the load step made it slip
+    assert np.nanmax(shared.slip_distance_m) > 1e-5  # the load step made it slip (40 um robust)
     for column in COLUMNS:
         assert _same(getattr(shared, column), getattr(own, column)), column

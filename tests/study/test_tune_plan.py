@@ -94,7 +94,7 @@ def test_dry_run_describes_the_study_and_writes_nothing(tmp_path, monkeypatch, c
     for p in parsed.params:
         assert f"  {p.key}: {p.low:.6g} .. {p.high:.6g} (log)" in out
     assert f"objective: minimize {parsed.objective.label}" in out
-    assert "held_fraction >= 1" in out and "(the crush limit)" in out
+    assert "dropped_fraction <= 0" in out and "(the crush limit)" in out
     assert "first trial: the spec's own config" in out
     assert "estimated time: about " in out and "on 2 worker(s)" in out
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ex.toml"]
@@ -140,8 +140,8 @@ def test_each_trial_says_which_constraint_failed(tmp_path, capsys) -> None:
 
 
 def test_the_example_has_a_best_config_after_its_first_trial(tmp_path, capsys) -> None:
-    """`tune --example` scores its base first, and that base holds the fragile object without
-    crushing it in every run: even a one-trial study ends with a best config."""
+    """`tune --example` scores its base first, and that base neither drops nor crushes the
+    fragile object in any run: even a one-trial study ends with a best config."""
     spec = tmp_path / "ex.toml"
     spec.write_text(EXAMPLE_SPEC, encoding="utf-8")
     out = tmp_path / "o"

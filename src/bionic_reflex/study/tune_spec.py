@@ -350,8 +350,8 @@ direction = "minimize"
 # target = 0.005              # minimise |statistic - target| instead
 
 [[constraints]]               # each: statistic(metric) >= min and/or <= max
-metric = "held_fraction"
-min = 1.0
+metric = "dropped_fraction"   # no run drops the object (the base slides 26 mm in all: "slid";
+max = 0.0                     # held_fraction >= 1 would also forbid slides past 20 mm)
 [[constraints]]
 metric = "peak_force_n"
 statistic = "max"
