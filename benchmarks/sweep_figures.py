@@ -49,6 +49,10 @@ FIGURES: dict[str, list[tuple[str, str, str, str, str]]] = {
         ("real-hand-monte-carlo-robust-slip", "ecdf", SLIP, "", ""),
         ("real-hand-monte-carlo-robust-arrest", "ecdf", ARREST, "", ""),
     ],
+    "real-hand-monte-carlo-load": [
+        ("real-hand-monte-carlo-load-slip", "ecdf", SLIP, "", ""),
+        ("real-hand-monte-carlo-load-arrest", "ecdf", ARREST, "", ""),
+    ],
     "real-hand-monte-carlo-paper": [
         ("real-hand-monte-carlo-paper-slip", "ecdf", SLIP, "", ""),
         ("real-hand-monte-carlo-paper-arrest", "ecdf", ARREST, "", ""),
