@@ -23,9 +23,9 @@ from baseline_params import FIXTURE, capture
 from bionic_reflex.conditions.sensors import CHANNELS, SensorChannel, SensorModel
 from bionic_reflex.control.grip import MeasurementLimits
 from bionic_reflex.control.impedance import ImpedanceGains
+from bionic_reflex.control.load_design import LoadReflexParams
 from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_force import RobustForceGains
-from bionic_reflex.control.load_design import LoadReflexParams
 from bionic_reflex.control.robust_reflex import RobustReflexParams
 from bionic_reflex.control.tuning import DERIVE, RULES
 from bionic_reflex.model.contact import SpringContact
