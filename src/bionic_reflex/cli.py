@@ -34,6 +34,7 @@ import numpy as np
 
 from bionic_reflex import __version__
 from bionic_reflex._extras import MissingExtraError
+from bionic_reflex.cli_pinch import cmd_compare_pinch, cmd_run_pinch
 from bionic_reflex.cli_study import EXIT_INTERRUPTED, add_parsers, cmd_export_c, cmd_sweep, cmd_tune
 from bionic_reflex.progress import PINCH_KERNELS, Progress, compile_notice
 from bionic_reflex.report import detail_rows, headline_table, headlines
@@ -239,7 +240,7 @@ def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
     if pinch and len(pinch) < len(args.names):
         raise ConfigError(f"run the pinch scenario(s) {', '.join(pinch)} apart from the others")
     if pinch:
-        _cmd_run_pinch(args, completed)
+        cmd_run_pinch(args, completed)
         return
     configs = _configs(args.names, args)
     out = check_output_dir(args.out)
@@ -274,41 +275,6 @@ def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
             print(f"  (replaced the files of an earlier {stem} run with other settings)")
 
 
-def _cmd_run_pinch(args: argparse.Namespace, completed: list[str]) -> None:
-    """``run`` of the pinch scenarios (their own registry, built-in or MuJoCo backend)."""
-    if args.config:
-        raise ConfigError("--config: not available for the pinch scenarios yet")
-    from bionic_reflex.pinch_runner import pinch_config, run_pinch  # matplotlib when it runs
-    from bionic_reflex.scenario.pinch_build import build_pinch
-
-    overrides = dict(parse_override(o) for o in args.overrides or [])
-    out = check_output_dir(args.out)
-    for name in args.names:  # a bad input is one line, before the compile notice
-        build_pinch(pinch_config(name, overrides, args.conditions))
-    compile_notice()
-    completed.extend(run_pinch(args.names, out, overrides, args.backend, args.conditions))
-
-
-def _cmd_compare_pinch(args: argparse.Namespace) -> None:
-    """``compare`` of a pinch scenario: its metrics on both backends, side by side."""
-    if args.config:
-        raise ConfigError("--config: not available for the pinch scenarios yet")
-    from bionic_reflex.pinch_runner import compare_pinch, pinch_config
-    from bionic_reflex.scenario.pinch_build import build_pinch
-
-    overrides = dict(parse_override(o) for o in args.overrides or [])
-    out = check_output_dir(args.out)
-    build_pinch(pinch_config(args.name, overrides, args.conditions))  # errors before the notice
-    compile_notice()
-    print(f"comparing {args.name}: builtin and mujoco ...", flush=True)
-    rows, paths = compare_pinch(args.name, out, overrides, args.conditions)
-    width = max(len(r[0]) for r in rows)
-    print(f"  {'metric':<{width}}  {'builtin':>12}  {'mujoco':>12}")
-    for name, a, b in rows:
-        print(f"  {name:<{width}}  {a:>12}  {b:>12}")
-    print("  wrote " + ", ".join(str(p) for p in paths))
-
-
 def _earlier_settings(out: Path, stem: str, config: ScenarioConfig) -> bool:
     """Whether ``stem``'s files in ``out`` hold a run of another config (so a rerun says so)."""
     try:
@@ -322,7 +288,7 @@ def _cmd_compare(args: argparse.Namespace) -> None:
     from bionic_reflex.compare import compare_backends, compare_paths
 
     if args.name in PINCH_REGISTRY:
-        _cmd_compare_pinch(args)
+        cmd_compare_pinch(args)
         return
     config = _single_config(args)
     out = check_output_dir(args.out)
