@@ -1,7 +1,9 @@
 """The docs site renders in a real browser: headings, images that exist and are real images.
 
-The built site is reused when it is newer than every source of the docs (as after the docs
-build in ``.ci/run``); otherwise the test builds it into a temporary directory first. Headless
+Marked ``site`` and left out of the default run (pyproject): run them with ``pytest -m site``,
+as ``.ci/run`` does right after its docs build. The built site is reused when it is newer than
+every source of the docs; otherwise the test builds it into a temporary directory first
+(Sphinx: ``pip install -e ".[docs]"``). Headless
 Chromium (Debian's ``chromium``) dumps each page's DOM after its scripts ran, and one screenshot
 of an example page must not be blank. On CI (``CI=true``) a missing Chromium or Sphinx is a
 failure, never a skip.
@@ -23,7 +25,7 @@ import pytest
 
 # One worker runs this module (pyproject: --dist loadgroup), whose module fixtures are made
 # once; among the slowest, so it is queued first (tests/conftest.py).
-pytestmark = [pytest.mark.xdist_group("site"), pytest.mark.slow]
+pytestmark = [pytest.mark.xdist_group("site"), pytest.mark.slow, pytest.mark.site]
 
 ROOT = Path(__file__).resolve().parents[2]
 DOCS = ROOT / "docs"

@@ -277,7 +277,7 @@ class SensorModel:
         return np.zeros(len(CHANNELS)), np.zeros((len(CHANNELS), depth))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def sense(
     params: FloatArray, noise: FloatArray, k: int, filt: FloatArray, line: FloatArray,
     true_values: FloatArray, measured: FloatArray,

@@ -68,7 +68,7 @@ class GraspBalance:
         )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def gravity_torque_1(
     model: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
     gravity_local: FloatArray,

@@ -167,7 +167,7 @@ class ImpedanceGains:
         )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def impedance_step(
     params: FloatArray, lengths: FloatArray, masses: FloatArray, coms: FloatArray,
     inertias: FloatArray, basis: FloatArray, offset: FloatArray, direction: FloatArray,
@@ -188,7 +188,7 @@ def impedance_step(
     return tau_a, in_contact
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def impedance_law(
     params: FloatArray, dp: float, slope: float, h: float, theta: float, dtheta: float,
     force: float, setpoint: float, desired_force: float, in_contact: bool,

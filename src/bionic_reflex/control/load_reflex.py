@@ -130,7 +130,7 @@ LOAD_REFLEX_STATE_FIELDS = {
 }
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _filter_step(
     params: FloatArray, pa: int, pk: int, state: FloatArray, x: int, y: float
 ) -> float:
@@ -152,7 +152,7 @@ def _filter_step(
     return estimate
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def load_reflex_step(
     params: FloatArray, state: FloatArray, base: int, velocity: float, force: float,
     shear: float,

@@ -172,7 +172,7 @@ class ReflexParams:
         return np.array(REFLEX_PARAMS.pack(values))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def reflex_step(
     params: FloatArray, a_hat: float, v_prev: float, u_filt: float, f_filt: float, primed: bool,
     velocity: float, force: float,

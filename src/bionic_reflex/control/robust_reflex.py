@@ -155,7 +155,7 @@ class RobustReflexParams:
         return np.array(ROBUST_REFLEX_PARAMS.pack(values)[LAW_INDEX + 1 :])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def robust_reflex_step(
     params: FloatArray, history: FloatArray, history_start: int, m_used: float,
     m_committed: float, confirmed: bool, in_window: bool, force_integral: float,
