@@ -32,9 +32,8 @@ from typing import NoReturn
 
 import numpy as np
 
-from bionic_reflex import __version__
+from bionic_reflex import __version__, cli_pinch
 from bionic_reflex._extras import MissingExtraError
-from bionic_reflex.cli_pinch import cmd_compare_pinch, cmd_run_pinch
 from bionic_reflex.cli_study import EXIT_INTERRUPTED, add_parsers, cmd_export_c, cmd_sweep, cmd_tune
 from bionic_reflex.progress import PINCH_KERNELS, Progress, compile_notice
 from bionic_reflex.report import detail_rows, headline_table, headlines
@@ -236,11 +235,9 @@ def _cmd_model(config: ScenarioConfig) -> None:
 
 
 def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
-    pinch = [n for n in args.names if n in PINCH_REGISTRY]
-    if pinch and len(pinch) < len(args.names):
-        raise ConfigError(f"run the pinch scenario(s) {', '.join(pinch)} apart from the others")
-    if pinch:
-        cmd_run_pinch(args, completed)
+    pinch = cli_pinch.pinch_configs(args, args.names)
+    if pinch is not None:
+        cli_pinch.cmd_run_pinch(args, pinch, completed)
         return
     configs = _configs(args.names, args)
     out = check_output_dir(args.out)
@@ -287,8 +284,9 @@ def _earlier_settings(out: Path, stem: str, config: ScenarioConfig) -> bool:
 def _cmd_compare(args: argparse.Namespace) -> None:
     from bionic_reflex.compare import compare_backends, compare_paths
 
-    if args.name in PINCH_REGISTRY:
-        cmd_compare_pinch(args)
+    pinch = cli_pinch.single_pinch(args)
+    if pinch is not None:
+        cli_pinch.cmd_compare_pinch(args, pinch)
         return
     config = _single_config(args)
     out = check_output_dir(args.out)
@@ -308,11 +306,9 @@ def _cmd_compare(args: argparse.Namespace) -> None:
 
 
 def _cmd_export(args: argparse.Namespace) -> None:
-    if args.name in PINCH_REGISTRY and not args.config:
-        from bionic_reflex.pinch_runner import export_pinch_mjcf
-
-        export_pinch_mjcf(args.name, check_file_target(args.file, "FILE"))
-        print(f"wrote {args.file}")
+    pinch = cli_pinch.single_pinch(args)
+    if pinch is not None:
+        cli_pinch.cmd_export_pinch(args, pinch)
         return
     from bionic_reflex.backends.mujoco import export_mjcf
 
@@ -342,7 +338,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         elif args.command == "list":
             _cmd_list()
         elif args.command == "show-config":
-            sys.stdout.write(to_toml(_single_config(args)))
+            pinch = cli_pinch.single_pinch(args)
+            if pinch is not None:
+                cli_pinch.cmd_show_pinch(pinch)
+            else:
+                sys.stdout.write(to_toml(_single_config(args)))
         elif args.command == "model":
             _cmd_model(_single_config(args, default="slip-reflex"))
         elif args.command == "run":

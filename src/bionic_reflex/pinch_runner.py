@@ -6,7 +6,6 @@ import json
 import os
 import time
 from collections.abc import Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -14,7 +13,7 @@ from bionic_reflex.analysis.pinch_metrics import pinch_metrics
 from bionic_reflex.runner import TAG_SEPARATOR
 from bionic_reflex.scenario.fields import ConfigError
 from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY, BuiltPinch, build_pinch
-from bionic_reflex.scenario.pinch_config import PinchConfig
+from bionic_reflex.scenario.pinch_config import PinchConfig, configured
 from bionic_reflex.sim.result import write_file_set
 
 
@@ -25,10 +24,7 @@ def pinch_config(
     if name not in PINCH_REGISTRY:
         known = ", ".join(PINCH_REGISTRY)
         raise ConfigError(f"unknown pinch scenario {name!r} (one of {known})")
-    config = PINCH_REGISTRY[name]
-    if conditions is not None:
-        config = replace(config, conditions=conditions)
-    return config.with_overrides(overrides) if overrides else config
+    return configured(PINCH_REGISTRY[name], overrides, conditions)
 
 
 def pinch_stem(built: BuiltPinch, backend: str = "builtin") -> str:
@@ -70,19 +66,27 @@ def write_pinch(
 
 
 def run_pinch(
-    names: Sequence[str],
+    names: Sequence[str | PinchConfig],
     out: Path,
     overrides: dict[str, Any],
     backend: str,
     conditions: str | None = None,
 ) -> list[str]:
-    """Build every scenario first (errors before anything is written), then run and write.
+    """Build every scenario (a name or a config) first, then run and write.
 
-    Under non-ideal conditions the files are named ``NAME--CONDITIONS.*``.
+    Every error is raised before anything is written. Under non-ideal conditions the files are
+    named ``NAME--CONDITIONS.*``.
     """
     if backend not in ("builtin", "mujoco"):
         raise ConfigError(f"--backend {backend}: the pinch runs on builtin or mujoco")
-    built = [build_pinch(pinch_config(n, overrides, conditions)) for n in names]
+    built = [
+        build_pinch(
+            pinch_config(n, overrides, conditions)
+            if isinstance(n, str)
+            else configured(n, overrides, conditions)
+        )
+        for n in names
+    ]
     lines = []
     for b in built:
         start = time.perf_counter()
@@ -100,11 +104,12 @@ def run_pinch(
     return lines
 
 
-def export_pinch_mjcf(name: str, target: Path) -> None:
-    """Write a registered pinch scenario's MJCF to ``target`` (whole, or not at all)."""
+def export_pinch_mjcf(config: str | PinchConfig, target: Path) -> None:
+    """Write a pinch scenario's MJCF to ``target`` (whole, or not at all)."""
     from bionic_reflex.backends.mujoco_pinch import pinch_mjcf
 
-    text = pinch_mjcf(build_pinch(pinch_config(name)).plant)
+    built = build_pinch(pinch_config(config) if isinstance(config, str) else configured(config))
+    text = pinch_mjcf(built.plant)
     partial = target.with_name(f".{target.name}.partial")
     try:
         partial.write_text(text)
@@ -114,7 +119,7 @@ def export_pinch_mjcf(name: str, target: Path) -> None:
 
 
 def compare_pinch(
-    name: str, out: Path, overrides: dict[str, Any], conditions: str | None = None
+    name: str | PinchConfig, out: Path, overrides: dict[str, Any], conditions: str | None = None
 ) -> tuple[list[tuple[str, str, str]], list[Path]]:
     """Run a pinch scenario on both backends; write ``STEM-compare.csv`` and ``.json`` (or none).
 
@@ -122,7 +127,8 @@ def compare_pinch(
     """
     from bionic_reflex.sim.result import atomic_writer, write_json
 
-    built = build_pinch(pinch_config(name, overrides, conditions))
+    config = name if isinstance(name, PinchConfig) else pinch_config(name)
+    built = build_pinch(configured(config, overrides, conditions))
     metrics = {b: pinch_metrics(simulate_on(built, b), _lift(built)) for b in ("builtin", "mujoco")}
     rows = [
         (k, _cell(metrics["builtin"].get(k)), _cell(metrics["mujoco"].get(k)))

@@ -98,6 +98,15 @@ class Cylinder:
 
 Shape = RoundedBox | Cylinder
 
+# The shapes a pinch config can name: name -> (class, the fields the name fixes). The config's
+# [object] section takes its size keys from these classes' fields (scenario/pinch_sections.py),
+# so a shape registered here needs no edit of the config.
+SHAPES: dict[str, tuple[type[Shape], dict[str, float]]] = {
+    "cylinder": (Cylinder, {}),
+    "box": (RoundedBox, {"corner_radius_m": 0.0}),
+    "rounded-box": (RoundedBox, {}),
+}
+
 
 @njit(cache=True, inline="always")
 def shape_distance(shape: FloatArray, px: float, py: float) -> tuple[float, float, float, float]:

@@ -178,14 +178,15 @@ def make_section(
     *,
     note: str = "",
     namespace: dict[str, Any] | None = None,
+    module: str = "bionic_reflex.scenario.sections",
 ) -> type[Any]:
     """The frozen section dataclass ``name`` with one field per key, in order.
 
     ``note`` is the comment :func:`~bionic_reflex.scenario.toml_io.to_toml` writes under the
     section's header (its class attribute ``note``). Each field's metadata holds its ``range``,
     ``doc`` and ``source`` (see :class:`Key`). The
-    class is placed in :mod:`bionic_reflex.scenario.sections`, where it is defined as a module
-    attribute, so that it pickles.
+    class is placed in ``module`` (default :mod:`bionic_reflex.scenario.sections`), where it is
+    defined as a module attribute, so that it pickles.
     """
     spec = []
     for key in keys:
@@ -196,7 +197,7 @@ def make_section(
     cls = dataclasses.make_dataclass(
         name, spec, frozen=True, namespace={"__doc__": doc, "note": note, **(namespace or {})}
     )
-    cls.__module__ = "bionic_reflex.scenario.sections"
+    cls.__module__ = module
     return cls
 
 

@@ -7,34 +7,58 @@ shape, an object that does not fit between the open fingers, a finger that canno
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
+from typing import Any, TypeVar
 
 import numpy as np
 
 from bionic_reflex.conditions.sensors import SensorModel
-from bionic_reflex.control.grasp import PinchController
+from bionic_reflex.control.grasp import GraspBalance, PinchController
 from bionic_reflex.control.grip import GripController
 from bionic_reflex.control.impedance import ForceTrackingImpedance, ImpedanceGains
 from bionic_reflex.control.reflex import BionicReflex, ReflexParams
-from bionic_reflex.control.robust_force import RobustForceControl
+from bionic_reflex.control.robust_force import RobustForceControl, RobustForceGains
 from bionic_reflex.model.constraints import CouplingConstraints
 from bionic_reflex.model.contact import ContactFace
 from bionic_reflex.model.finger import PlanarFinger
 from bionic_reflex.model.params import FingerParams
 from bionic_reflex.model.pinch_geometry import contact_angle, mount, pad_clearance_m
-from bionic_reflex.model.pinch_plant import PinchFinger, PinchObject, PinchPlant
-from bionic_reflex.model.pinch_shapes import Cylinder, RoundedBox
+from bionic_reflex.model.pinch_plant import (
+    PinchContact,
+    PinchFinger,
+    PinchObject,
+    PinchPlant,
+    PinchSupport,
+)
+from bionic_reflex.model.pinch_shapes import SHAPES, Shape, support_point
 from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.scenario.build import sensor_model
 from bionic_reflex.scenario.fields import ConfigError
-from bionic_reflex.scenario.pinch_config import (
-    PinchConfig,
+from bionic_reflex.scenario.pinch_config import PINCH_CONDITIONS, PinchConfig
+from bionic_reflex.scenario.pinch_sections import (
     PinchFingerSection,
+    PinchImpedanceSection,
     PinchObjectSection,
+    PinchReflexSection,
     PinchSimulationSection,
 )
 from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.sim.pinch_simulate import PinchOptions, PinchResult, simulate_pinch
+
+_P = TypeVar("_P")
+
+
+def section_params(cls: type[_P], section: Any, name: str, **fixed: Any) -> _P:
+    """The parameter class ``cls`` built from the config section ``name`` (and ``fixed``).
+
+    The section's keys are ``cls``'s fields (or some of them, the others ``fixed``), so its
+    range checks and its own checks name ``name.key``.
+    """
+    values = {f.name: getattr(section, f.name) for f in fields(section)}
+    try:
+        return cls(**values, **fixed)
+    except ValueError as exc:
+        raise ConfigError(f"{name}.{exc}") from None
 
 
 @dataclass(frozen=True)
@@ -53,10 +77,6 @@ class BuiltPinch:
         return simulate_pinch(self.plant, self.controller, self.options, self.sensors)
 
 
-# The conditions a pinch can run under.
-PINCH_CONDITIONS = ("ideal", "real-hand")
-
-
 def _sensors(conditions: str) -> tuple[SensorModel, SensorModel] | None:
     """Each finger's sensors under ``conditions``: the preset's, with the thumb's own noise."""
     if conditions not in PINCH_CONDITIONS:
@@ -69,12 +89,12 @@ def _sensors(conditions: str) -> tuple[SensorModel, SensorModel] | None:
     return finger, replace(finger, seed=finger.seed + 1)
 
 
-def _shape(section: PinchObjectSection) -> Cylinder | RoundedBox:
+def _shape(section: PinchObjectSection) -> Shape:
+    """The registered shape ``section.shape`` with its size keys (the registry fixes some)."""
+    cls, fixed = SHAPES[section.shape]
+    sizes = {f.name: getattr(section, f.name) for f in fields(cls) if f.name not in fixed}
     try:
-        if section.shape == "cylinder":
-            return Cylinder(section.radius_m)
-        corner = section.corner_radius_m if section.shape == "rounded-box" else 0.0
-        return RoundedBox(section.half_width_m, section.half_height_m, corner)
+        return cls(**sizes, **fixed)
     except ValueError as exc:
         raise ConfigError(f"object.{exc}") from None
 
@@ -106,12 +126,22 @@ def _controller_coupling(coupling: CouplingConstraints) -> CouplingConstraints:
     return CouplingConstraints(np.vstack([coupling.matrix, *extra]), independent=(independent[0],))
 
 
+def _half_extents(shape: Shape) -> tuple[float, float]:
+    """The outline's half width and half height (m), from its support points."""
+    packed = shape.packed()
+    return float(support_point(packed, 1.0, 0.0)[0]), float(support_point(packed, 0.0, 1.0)[1])
+
+
+def _size_field(shape: Shape) -> str:
+    """The size key that sets the object's width: the shape's first field."""
+    return fields(shape)[0].name
+
+
 def build_pinch(config: PinchConfig) -> BuiltPinch:
     """Build a pinch config; :class:`ConfigError` names the offending key."""
     config.check()
     shape = _shape(config.object)
-    half_width = shape.radius_m if isinstance(shape, Cylinder) else shape.half_width_m
-    half_height = shape.radius_m if isinstance(shape, Cylinder) else shape.half_height_m
+    half_width, half_height = _half_extents(shape)
     aperture = config.simulation.aperture_m or 2.0 * half_width
     fingers = []
     for which, name in enumerate(("finger", "thumb")):
@@ -139,6 +169,8 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
                     mirrored=which == 1,
                     pad_radius_m=s.pad_radius_m,
                     passive_stiffness_n_m_per_rad=s.passive_stiffness_n_m_per_rad,
+                    passive_damping_n_m_s_per_rad=s.passive_damping_n_m_s_per_rad,
+                    torque_limit_n_m=s.torque_limit_n_m,
                 )
             )
         except ValueError as exc:
@@ -147,12 +179,13 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
         mass = Schedule(config.object.mass_times_s, config.object.mass_kg, "object.mass_kg")
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
-    support = replace(config.support, height_m=-half_height)
+    support = section_params(PinchSupport, config.support, "support", height_m=-half_height)
+    contact = section_params(PinchContact, config.contact, "contact")
     sag = mass.values[0] * 9.81 / support.stiffness_n_per_m
     grasped = PinchObject(shape, mass, y_m=-sag)
-    plant = PinchPlant(fingers[0], fingers[1], grasped, config.contact, support)
+    plant = PinchPlant(fingers[0], fingers[1], grasped, contact, support)
     angles = []
-    size_key = "object.radius_m" if isinstance(shape, Cylinder) else "object.half_width_m"
+    size_key = f"object.{_size_field(shape)}"
     for which, name in enumerate(("finger", "thumb")):
         start = getattr(config, name).initial_angle_rad
         if pad_clearance_m(plant, which, start) <= 0.0:
@@ -170,18 +203,21 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
             )
         angles.append(angle)
     period = config.simulation.control_period_s
+    gains = section_params(ImpedanceGains, config.impedance, "impedance")
+    robust = section_params(RobustForceGains, config.robust_force, "robust_force")
+    # The reflex acts from the grasp command on: the grasp layer's grasp_time_s.
+    reflex = section_params(ReflexParams, config.reflex, "reflex", grasp_time_s=0.0)
+    balance = section_params(GraspBalance, config.grasp, "grasp")
     grips = []
     reflexes = []
     for which in range(2):
         pf = fingers[which]
         reduced = _controller_coupling(pf.coupling).reduce(PlanarFinger(pf.finger))
         face = ContactFace.at_angle(reduced, angles[which])
-        impedance = ForceTrackingImpedance(
-            reduced, face, angles[which], config.impedance, pf.actuation_vector
-        )
+        impedance = ForceTrackingImpedance(reduced, face, angles[which], gains, pf.actuation_vector)
         force_law: ForceTrackingImpedance | RobustForceControl = impedance
         if getattr(config, ("finger", "thumb")[which]).force_law == "robust":
-            force_law = RobustForceControl(impedance, config.robust_force, period)
+            force_law = RobustForceControl(impedance, robust, period)
         grips.append(
             GripController(
                 force_law,
@@ -191,8 +227,8 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
                 period,
             )
         )
-        reflexes.append(BionicReflex(replace(config.reflex, grasp_time_s=0.0), period))
-    controller = PinchController(grips[0], grips[1], reflexes[0], reflexes[1], config.grasp)
+        reflexes.append(BionicReflex(reflex, period))
+    controller = PinchController(grips[0], grips[1], reflexes[0], reflexes[1], balance)
     sim: PinchSimulationSection = config.simulation
     options = PinchOptions(
         sim.duration_s, sim.integration_substeps, sim.record_period_s,
@@ -210,10 +246,10 @@ _HAND = PinchSimulationSection(aperture_m=0.04)
 # damped): the law amplifies any force its model lacks by M_j / D', which with the paper's
 # M = 1 kg along the normal is about 500 for this finger, and a free object between two such
 # loops then loses its grip at the lift (docs/guide/pinch.md).
-_GAINS = ImpedanceGains(desired_inertia=0.02, desired_damping=3.8, desired_stiffness=180.5)
+_GAINS = PinchImpedanceSection(desired_inertia=0.02, desired_damping=3.8, desired_stiffness=180.5)
 # A 20 % margin: the paper's law holds at the edge of slipping, which a free object turns into
 # a fall as its contacts unload.
-_REFLEX = ReflexParams(safety_margin=0.2)
+_REFLEX = PinchReflexSection(safety_margin=0.2)
 
 PINCH_REGISTRY: dict[str, PinchConfig] = {
     "pinch-lift": PinchConfig(

@@ -1,190 +1,194 @@
-"""The pinch scenario's config: frozen sections whose keys are declared once with ``param``.
+"""The pinch scenario's config, :class:`PinchConfig`: one section per concept, as TOML.
 
-The contact, the support, the impedance gains, the reflex and the grasp layer are the parameter
-classes themselves (:class:`~bionic_reflex.model.pinch_plant.PinchContact`, ...); the object,
-the two fingers and the numerics have their own sections here. ``--set section.key=value``
-overrides apply with :meth:`PinchConfig.with_overrides`.
+The sections are derived from the parameter classes they configure
+(:mod:`.scenario.pinch_sections`). ``--set section.key=value`` overrides and the tables of a
+TOML file apply strictly, as for a single-finger scenario (:func:`~.scenario.fields.apply_data`:
+an unknown key or a wrong type is a :class:`ConfigError` naming the key); :meth:`PinchConfig.check`
+checks every range. A pinch TOML file says ``kind = "pinch"`` (:func:`pinch_to_toml` writes it).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import math
-from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+import itertools
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, ClassVar
 
-from bionic_reflex._validation import Range, check_field_ranges, param
-from bionic_reflex.control.grasp import GraspBalance
-from bionic_reflex.control.impedance import ImpedanceGains
-from bionic_reflex.control.reflex import ReflexParams
-from bionic_reflex.control.robust_force import IMPEDANCE_LAWS, RobustForceGains
-from bionic_reflex.model.params import PAPER_LINK_LENGTHS_M, PAPER_LINK_MASSES_KG
-from bionic_reflex.model.pinch_plant import PinchContact, PinchSupport
-from bionic_reflex.scenario.fields import ConfigError
+from bionic_reflex._validation import Range, range_error
+from bionic_reflex.control.robust_force import IMPEDANCE_LAWS
+from bionic_reflex.model.pinch_shapes import SHAPES
+from bionic_reflex.scenario.fields import ConfigError, apply_data
+from bionic_reflex.scenario.pinch_sections import (
+    PINCH_SECTIONS,
+    PinchContactSection,
+    PinchFingerSection,
+    PinchGraspSection,
+    PinchImpedanceSection,
+    PinchObjectSection,
+    PinchReflexSection,
+    PinchRobustForceSection,
+    PinchSimulationSection,
+    PinchSupportSection,
+)
+from bionic_reflex.scenario.toml_io import _key_comment, _toml_value
 
-ShapeName = Literal["cylinder", "box", "rounded-box"]
-SHAPES = ("cylinder", "box", "rounded-box")
-PAPER_COUPLING = ((1.0, -0.8, 0.0), (1.0, 0.0, -1.2))
+# The top-level key that marks a pinch config in TOML, and its value.
+KIND_KEY, PINCH_KIND = "kind", "pinch"
+# The conditions a pinch can run under: ideal sensors, or the real-hand preset's for each finger.
+PINCH_CONDITIONS = ("ideal", "real-hand")
 
-
-@dataclass(frozen=True)
-class PinchObjectSection:
-    """The object.
-
-    Parameters
-    ----------
-    shape : {"cylinder", "box", "rounded-box"}
-    radius_m : float
-        The cylinder's radius (m).
-    half_width_m, half_height_m, corner_radius_m : float
-        The box's half-extents and corner radius (m); a "box" has no rounding.
-    mass_times_s, mass_kg : tuple of float
-        The mass schedule (s, kg): load steps.
-    """
-
-    shape: ShapeName = "cylinder"
-    radius_m: float = param(0.02, range=Range(1e-3, 0.2))
-    half_width_m: float = param(0.02, range=Range(1e-3, 0.2))
-    half_height_m: float = param(0.03, range=Range(1e-3, 0.2))
-    corner_radius_m: float = param(0.005, range=Range(0.0, 0.2))
-    mass_times_s: tuple[float, ...] = param((0.0,), range=Range(0.0, 1e6))
-    mass_kg: tuple[float, ...] = param((0.05,), range=Range(1e-4, 100.0))
-
-
-@dataclass(frozen=True)
-class PinchFingerSection:
-    """One finger (the paper's by default).
-
-    Parameters
-    ----------
-    link_lengths_m, link_masses_kg : tuple of float
-        The chain (m, kg).
-    coupling_matrix : tuple of tuple of float
-        ``A`` of ``A q = 0`` (rows, one column per joint).
-    actuation_vector : tuple of float
-        ``r`` (one entry per joint).
-    pad_radius_m : float
-        The fingertip pad's radius (m).
-    design_angle_rad : float
-        Angle at which the pad meets the design aperture's edge (rad).
-    grasp_height_m : float
-        Height of that meeting point above the object's centre (m): unequal heights make a
-        tilted grasp, whose squeeze turns the object.
-    initial_angle_rad : float
-        The open finger's angle at the start (rad).
-    max_angle_rad : float
-        The actuated joint's limit (rad): a finger that would touch the object only beyond it
-        cannot close on it.
-    passive_stiffness_n_m_per_rad : float
-        Joint spring on independent coordinates after the first (N m/rad).
-    force_law : {"paper", "robust"}
-        The finger's force loop: the paper's impedance law or the robust one (its gains in
-        ``[robust_force]``).
-    """
-
-    link_lengths_m: tuple[float, ...] = param(PAPER_LINK_LENGTHS_M, range=Range(1e-4, 1.0))
-    link_masses_kg: tuple[float, ...] = param(PAPER_LINK_MASSES_KG, range=Range(0.0, 10.0))
-    coupling_matrix: tuple[tuple[float, ...], ...] = param(PAPER_COUPLING, range=Range(-1e3, 1e3))
-    actuation_vector: tuple[float, ...] = param((1.0, 0.0, 0.0), range=Range(-1e3, 1e3))
-    pad_radius_m: float = param(0.005, range=Range(0.0, 0.05))
-    design_angle_rad: float = param(0.5, range=Range(-math.pi, math.pi))
-    grasp_height_m: float = param(0.0, range=Range(-0.1, 0.1))
-    initial_angle_rad: float = param(0.2, range=Range(-math.pi, math.pi))
-    max_angle_rad: float = param(1.2, range=Range(-math.pi, math.pi))
-    passive_stiffness_n_m_per_rad: float = param(0.05, range=Range(0.0, 1e3))
-    force_law: str = "paper"
-
-
-@dataclass(frozen=True)
-class PinchSimulationSection:
-    """Numerics and the hand's aperture.
-
-    Parameters
-    ----------
-    duration_s : float
-        Simulated time (s).
-    control_period_s : float
-        Controller period (s).
-    integration_substeps : int
-        RK4 steps per control period.
-    record_period_s : float
-        Sampling period of the result (s).
-    aperture_m : float
-        The design distance between the pads' surfaces (m); 0: the object's width.
-    """
-
-    duration_s: float = param(15.0, range=Range(0.0, 1e4, low_open=True))
-    control_period_s: float = param(1e-3, range=Range(1e-6, 0.1))
-    integration_substeps: int = param(10, range=Range(1, 10_000))
-    record_period_s: float = param(1e-3, range=Range(1e-6, 10.0))
-    aperture_m: float = param(0.0, range=Range(0.0, 0.5))
+# One range per numeric key (``section.key`` -> Range), from the sections' fields.
+PINCH_RANGES: dict[str, Range] = {
+    f"{section}.{f.name}": f.metadata["range"]
+    for section, cls in PINCH_SECTIONS.items()
+    for f in fields(cls)
+    if "range" in f.metadata
+}
 
 
 @dataclass(frozen=True)
 class PinchConfig:
-    """A complete pinch scenario."""
+    """A complete pinch scenario: every parameter of a run."""
 
+    kind: ClassVar[str] = PINCH_KIND
     name: str = "pinch"
     description: str = ""
-    # "ideal", or "real-hand": each finger measures through the real-hand preset's sensors.
     conditions: str = "ideal"
     object: PinchObjectSection = field(default_factory=PinchObjectSection)
     finger: PinchFingerSection = field(default_factory=PinchFingerSection)
     thumb: PinchFingerSection = field(default_factory=PinchFingerSection)
-    contact: PinchContact = field(default_factory=PinchContact)
-    support: PinchSupport = field(default_factory=PinchSupport)
-    impedance: ImpedanceGains = field(default_factory=ImpedanceGains)
-    robust_force: RobustForceGains = field(default_factory=RobustForceGains)
-    reflex: ReflexParams = field(default_factory=ReflexParams)
-    grasp: GraspBalance = field(default_factory=GraspBalance)
+    contact: PinchContactSection = field(default_factory=PinchContactSection)
+    support: PinchSupportSection = field(default_factory=PinchSupportSection)
+    impedance: PinchImpedanceSection = field(default_factory=PinchImpedanceSection)
+    robust_force: PinchRobustForceSection = field(default_factory=PinchRobustForceSection)
+    reflex: PinchReflexSection = field(default_factory=PinchReflexSection)
+    grasp: PinchGraspSection = field(default_factory=PinchGraspSection)
     simulation: PinchSimulationSection = field(default_factory=PinchSimulationSection)
 
     def sections(self) -> dict[str, Any]:
         """Section name to section."""
-        return {
-            f.name: getattr(self, f.name)
-            for f in dataclasses.fields(self)
-            if f.name not in ("name", "description", "conditions")
-        }
+        return {name: getattr(self, name) for name in PINCH_SECTIONS}
 
     def with_overrides(self, overrides: dict[str, Any]) -> PinchConfig:
-        """A copy with ``{"section.key": value}`` applied; :class:`ConfigError` names the key."""
-        grouped: dict[str, dict[str, Any]] = {}
+        """A copy with ``{"section.key": value}`` or ``{"section": {key: value}}`` applied.
+
+        Raises
+        ------
+        ConfigError
+            Naming the key: unknown, or of the wrong type (ranges: :meth:`check`).
+        """
+        nested: dict[str, dict[str, Any]] = {}
+        top: dict[str, Any] = {}
         for key, value in overrides.items():
-            section, _, name = key.partition(".")
-            if section not in self.sections() or not name:
-                raise ConfigError(
-                    f"{key}: unknown pinch section (one of {', '.join(self.sections())})"
-                )
-            known = {f.name for f in dataclasses.fields(self.sections()[section])}
-            if name not in known:
-                raise ConfigError(f"{key}: unknown key of [{section}]")
-            grouped.setdefault(section, {})[name] = _coerce(value)
-        changed = {}
-        for section, values in grouped.items():
-            try:
-                changed[section] = replace(self.sections()[section], **values)
-            except (ValueError, TypeError) as exc:
-                raise ConfigError(f"{section}.{exc}") from None
-        return replace(self, **changed)
+            if key in PINCH_SECTIONS and isinstance(value, dict):
+                nested.setdefault(key, {}).update(value)
+            elif "." in key:
+                section, sub = key.split(".", 1)
+                nested.setdefault(section, {})[sub] = value
+            else:
+                top[key] = value
+        return apply_data(self, {**top, **nested}, "")
+
+    def with_conditions(self, conditions: str) -> PinchConfig:
+        """A copy run under ``conditions`` (one of :data:`PINCH_CONDITIONS`)."""
+        return replace(self, conditions=conditions)._checked_conditions()
+
+    def _checked_conditions(self) -> PinchConfig:
+        if self.conditions not in PINCH_CONDITIONS:
+            raise ConfigError(
+                f"conditions {self.conditions!r}: the pinch runs under "
+                f"{' or '.join(PINCH_CONDITIONS)}"
+            )
+        return self
 
     def check(self) -> None:
-        """Check every section's ranges; :class:`ConfigError` names ``section.key``."""
-        for section, value in self.sections().items():
-            try:
-                check_field_ranges(value)
-            except ValueError as exc:
-                raise ConfigError(f"{section}.{exc}") from None
-            if section == "object" and value.shape not in SHAPES:
-                raise ConfigError(f"object.shape must be one of {SHAPES}, got {value.shape!r}")
-            if section in ("finger", "thumb") and value.force_law not in IMPEDANCE_LAWS:
-                raise ConfigError(
-                    f"{section}.force_law must be one of {IMPEDANCE_LAWS}, got {value.force_law!r}"
-                )
+        """Check every numeric key's range, the schedule and the names; ConfigError names the key.
+
+        The checks that need the geometry (the object between the fingers, the coupling's
+        shape) are :func:`~bionic_reflex.scenario.pinch_build.build_pinch`'s.
+        """
+        self._checked_conditions()
+        for key, allowed in PINCH_RANGES.items():
+            section, name = key.split(".", 1)
+            message = range_error(key, getattr(getattr(self, section), name), allowed)
+            if message is not None:
+                raise ConfigError(message)
+        if self.object.shape not in SHAPES:
+            raise ConfigError(
+                f"object.shape must be one of {', '.join(SHAPES)}, got {self.object.shape!r}"
+            )
+        for name in ("finger", "thumb"):
+            law = getattr(self, name).force_law
+            if law not in IMPEDANCE_LAWS:
+                raise ConfigError(f"{name}.force_law must be one of {IMPEDANCE_LAWS}, got {law!r}")
+        times, masses = self.object.mass_times_s, self.object.mass_kg
+        if not times or times[0] != 0.0:
+            raise ConfigError(f"object.mass_times_s must start at 0 s, got {list(times)!r}")
+        if any(b <= a for a, b in itertools.pairwise(times)):
+            raise ConfigError(f"object.mass_times_s must increase strictly, got {list(times)!r}")
+        if len(masses) != len(times):
+            raise ConfigError(
+                f"object.mass_kg has {len(masses)} entries but object.mass_times_s has {len(times)}"
+            )
 
 
-def _coerce(value: Any) -> Any:
-    """Lists from TOML or ``--set`` as tuples (nested for the coupling matrix)."""
-    if isinstance(value, list):
-        return tuple(_coerce(v) for v in value)
-    return value
+def configured(
+    config: PinchConfig, overrides: dict[str, Any] | None = None, conditions: str | None = None
+) -> PinchConfig:
+    """``config`` under ``conditions`` with ``{"section.key": value}`` set, its ranges checked."""
+    if conditions is not None:
+        config = config.with_conditions(conditions)
+    config = config.with_overrides(overrides) if overrides else config
+    config.check()
+    return config
+
+
+def is_pinch_data(data: dict[str, Any], registry: dict[str, PinchConfig]) -> bool:
+    """Whether parsed TOML describes a pinch: ``kind = "pinch"`` or a pinch ``base``.
+
+    Raises
+    ------
+    ConfigError
+        If ``kind`` is present with another value.
+    """
+    kind = data.get(KIND_KEY)
+    if kind is not None and kind != PINCH_KIND:
+        raise ConfigError(
+            f"{KIND_KEY} = {kind!r}: the only kind is {PINCH_KIND!r} (leave it out for a "
+            "single-finger scenario)"
+        )
+    return kind == PINCH_KIND or data.get("base") in registry
+
+
+def pinch_from_data(data: dict[str, Any], registry: dict[str, PinchConfig]) -> PinchConfig:
+    """A pinch config from parsed TOML: the keys it omits from ``base`` (or its ``name``)."""
+    data = {k: v for k, v in data.items() if k != KIND_KEY}
+    base_name = data.pop("base", None)
+    if base_name is not None and base_name not in registry:
+        raise ConfigError(
+            f"base = {base_name!r} is not a registered pinch scenario (known: "
+            f"{', '.join(registry)})"
+        )
+    base = registry.get(base_name or data.get("name", ""), PinchConfig())
+    config = apply_data(base, data, "")
+    config.check()
+    return config
+
+
+def pinch_to_toml(config: PinchConfig, *, key_docs: bool = False) -> str:
+    """The full pinch config as TOML; :func:`pinch_from_data` of the parsed text gives it back."""
+    lines = [
+        f"# bionic-reflex pinch scenario {config.name!r}. Every key's unit is in its name (SI).",
+        f"{KIND_KEY} = {_toml_value(PINCH_KIND)}",
+        f"name = {_toml_value(config.name)}",
+        f"description = {_toml_value(config.description)}",
+        f"conditions = {_toml_value(config.conditions)}  # {' or '.join(PINCH_CONDITIONS)}",
+    ]
+    for section, obj in config.sections().items():
+        lines.extend(["", f"[{section}]"])
+        if type(obj).note:
+            lines.append(f"# {type(obj).note}")
+        for f in fields(obj):
+            if key_docs:
+                lines.extend(_key_comment(f))
+            lines.append(f"{f.name} = {_toml_value(getattr(obj, f.name))}")
+    return "\n".join(lines) + "\n"

@@ -66,6 +66,19 @@ def read_text_file(path: Path, max_bytes: int, what: str = "config file") -> byt
     return b"".join(chunks)
 
 
+def read_config_data(path: str | Path) -> dict[str, Any]:
+    """The parsed TOML of a config file (at most :data:`MAX_CONFIG_BYTES`, UTF-8)."""
+    p = Path(path)
+    try:
+        text = read_text_file(p, MAX_CONFIG_BYTES).decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(f"config file {str(p)!r} is not UTF-8 text") from None
+    try:
+        return toml_loads(text, f"config file {str(p)!r}", ConfigError)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
+
+
 def load_toml(
     path: str | Path, registry: dict[str, ScenarioConfig] | None = None
 ) -> ScenarioConfig:
@@ -76,15 +89,14 @@ def load_toml(
     ``conditions = "PRESET"`` key applies that conditions preset to the base first; the file's
     own keys override both.
     """
-    p = Path(path)
-    try:
-        text = read_text_file(p, MAX_CONFIG_BYTES).decode("utf-8")
-    except UnicodeDecodeError:
-        raise ConfigError(f"config file {str(p)!r} is not UTF-8 text") from None
-    try:
-        data = toml_loads(text, f"config file {str(p)!r}", ConfigError)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {str(p)!r} is not valid TOML: {exc}") from None
+    return config_from_data(read_config_data(path), registry)
+
+
+def config_from_data(
+    data: dict[str, Any], registry: dict[str, ScenarioConfig] | None = None
+) -> ScenarioConfig:
+    """A scenario from a config file's parsed TOML (see :func:`load_toml`)."""
+    data = dict(data)
     registry = registry or {}
     base_name = data.pop("base", None)
     if base_name is not None:

@@ -18,20 +18,20 @@ from typing import Any
 import numpy as np
 
 from bionic_reflex.control.tuning import DERIVE
-from bionic_reflex.scenario.build import BuiltScenario, build
-from bionic_reflex.scenario.config import (
-    RANGES,
-    SECTIONS,
-    ConfigError,
-    ScenarioConfig,
-    field_types,
-    load_toml,
-    to_toml,
-)
+from bionic_reflex.scenario.config import ConfigError, ScenarioConfig, field_types
 from bionic_reflex.scenario.derive import resolved
 from bionic_reflex.scenario.fields import derived_number_type
-from bionic_reflex.scenario.presets import preset_overrides
-from bionic_reflex.scenario.registry import REGISTRY, get_scenario
+from bionic_reflex.scenario.kinds import (
+    AnyBuilt,
+    AnyConfig,
+    any_to_toml,
+    build_any,
+    known_names,
+    load_any,
+    ranges_of,
+    sections_of,
+    with_preset,
+)
 from bionic_reflex.study.sweep_types import (
     _INDEXED,
     SCALE_PREFIX,
@@ -43,34 +43,34 @@ from bionic_reflex.study.sweep_types import (
 MAX_KEPT_BUILDS = 2048
 
 
-def base_config(spec: SweepSpec) -> ScenarioConfig:
-    """The base scenario with the conditions preset and the fixed overrides applied."""
-    if spec.base in REGISTRY:
-        config = get_scenario(spec.base)
-    elif spec.base.endswith(".toml") or Path(spec.base).exists():
-        config = load_toml(spec.base, REGISTRY)
-    else:
+def base_config(spec: SweepSpec) -> AnyConfig:
+    """The base scenario (either kind) with the conditions preset and the fixed overrides."""
+    names = known_names()
+    if spec.base not in names and not (spec.base.endswith(".toml") or Path(spec.base).exists()):
         raise ConfigError(
-            f"base {spec.base!r} is neither a registered scenario ({', '.join(REGISTRY)}) nor "
+            f"base {spec.base!r} is neither a registered scenario ({', '.join(names)}) nor "
             "a config file"
         )
+    config = load_any(spec.base)
     if spec.conditions is not None:
-        try:
-            config = config.with_overrides(preset_overrides(spec.conditions))
-        except KeyError as exc:
-            raise ConfigError(str(exc.args[0])) from None
-    return _with(config, spec.overrides)
+        config = with_preset(config, spec.conditions)
+    changed: AnyConfig = _with(config, spec.overrides)
+    return changed
 
 
-def _with(config: ScenarioConfig, overrides: dict[str, Any]) -> ScenarioConfig:
-    """Apply dotted overrides, where ``section.key[i]`` replaces element ``i`` of a list."""
+def _with(config: AnyConfig, overrides: dict[str, Any]) -> Any:
+    """Apply dotted overrides, where ``section.key[i]`` replaces element ``i`` of a list.
+
+    The result is of ``config``'s kind (typed ``Any`` so callers of either kind keep theirs).
+    """
     plain: dict[str, Any] = {}
+    sections = sections_of(config)
     for key, value in overrides.items():
         match = _INDEXED.fullmatch(key)
-        if match is None or match.group(1) not in SECTIONS:
+        if match is None or match.group(1) not in sections:
             raise ConfigError(
                 f"unknown key {key!r}: axis keys look like section.key or section.key[i] with "
-                f"section one of {', '.join(SECTIONS)}"
+                f"section one of {', '.join(sections)}"
             )
         section, sub, index = match.groups()
         if index is None:
@@ -89,10 +89,10 @@ def _with(config: ScenarioConfig, overrides: dict[str, Any]) -> ScenarioConfig:
     return config.with_overrides(plain) if plain else config
 
 
-def _key_type(config: ScenarioConfig, key: str) -> Any:
+def _key_type(config: AnyConfig, key: str) -> Any:
     """The annotated type of a dotted key (the element type for an indexed key)."""
     match = _INDEXED.fullmatch(key)
-    if match is None or match.group(1) not in SECTIONS:
+    if match is None or match.group(1) not in sections_of(config):
         return None
     section, sub, index = match.groups()
     obj = getattr(config, section)
@@ -105,7 +105,7 @@ def _key_type(config: ScenarioConfig, key: str) -> Any:
     return derived_number_type(tp) or tp  # a "derive" key is numeric
 
 
-def _as_key_type(config: ScenarioConfig, key: str, value: Any) -> Any:
+def _as_key_type(config: AnyConfig, key: str, value: Any) -> Any:
     """Turn a generated number into an int for an integer key (linspace of substeps)."""
     if _key_type(config, key) is int and isinstance(value, float):
         if value != round(value):
@@ -133,7 +133,7 @@ def expand(
     spec: SweepSpec,
     confirm_large: bool = False,
     validate: bool = True,
-    keep_built: dict[int, BuiltScenario] | None = None,
+    keep_built: dict[int, AnyBuilt] | None = None,
 ) -> list[SweepRun]:
     """The sweep's runs, in a fixed order (grid, then sample, then replicate, last fastest).
 
@@ -185,7 +185,7 @@ def expand(
     if validate:
         for run in runs:
             try:
-                built = build(_with(base, run.overrides))
+                built = build_any(_with(base, run.overrides))
             except ConfigError as exc:
                 raise ConfigError(f"run {run.run_id} ({_describe(run.values)}): {exc}") from None
             if keep_built is not None and len(keep_built) < MAX_KEPT_BUILDS:
@@ -194,7 +194,7 @@ def expand(
 
 
 def _scale_bases(
-    base: ScenarioConfig, scales: tuple[tuple[str, tuple[str, ...]], ...]
+    base: AnyConfig, scales: tuple[tuple[str, tuple[str, ...]], ...]
 ) -> dict[str, dict[str, Any]]:
     """Factor name -> {key: base value} of the keys it scales (numbers or lists of numbers)."""
     out: dict[str, dict[str, Any]] = {}
@@ -206,7 +206,7 @@ def _scale_bases(
                 raise ConfigError(f"unknown key {key!r}")  # pragma: no cover - _with raised
             section, sub, index = _INDEXED.fullmatch(key).groups()  # type: ignore[union-attr]
             value = getattr(getattr(base, section), sub)
-            if value == DERIVE:  # scale the number the base derives
+            if value == DERIVE and isinstance(base, ScenarioConfig):  # the number it derives
                 value = getattr(getattr(resolved(base), section), sub)
             if index is not None:
                 if not isinstance(value, tuple) or int(index) >= len(value):
@@ -241,7 +241,7 @@ def _scale_number(base_value: float | int, factor: float) -> float | int:
     return round(product) if isinstance(base_value, int) else product
 
 
-def run_config(base: ScenarioConfig, run: SweepRun) -> ScenarioConfig:
+def run_config(base: AnyConfig, run: SweepRun) -> Any:
     """The config of one run: the base with the run's overrides."""
     return _with(base, run.overrides)
 
@@ -286,10 +286,10 @@ def spec_fingerprint(spec: SweepSpec) -> str:
         f" first={spec.first_replicate_seed} backend={spec.backend!r}"
         + (f" scale={spec.scales!r}" if spec.scales else "")
     )
-    return f"{fixed}\ncode={code_digest()}\n{to_toml(base_config(spec))}"
+    return f"{fixed}\ncode={code_digest()}\n{any_to_toml(base_config(spec))}"
 
 
-def check_random_ranges(spec: SweepSpec, base: ScenarioConfig) -> None:
+def check_random_ranges(spec: SweepSpec, base: AnyConfig) -> None:
     """ConfigError unless every random axis draws finite values inside its key's range.
 
     Uniform and log-uniform ends, and a normal's mean, must lie in the key's physical range
@@ -303,7 +303,7 @@ def check_random_ranges(spec: SweepSpec, base: ScenarioConfig) -> None:
         if not all(math.isfinite(v) for v in (*ends, ends[1] - ends[0])):
             raise ConfigError(f"{where}: {axis.distribution} {[a, b]!r} spans more than a float")
         match = _INDEXED.fullmatch(axis.key)
-        allowed = RANGES.get(f"{match.group(1)}.{match.group(2)}") if match else None
+        allowed = ranges_of(base).get(f"{match.group(1)}.{match.group(2)}") if match else None
         checked = (a,) if axis.distribution == "normal" else (a, b)
         bad = next((v for v in checked if allowed is not None and not allowed.contains(v)), None)
         if bad is not None and allowed is not None:  # a bad value implies a range

@@ -15,14 +15,17 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
 from bionic_reflex.analysis.metrics import scenario_metrics
-from bionic_reflex.scenario.build import BuiltScenario, build
-from bionic_reflex.scenario.config import ConfigError, ScenarioConfig
+from bionic_reflex.analysis.pinch_metrics import pinch_metrics
+from bionic_reflex.scenario.config import ConfigError
 from bionic_reflex.scenario.derive import number
+from bionic_reflex.scenario.kinds import AnyBuilt, AnyConfig, build_any
+from bionic_reflex.scenario.pinch_config import PinchConfig
+from bionic_reflex.sim.pinch_simulate import PinchResult
 from bionic_reflex.sim.result import SimulationResult
 from bionic_reflex.sim.simulate import SimulationError
 from bionic_reflex.study.executors import Executor, LocalExecutor
@@ -45,7 +48,7 @@ TARGET_TASK_S = 1.0
 SECONDS_PER_STEP = {"builtin": 0.65e-6, "mujoco": 50e-6}
 RUN_OVERHEAD_S = 3e-3
 
-SimulateFn = Callable[[ScenarioConfig], SimulationResult]
+SimulateFn = Callable[[AnyConfig], SimulationResult | PinchResult]
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -76,16 +79,23 @@ def package_version() -> str:
 
 
 # Run id -> the build its validation made, while run_sweep runs a sweep on this machine.
-_PREBUILT: dict[int, BuiltScenario] = {}
+_PREBUILT: dict[int, AnyBuilt] = {}
 
 
-def simulate_builtin(config: ScenarioConfig) -> SimulationResult:
-    """Simulate a config on the built-in model, with the sensors the config describes."""
-    return build(config).simulate()
+def simulate_builtin(config: AnyConfig) -> SimulationResult | PinchResult:
+    """Simulate a config (either kind) on the built-in model, with the config's sensors."""
+    return build_any(config).simulate()
+
+
+def run_metrics(config: AnyConfig, result: SimulationResult | PinchResult) -> dict[str, Any]:
+    """A run's metrics: a pinch's under ``pinch`` (:func:`pinch_metrics`), else the scenario's."""
+    if isinstance(config, PinchConfig):
+        return {"pinch": pinch_metrics(cast(PinchResult, result), config.support.lift_time_s)}
+    return scenario_metrics(config, cast(SimulationResult, result))
 
 
 def run_batch(
-    base: ScenarioConfig, runs: list[SweepRun], simulate_fn: SimulateFn, replicate_key: str | None
+    base: AnyConfig, runs: list[SweepRun], simulate_fn: SimulateFn, replicate_key: str | None
 ) -> list[dict[str, Any]]:
     """Run a batch; one record per run. A diverging run is recorded, not raised."""
     records = []
@@ -102,7 +112,7 @@ def run_batch(
             record.update(status="diverged", message=str(exc))
             records.append(record)
             continue
-        flat = flatten_metrics(scenario_metrics(config, result))
+        flat = flatten_metrics(run_metrics(config, result))
         status, message = run_status(flat)
         record.update(status=status, message=message)
         record.update(headline_metrics(flat))
@@ -111,8 +121,12 @@ def run_batch(
     return records
 
 
-def estimate_run_s(config: ScenarioConfig, backend: str) -> float:
+def estimate_run_s(config: AnyConfig, backend: str) -> float:
     """Estimated wall time of one run on one core (s)."""
+    if isinstance(config, PinchConfig):  # two fingers and an object: some three fingers a step
+        p = config.simulation
+        steps = 3.0 * p.duration_s / p.control_period_s * p.integration_substeps
+        return RUN_OVERHEAD_S + steps * SECONDS_PER_STEP[backend]
     sim = config.simulation
     substeps = number(config, "simulation.integration_substeps")
     steps = sim.duration_s * sim.control_rate_hz * substeps
@@ -172,10 +186,15 @@ def _duration(seconds: float) -> str:
     return f"{seconds / 3600.0:.1f} h"
 
 
-def _warm_up(base: ScenarioConfig, simulate_fn: SimulateFn) -> None:
+def _warm_up(base: AnyConfig, simulate_fn: SimulateFn) -> None:
     """Compile (or load) the kernels once here, so forked workers inherit them."""
-    short = 10.0 / base.simulation.control_rate_hz
-    tiny = replace(base, simulation=replace(base.simulation, duration_s=short))
+    tiny: AnyConfig
+    if isinstance(base, PinchConfig):
+        short = 10.0 * base.simulation.control_period_s
+        tiny = replace(base, simulation=replace(base.simulation, duration_s=short))
+    else:
+        short = 10.0 / base.simulation.control_rate_hz
+        tiny = replace(base, simulation=replace(base.simulation, duration_s=short))
     try:
         simulate_fn(tiny)
     except (SimulationError, ConfigError):
@@ -224,7 +243,7 @@ def run_sweep(
     SweepInterrupted
         On Ctrl-C; the finished tasks are stored.
     """
-    prebuilt: dict[int, BuiltScenario] = {}
+    prebuilt: dict[int, AnyBuilt] = {}
     runs = expand(spec, confirm_large, keep_built=prebuilt)
     if simulate_fn is None:
         if spec.backend != "builtin":
@@ -288,7 +307,7 @@ def _write_outputs(
 
 def _execute(
     executor: Executor,
-    tasks: Sequence[tuple[ScenarioConfig, list[SweepRun], SimulateFn, str | None]],
+    tasks: Sequence[tuple[AnyConfig, list[SweepRun], SimulateFn, str | None]],
     store: SweepStore,
     n: int,
     before: int,
@@ -365,6 +384,7 @@ __all__ = [
     "make_batches",
     "plan",
     "run_batch",
+    "run_metrics",
     "run_status",
     "run_sweep",
     "simulate_builtin",

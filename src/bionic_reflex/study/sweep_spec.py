@@ -23,7 +23,7 @@ import numpy as np
 
 from bionic_reflex._validation import toml_loads
 from bionic_reflex.scenario.config import MAX_CONFIG_BYTES, ConfigError, read_text_file
-from bionic_reflex.scenario.registry import REGISTRY
+from bionic_reflex.scenario.kinds import known_names
 
 # The expansion lives in study/grid.py; its names stay importable from here, as before.
 from bionic_reflex.study.grid import (
@@ -248,7 +248,7 @@ def resolve_base(base: str, spec_path: Path) -> str:
     A registered name or an absolute path stays as given; a relative path becomes the absolute
     path of the file beside the spec, so it names one file from any working directory.
     """
-    if base in REGISTRY or Path(base).is_absolute():
+    if base in known_names() or Path(base).is_absolute():
         return base
     candidate = Path(os.path.abspath(spec_path.parent / base))
     looks_like_path = base.endswith(".toml") or "/" in base or candidate.exists()

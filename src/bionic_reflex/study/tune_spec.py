@@ -28,13 +28,9 @@ from typing import Any
 import tomli_w
 
 from bionic_reflex._validation import toml_loads
-from bionic_reflex.scenario.build import build
-from bionic_reflex.scenario.config import (
-    MAX_CONFIG_BYTES,
-    ConfigError,
-    ScenarioConfig,
-    read_text_file,
-)
+from bionic_reflex.scenario.config import MAX_CONFIG_BYTES, ConfigError, read_text_file
+from bionic_reflex.scenario.kinds import AnyConfig, any_to_toml, build_any, is_pinch
+from bionic_reflex.scenario.pinch_config import PinchConfig
 from bionic_reflex.study.grid import _key_type, _with, base_config, expand
 from bionic_reflex.study.sweep_spec import parse_spec, resolve_base
 from bionic_reflex.study.sweep_types import SweepSpec
@@ -196,8 +192,9 @@ def trial_sweep(spec: TuneSpec, values: dict[str, Any]) -> SweepSpec:
 
 
 def crush_limit_n(spec: TuneSpec) -> float:
-    """The base's ``object.crush_limit_n`` (N; 0 if it states none)."""
-    return base_config(spec.sweep).object.crush_limit_n
+    """The base's ``object.crush_limit_n`` (N; 0 if it states none, as a pinch does)."""
+    base = base_config(spec.sweep)
+    return 0.0 if isinstance(base, PinchConfig) else float(base.object.crush_limit_n)
 
 
 def resolved_constraints(spec: TuneSpec) -> tuple[Criterion, ...]:
@@ -223,6 +220,8 @@ def holding_force_check(spec: TuneSpec) -> None:
     ``object.mass_over_mu_kg``; no gains can hold that object without crushing it when
     ``m g`` exceeds ``object.crush_limit_n``.
     """
+    if is_pinch(base_config(spec.sweep)):
+        return  # a pinch states no crush limit
     for run in expand(spec.sweep, confirm_large=True, validate=False):
         config = _with(base_config(spec.sweep), run.overrides)
         obj = config.object
@@ -237,7 +236,7 @@ def holding_force_check(spec: TuneSpec) -> None:
             )
 
 
-def validate(spec: TuneSpec, confirm_large: bool = False) -> ScenarioConfig:
+def validate(spec: TuneSpec, confirm_large: bool = False) -> AnyConfig:
     """Check everything that can be checked before a trial runs; return the base config.
 
     Every tuned key must be a numeric key of the config, and the configs at both ends of every
@@ -258,7 +257,7 @@ def validate(spec: TuneSpec, confirm_large: bool = False) -> ScenarioConfig:
     for end in ("low", "high"):
         values = {p.key: _value(p, getattr(p, end)) for p in spec.params}
         try:
-            build(_with(base, trial_sweep(spec, values).overrides))
+            build_any(_with(base, trial_sweep(spec, values).overrides))
         except ConfigError as exc:
             raise ConfigError(f"params at their {end} ends: {exc}") from None
     total = spec.n_trials * spec.runs_per_trial
@@ -275,19 +274,19 @@ def validate(spec: TuneSpec, confirm_large: bool = False) -> ScenarioConfig:
     return base
 
 
-def check_metrics(spec: TuneSpec, config: ScenarioConfig) -> None:
+def check_metrics(spec: TuneSpec, config: AnyConfig) -> None:
     """ConfigError unless the objective and every constraint name a metric the scenario has.
 
     A dry run of ``config`` (the first run of the set, with the base's gains) lists the
     flattened metric keys; a quantity must match one of them, a metric key must be one. A run
     that diverges lists nothing, and nothing is checked then.
     """
-    from bionic_reflex.analysis.metrics import scenario_metrics
     from bionic_reflex.sim.simulate import SimulationError
     from bionic_reflex.study.record import flatten_metrics
+    from bionic_reflex.study.sweep import run_metrics
 
     try:
-        keys = set(flatten_metrics(scenario_metrics(config, build(config).simulate())))
+        keys = set(flatten_metrics(run_metrics(config, build_any(config).simulate())))
     except SimulationError:
         return
     for where, c in (("objective", spec.objective), *(("constraint", c) for c in spec.constraints)):
@@ -312,10 +311,8 @@ def best_config_toml(spec: TuneSpec, values: dict[str, Any]) -> str:
 
     The spec's swept axes (the scenario distribution) keep the base's values.
     """
-    from bionic_reflex.scenario.config import to_toml
-
     config = _with(base_config(spec.sweep), values)
-    return to_toml(config)
+    return any_to_toml(config)
 
 
 EXAMPLE_SPEC = """\
