@@ -16,8 +16,12 @@ from bionic_reflex.analysis.metrics import scenario_metrics
 from bionic_reflex.scenario.build import build, sensor_model
 from bionic_reflex.scenario.config import ConfigError, ScenarioConfig, check_ranges, to_toml
 from bionic_reflex.scenario.derive import number
+from bionic_reflex.scenario.kinds import AnyConfig
+from bionic_reflex.scenario.pinch_build import build_pinch
+from bionic_reflex.scenario.pinch_config import PinchConfig
 from bionic_reflex.scenario.presets import preset_names
 from bionic_reflex.scenario.registry import REGISTRY, resolve
+from bionic_reflex.sim.pinch_simulate import PinchResult
 from bionic_reflex.sim.result import (
     OutputError,
     SimulationResult,
@@ -105,6 +109,27 @@ def simulate_config(config: ScenarioConfig, backend: str = "builtin") -> Simulat
     )
 
 
+def simulate_any(config: AnyConfig, backend: str = "builtin") -> SimulationResult | PinchResult:
+    """:func:`simulate_config` of a scenario of either kind (a pinch on its own plant)."""
+    if not isinstance(config, PinchConfig):
+        return simulate_config(config, backend)
+    built = build_pinch(config)
+    if backend == "builtin":
+        return built.simulate()
+    from bionic_reflex.backends.mujoco_pinch_sim import simulate_pinch_mujoco
+
+    return simulate_pinch_mujoco(built.plant, built.controller, built.options, built.sensors)
+
+
+def _check_backends(base: AnyConfig, runs: list[Any], backend: str) -> None:
+    """check_backend of every run (a pinch runs on either backend as it is)."""
+    if backend not in BACKENDS:
+        raise ConfigError(f"unknown backend {backend!r} (known: {', '.join(BACKENDS)})")
+    if isinstance(base, ScenarioConfig):
+        for run in runs:
+            check_backend(run_config(base, run), backend)
+
+
 def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], **options: Any) -> SweepOutcome:
     """Run a sweep on the spec's backend, the built-in model or MuJoCo.
 
@@ -112,10 +137,9 @@ def run_sweep(spec: SweepSpec, out_dir: str | os.PathLike[str], **options: Any) 
     ``options`` are that function's (``executor``, ``confirm_large``, ``progress``).
     """
     if spec.backend != "builtin":
-        base = base_config(spec)
-        for run in expand(spec, options.get("confirm_large", False), validate=False):
-            check_backend(run_config(base, run), spec.backend)
-    simulate_fn = functools.partial(simulate_config, backend=spec.backend)
+        runs = expand(spec, options.get("confirm_large", False), validate=False)
+        _check_backends(base_config(spec), runs, spec.backend)
+    simulate_fn = functools.partial(simulate_any, backend=spec.backend)
     return study_run_sweep(spec, out_dir, simulate_fn=simulate_fn, **options)
 
 
@@ -126,10 +150,9 @@ def run_tune(spec: TuneSpec, out_dir: str | os.PathLike[str], **options: Any) ->
     ``options`` are that function's (``storage``, ``executor``, ``confirm_large``, ...).
     """
     if spec.sweep.backend != "builtin":
-        base = base_config(spec.sweep)
-        for run in expand(spec.sweep, True, validate=False):
-            check_backend(run_config(base, run), spec.sweep.backend)
-    simulate_fn = functools.partial(simulate_config, backend=spec.sweep.backend)
+        runs = expand(spec.sweep, True, validate=False)
+        _check_backends(base_config(spec.sweep), runs, spec.sweep.backend)
+    simulate_fn = functools.partial(simulate_any, backend=spec.sweep.backend)
     return study_run_tune(spec, out_dir, simulate_fn=simulate_fn, **options)
 
 

@@ -19,7 +19,10 @@ Headline metrics, looked up by name so that new or missing metrics do not break 
 ``worst_arrest_time_s`` (largest slip-arrest time over the load steps that slipped; ``inf`` if
 one was never arrested), ``mean_slip_per_event_m`` (mean slip distance per load step) and
 ``worst_force_settling_s`` (largest 2 % settling time over the force steps; ``inf`` if one never
-settled); the held fraction of a set of runs is the share of status ``held``.
+settled); for a pinch, ``worst_contact_slip_m`` (the larger of its two contacts' slips) and
+``object_rotation_max_rad``. A pinch's metrics are under ``pinch.`` (``metrics.pinch.outcome``
+decides its status: ``held`` or ``dropped``). The held fraction of a set of runs is the share of
+status ``held``.
 """
 
 from __future__ import annotations
@@ -40,6 +43,9 @@ HEADLINES: dict[str, tuple[re.Pattern[str], str]] = {
         re.compile(r"^force\.force_steps\.\d+\.settling_time_2pct_s$"),
         "max",
     ),
+    # A pinch's (analysis/pinch_metrics.py): the larger slip of its two contacts, the rotation.
+    "worst_contact_slip_m": (re.compile(r"^pinch\.(finger|thumb)_slip_m$"), "max"),
+    "object_rotation_max_rad": (re.compile(r"^pinch\.object_rotation_max_rad$"), "max"),
 }
 HELD_FRACTION = "held_fraction"
 

@@ -47,6 +47,9 @@ TARGET_TASK_S = 1.0
 # integration step of the built-in loop and of MuJoCo, and per run for build and metrics.
 SECONDS_PER_STEP = {"builtin": 0.65e-6, "mujoco": 50e-6}
 RUN_OVERHEAD_S = 3e-3
+# A pinch's integration step (two fingers and a free object) in single-finger steps: about 5
+# on the same machine (pinch-lift, 15 s in about 5 s; a noisy figure).
+PINCH_STEP_COST = 5.0
 
 SimulateFn = Callable[[AnyConfig], SimulationResult | PinchResult]
 
@@ -123,9 +126,9 @@ def run_batch(
 
 def estimate_run_s(config: AnyConfig, backend: str) -> float:
     """Estimated wall time of one run on one core (s)."""
-    if isinstance(config, PinchConfig):  # two fingers and an object: some three fingers a step
+    if isinstance(config, PinchConfig):
         p = config.simulation
-        steps = 3.0 * p.duration_s / p.control_period_s * p.integration_substeps
+        steps = PINCH_STEP_COST * p.duration_s / p.control_period_s * p.integration_substeps
         return RUN_OVERHEAD_S + steps * SECONDS_PER_STEP[backend]
     sim = config.simulation
     substeps = number(config, "simulation.integration_substeps")

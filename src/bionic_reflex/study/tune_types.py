@@ -32,6 +32,9 @@ QUANTITIES: dict[str, tuple[str, ...]] = {
     ),
     "force_over_holding": (r"reflex\.load_steps\.\d+\.peak_force_over_holding",),
     "force_settling_s": (r"force\.force_steps\.\d+\.settling_time_2pct_s",),
+    # A pinch's: each contact's slip (two values a run), and the squeeze at the end.
+    "contact_slip_m": (r"pinch\.(finger|thumb)_slip_m",),
+    "internal_force_n": (r"pinch\.internal_force_final_n",),
 }
 # Fractions of the trial's runs with a given status (one 0/1 value per run).
 FRACTIONS = {
