@@ -156,7 +156,8 @@ def is_pinch_data(data: dict[str, Any], registry: dict[str, PinchConfig]) -> boo
             f"{KIND_KEY} = {kind!r}: the only kind is {PINCH_KIND!r} (leave it out for a "
             "single-finger scenario)"
         )
-    return kind == PINCH_KIND or data.get("base") in registry
+    base = data.get("base")
+    return kind == PINCH_KIND or (isinstance(base, str) and base in registry)
 
 
 def pinch_from_data(data: dict[str, Any], registry: dict[str, PinchConfig]) -> PinchConfig:

@@ -47,9 +47,9 @@ TARGET_TASK_S = 1.0
 # integration step of the built-in loop and of MuJoCo, and per run for build and metrics.
 SECONDS_PER_STEP = {"builtin": 0.65e-6, "mujoco": 50e-6}
 RUN_OVERHEAD_S = 3e-3
-# A pinch's integration step (two fingers and a free object) in single-finger steps: about 5
-# on the same machine (pinch-lift, 15 s in about 5 s; a noisy figure).
-PINCH_STEP_COST = 5.0
+# A pinch's RK4 step (two fingers and a free object) in built-in single-finger steps: about 50
+# on the same machine (pinch-lift: 150,000 steps in about 5 s; a noisy figure).
+PINCH_STEP_COST = 50.0
 
 SimulateFn = Callable[[AnyConfig], SimulationResult | PinchResult]
 
