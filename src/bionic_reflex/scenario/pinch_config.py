@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass, field, fields, replace
-from typing import Any, ClassVar
+from typing import Any
 
 from bionic_reflex._validation import Range, range_error
 from bionic_reflex.control.robust_force import IMPEDANCE_LAWS
@@ -49,7 +49,6 @@ PINCH_RANGES: dict[str, Range] = {
 class PinchConfig:
     """A complete pinch scenario: every parameter of a run."""
 
-    kind: ClassVar[str] = PINCH_KIND
     name: str = "pinch"
     description: str = ""
     conditions: str = "ideal"
