@@ -207,6 +207,8 @@ def test_every_required_module_is_in_the_extra_it_names() -> None:
     core = {re.split(r"[<>=\[ ]", r, maxsplit=1)[0].lower() for r in project["dependencies"]}
     assert core == {"numpy", "scipy", "numba", "matplotlib", "tomli-w", "tqdm"}
     assert extras["all"] == ["bionic-reflex[mujoco,sweep,tune]"]
-    # The test extra installs every extra the tests exercise (the docs site's test included).
+    # The test extra installs every extra the default run exercises; the docs site's tests
+    # (marker `site`, run after the docs build) need the docs extra, which the test extra
+    # leaves out.
     own = [Requirement(r) for r in extras["test"] if Requirement(r).name == "bionic-reflex"]
-    assert own and {"all", "docs"} <= set().union(*(r.extras for r in own))
+    assert own and set().union(*(r.extras for r in own)) == {"all"}
