@@ -15,6 +15,11 @@ Times, warm and in the same process:
    ``slip-reflex`` at the same control rate, at its 1 kHz and at 10 kHz. Sensors, joint
    friction and motor lag run inside the compiled loop; the time includes drawing the noise.
 
+``--scenarios`` instead reports the loop's throughput (integration steps per second, median of
+``--repeat`` warm runs, interleaved) for each paper scenario; ``--against OLD/src`` runs that in
+fresh processes alternately on this tree and on another checkout's (e.g. one from before a
+change to the loop) and prints the medians over ``--rounds`` rounds and their ratio.
+
 It also checks that the reference reproduces ``simulate``'s slip distance and estimate, so that
 the comparison is of the same work. Run: ``.venv/bin/python benchmarks/bench_slip.py``.
 """
@@ -22,8 +27,14 @@ the comparison is of the same work. Run: ``.venv/bin/python benchmarks/bench_sli
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
+import statistics
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -166,7 +177,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--python", action="store_true", help="also time the plain-Python loop")
+    parser.add_argument("--scenarios", action="store_true", help="steps/s of the paper scenarios")
+    parser.add_argument("--json", action="store_true", help="(--scenarios) print JSON only")
+    parser.add_argument("--against", metavar="OLD_SRC", help="compare with another tree's src")
+    parser.add_argument("--rounds", type=int, default=4, help="(--against) processes per tree")
     args = parser.parse_args()
+    if args.against:
+        _compare_trees(args.against, args.repeat, args.rounds)
+        return
+    if args.scenarios:
+        _scenario_throughput(args.repeat, args.json)
+        return
 
     built = build(resolve("slip-reflex"))
     plant, ctrl, opts = built.plant, built.controller, built.options
@@ -238,6 +259,59 @@ def _conditions_cost(rate: float, rounds: int) -> None:
         f"(x {best[1] / best[0]:.2f}), real-hand with frictionless joints "
         f"{best[2] * 1e3:7.2f} ms (x {best[2] / best[0]:.2f})"
     )
+
+
+# The paper's scenarios (Figs. 3-7), ideal sensors.
+PAPER_SCENARIOS = ("step-response", "force-tracking", "slip-reflex", "grasp-and-lift")
+
+
+def _scenario_throughput(repeat: int, as_json: bool) -> dict[str, float]:
+    """Median warm time (s) of ``simulate`` per paper scenario; the repeats interleaved."""
+    runs, steps = {}, {}
+    for name in PAPER_SCENARIOS:
+        b = build(resolve(name))
+        runs[name] = lambda b=b: simulate(b.plant, b.controller, b.options)
+        runs[name]()  # compile or load the cache
+        n_periods = round(b.options.duration_s / b.controller.control_period_s)
+        steps[name] = n_periods * b.options.integration_substeps
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(repeat):
+        for name, run in runs.items():
+            times[name].append(_timed(run))
+    medians = {name: statistics.median(t) for name, t in times.items()}
+    if as_json:
+        print(json.dumps({"medians_s": medians, "steps": steps}))
+    else:
+        for name, t in medians.items():
+            rate = steps[name] / t / 1e6
+            print(f"{name:16s} {steps[name]:8d} steps {t * 1e3:8.2f} ms {rate:6.2f} M steps/s")
+    return medians
+
+
+def _compare_trees(old_src: str, repeat: int, rounds: int) -> None:
+    """``--scenarios`` in fresh processes, alternately on this tree and on ``old_src``."""
+    import bionic_reflex
+
+    trees = {"new": str(Path(bionic_reflex.__file__).resolve().parents[1]), "old": old_src}
+    results: dict[str, dict[str, list[float]]] = {tree: {} for tree in trees}
+    steps: dict[str, int] = {}
+    for _ in range(rounds):
+        for tree, src in trees.items():
+            env = dict(os.environ, PYTHONPATH=src)
+            done = subprocess.run(
+                [sys.executable, __file__, "--scenarios", "--json", "--repeat", str(repeat)],
+                env=env, capture_output=True, text=True, check=True,
+            )  # fmt: skip
+            report = json.loads(done.stdout.strip().splitlines()[-1])
+            steps = report["steps"]
+            for name, t in report["medians_s"].items():
+                results[tree].setdefault(name, []).append(t)
+    print(f"median over {rounds} processes x {repeat} warm runs each; new = {trees['new']}")
+    print(f"{'scenario':16s} {'steps':>8s} {'old ms':>8s} {'new ms':>8s} {'new/old':>8s}")
+    for name in PAPER_SCENARIOS:
+        old = statistics.median(results["old"][name])
+        new = statistics.median(results["new"][name])
+        print(f"{name:16s} {steps[name]:8d} {old * 1e3:8.2f} {new * 1e3:8.2f} {new / old:8.3f}")
 
 
 def _timed(fn) -> float:

@@ -18,6 +18,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "bionic_reflex"
 RANKS = {
     "_validation": 0,
     "_numba_cache": 0,
+    "_numba_locator": 0,
     "_extras": 0,
     "model": 1,
     "control": 2,

@@ -13,8 +13,14 @@ says so.
 :func:`uncached_kernels` tells whether the simulation's kernels have machine code in the cache,
 so that the CLI can say before a first compilation (about 30 s) that it is not stuck.
 
-This module is a leaf: it imports nothing of ours, and numba only when caching must be off (or,
-in :func:`uncached_kernels`, when numba is imported already).
+numba keys a cached kernel on its own source file only; :func:`configure` also has it key the
+kernel on every file of the package that the kernel's module imports (directly or through
+others: :mod:`bionic_reflex._numba_locator`), so that an edit to a callee is not met by stale
+machine code.
+
+This module is a leaf: it imports nothing of ours but the locator (a leaf too, and only when
+numba is imported already), and numba only when caching must be off (or, in
+:func:`uncached_kernels`, when numba is imported already).
 """
 
 from __future__ import annotations
@@ -85,9 +91,32 @@ def choose_cache_dir(package_dir: Path, env: dict[str, str]) -> str | None:
     return ""
 
 
+def _key_on_sources() -> None:
+    """Have numba key each kernel's cache on the package files its module imports too.
+
+    :class:`bionic_reflex._numba_locator.SourceTreeLocator` does it; numba imports it by this
+    setting at the first cached function (so ``import bionic_reflex`` does not import numba),
+    or it is installed now if numba is imported already. A setting of the user's is kept.
+    """
+    setting = "bionic_reflex._numba_locator.SourceTreeLocator"
+    if os.environ.get("NUMBA_CACHE_LOCATOR_CLASSES", setting) != setting:
+        return
+    if "numba" in sys.modules:
+        from bionic_reflex._numba_locator import install
+
+        install()
+        return
+    os.environ["NUMBA_CACHE_LOCATOR_CLASSES"] = setting
+
+
 def configure() -> None:
-    """Give numba a writable cache directory, or turn caching off, before any kernel exists."""
+    """Give numba a writable cache directory, or turn caching off, before any kernel exists.
+
+    With a cache, it is keyed on the package's sources as well (:func:`_key_on_sources`).
+    """
     choice = choose_cache_dir(_PACKAGE_DIR, dict(os.environ))
+    if choice != "":
+        _key_on_sources()
     if choice is None:
         return
     if choice:

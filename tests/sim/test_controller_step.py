@@ -62,3 +62,32 @@ def test_loop_sharing_the_plant_terms_gives_the_run_bit_for_bit(name, overrides)
     assert np.nanmax(shared.slip_distance_m) > 1e-5  # the load step made it slip (40 um robust)
     for column in COLUMNS:
         assert _same(getattr(shared, column), getattr(own, column)), column
+
+
+def _closure_step():
+    @njit
+    def step(*args):
+        return 0.0, 0.0, 0.0
+
+    return step
+
+
+def test_the_swapped_loop_is_cached_on_disk_for_a_module_level_step():
+    """A module-level step (a law's, the exported C one) gets a cache of its own, named after
+    the step and keyed on the step's module (bionic_reflex/_numba_locator.py); a step made at
+    run time (a closure) is compiled anew in each process."""
+    from numba.core.caching import FunctionCache, NullCache
+
+    from bionic_reflex._numba_locator import SourceTreeLocator
+    from bionic_reflex.sim.simulate import _kernel_with, _step_source
+
+    loop = _kernel_with(grip_step)
+    assert isinstance(loop._cache, FunctionCache)
+    assert loop.py_func.__qualname__ == (
+        "simulate_kernel__with__bionic_reflex_control_grip_grip_step"
+    )
+    locator = loop._cache._impl.locator
+    assert isinstance(locator, SourceTreeLocator)
+    assert [p.name for p in locator._sources] == ["kernel.py", "grip.py"]
+    assert _step_source(_closure_step()) is None
+    assert isinstance(_kernel_with(_closure_step())._cache, NullCache)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import functools
 import inspect
 import math
+import sys
 import types
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -153,7 +154,8 @@ def _unused_grip_law(*args: object) -> tuple[float, float, float]:
 def _kernel_with(controller_step: Callable[..., Any]) -> Callable[..., Any]:
     """:func:`simulate_kernel` compiled anew with ``controller_step`` in place of ``grip_step``.
 
-    The loop's code is the same object, so every change to the loop applies to both.
+    The loop's code is the same object, so every change to the loop applies to both. Cached on
+    disk per step (:func:`_step_source`), so only the first process compiles it.
     """
     expected = list(inspect.signature(grip_step.py_func).parameters)
     py_func = getattr(controller_step, "py_func", controller_step)
@@ -174,7 +176,35 @@ def _kernel_with(controller_step: Callable[..., Any]) -> Callable[..., Any]:
     )
     # nogil, as simulate_kernel: Ctrl-C must reach it. With the runtime, since a replacement may
     # allocate (the exported C controller's wrapper allocates its buffers).
-    return njit(swapped, nogil=True)
+    source = _step_source(controller_step)
+    if source is None:
+        return njit(swapped, nogil=True)
+    # Cached on disk under a name of its own (numba names the cache files by the qualified
+    # name), keyed on the step's module and what it imports besides the loop's
+    # (bionic_reflex._numba_locator): a second process loads it instead of compiling it.
+    step_name = f"{py_func.__module__}.{py_func.__qualname__}".replace(".", "_")
+    swapped.__qualname__ = f"{loop.__qualname__}__with__{step_name}"
+    swapped.bionic_reflex_sources = (source,)  # type: ignore[attr-defined]
+    return njit(swapped, nogil=True, cache=True)
+
+
+def _step_source(controller_step: Callable[..., Any]) -> str | None:
+    """The source file of a step the swapped loop can be cached with, else None.
+
+    That is a numba function defined at the top level of a module with a source file, without
+    a closure: its module and qualified name then name it across processes, and its file's
+    content (with what it imports) is its code.
+    """
+    py_func = getattr(controller_step, "py_func", None)
+    if py_func is None or py_func.__closure__ is not None or "<" in py_func.__qualname__:
+        return None
+    module = sys.modules.get(py_func.__module__)
+    if getattr(module, py_func.__qualname__, None) is not controller_step:
+        return None
+    try:
+        return inspect.getfile(py_func)
+    except TypeError:  # defined without a source file
+        return None
 
 
 def _motor_lag_factors(bandwidth_hz: float, step_s: float) -> tuple[float, float]:
@@ -211,7 +241,9 @@ def simulate(
         the same loop (same arguments, same return value, updates the packed state in place);
         the exported C controller drives the plant this way. A pair passes its leading
         arguments in place of ``controller.kernel_args()`` (one compiled function serves many
-        controllers so). The loop is then compiled once per function, uncached.
+        controllers so). The loop is then compiled once per function; cached on disk when the
+        function is a numba function at the top level of a module (as the exported C step
+        and the laws' steps are), else compiled anew in each process.
     sensors : SensorModel, optional
         What the controller measures; default: ideal sensors (the true state).
 
