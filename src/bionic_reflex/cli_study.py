@@ -19,6 +19,7 @@ from bionic_reflex.progress import PINCH_KERNELS, compile_notice
 from bionic_reflex.runner import check_output_dir, check_result_targets
 from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.config import ConfigError, load_toml, parse_override
+from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY
 from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.study.tune_spec import TuneSpec
 
@@ -134,6 +135,8 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     )
 
     source = args.source
+    if source in PINCH_REGISTRY:
+        return _export_pinch_c(args)
     if source in REGISTRY:
         config = REGISTRY[source]
     elif source.endswith(".toml") or Path(source).is_file():
@@ -153,6 +156,26 @@ def cmd_export_c(args: argparse.Namespace) -> int:
     check_result_targets([out / HEADER_NAME, out / SOURCE_NAME])
     header, c_source = exported.write(out)
     print(f"wrote {header}, {c_source} ({config.name}, {args.precision} by default)")
+    return 0
+
+
+def _export_pinch_c(args: argparse.Namespace) -> int:
+    """``export-c`` of a pinch scenario: each finger's controller (export/pinch_export.py)."""
+    from bionic_reflex.export.c_export import ExportError
+    from bionic_reflex.export.pinch_export import export_pinch, pinch_targets, write_pinch
+    from bionic_reflex.pinch_runner import pinch_config
+    from bionic_reflex.scenario.pinch_build import build_pinch
+
+    overrides = dict(parse_override(o) for o in args.overrides or [])
+    built = build_pinch(pinch_config(args.source, overrides))
+    try:
+        exported = export_pinch(built.controller, args.source, __version__, args.precision)
+    except ExportError as exc:
+        raise ConfigError(str(exc)) from None
+    out = check_output_dir(args.out_dir, "DIR")
+    check_result_targets(pinch_targets(out))
+    written = write_pinch(exported, out)
+    print(f"wrote {', '.join(str(p) for p in written)} ({args.source}, per finger)")
     return 0
 
 

@@ -1,0 +1,123 @@
+"""The C export of each pinch finger's controller (export/pinch_export.py) against Python.
+
+Over a recorded pinch run's measurements (each finger's angle, its rate, its normal force and
+the grasp layer's demand), the compiled C controller (double) of each finger gives the torque
+and the state of the Python step the pinch runs (``control.grasp.finger_command``) to 1e-12
+relative. ``export-c PINCH DIR`` writes both fingers' files, each pair whole.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from bionic_reflex import cli
+from bionic_reflex.control.base import Measurement
+from bionic_reflex.control.grasp import finger_command
+from bionic_reflex.export.c_export import HEADER_NAME, SOURCE_NAME
+from bionic_reflex.export.native import CController, compile_shared
+from bionic_reflex.export.pinch_export import FINGERS, export_pinch, pinch_targets, write_pinch
+from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY, build_pinch
+from bionic_reflex.sim.pinch_simulate import base_gravity
+
+pytestmark = [
+    pytest.mark.skipif(shutil.which("cc") is None, reason="no system C compiler"),
+    pytest.mark.xdist_group("pinch_export"),
+    pytest.mark.slow,
+]
+
+# Through the grasp command (0.2 s), the lift (1 s) and the first load step (5 s).
+DURATION_S = 6.0
+
+
+def _python_replay(built, which, t, theta, rate, force, desired):
+    """The torques and packed states of the pinch's own Python step for finger ``which``."""
+    plant = built.plant
+    finger = plant.finger if which == 0 else plant.thumb
+    fc = built.controller.finger_control(which, base_gravity(finger, plant.gravity_m_s2))
+    torques = np.zeros(len(t))
+    states = np.zeros((len(t), len(fc.state)))
+    for k in range(len(t)):
+        torques[k] = finger_command(
+            fc.imp, fc.reflex, fc.model, fc.direction, fc.sp_times, fc.sp_values, fc.fd_times,
+            fc.fd_values, fc.limits, fc.state, t[k], theta[k], rate[k], force[k], desired[k],
+        )  # fmt: skip
+        states[k] = fc.state
+    return torques, states
+
+
+def _c_replay(controller, t, theta, rate, force, desired):
+    """The same steps through the compiled C controller, the demand written into a copy of its
+    config (``bionic_reflex_config`` is const: the host steps with its own copy)."""
+    controller.params = controller.params_type.from_buffer_copy(controller.params)
+    state = controller.init(False)
+    torques = np.zeros(len(t))
+    states = []
+    for k in range(len(t)):
+        controller.params.fd_values[0] = desired[k]
+        command, state = controller.step(
+            state, Measurement(t[k], theta[k], rate[k], force[k], 0.0, 0.0)
+        )
+        torques[k] = command.actuator_torque_n_m
+        states.append(controller.python_controller.packed_state(state))
+    return torques, np.array(states)
+
+
+@pytest.mark.parametrize(
+    "name, force_law",
+    [("pinch-lift", "paper"), ("pinch-box-load-steps", "paper"), ("pinch-lift", "robust")],
+)
+def test_each_fingers_c_controller_gives_the_python_steps(tmp_path, name, force_law):
+    config = PINCH_REGISTRY[name]
+    config = replace(
+        config,
+        simulation=replace(config.simulation, duration_s=DURATION_S),
+        finger=replace(config.finger, force_law=force_law),
+        thumb=replace(config.thumb, force_law=force_law),
+    )
+    built = build_pinch(config)
+    run = built.simulate()
+    exported = export_pinch(built.controller, name, "test")
+    write_pinch(exported, tmp_path)
+    t = run["time_s"]
+    for which, finger in enumerate(FINGERS):
+        theta = run[f"{finger}_theta1_rad"]
+        rate = np.gradient(theta, t)  # the rate is not recorded; any sequence serves
+        force = run[f"{finger}_normal_force_n"]
+        desired = run[f"{finger}_desired_force_n"]
+        assert np.max(desired) > 0.3 and np.max(force) > 0.3  # it grasped and held
+        grip = getattr(built.controller, finger)
+        library = compile_shared(tmp_path / finger, "double")
+        c = CController(library, exported[finger], grip, "double")
+        want, want_states = _python_replay(built, which, t, theta, rate, force, desired)
+        got, got_states = _c_replay(c, t, theta, rate, force, desired)
+        assert np.all(np.abs(got - want) <= 1e-12 * np.abs(want)), finger
+        scale = np.maximum(np.abs(want_states), 1e-300)
+        assert np.all(np.abs(got_states - want_states) <= 1e-12 * scale), finger
+        # The command follows the demand: not a constant the test would pass on.
+        assert np.ptp(want[t > 0.5]) > 1e-3
+
+
+def test_export_c_writes_both_fingers(tmp_path, capsys):
+    assert cli.main(["export-c", "pinch-lift", str(tmp_path)]) == 0
+    for path in pinch_targets(tmp_path):
+        assert path.is_file()
+    for finger in FINGERS:
+        header = (tmp_path / finger / HEADER_NAME).read_text()
+        assert f"pinch-lift, {finger}" in header
+        assert "#define BIONIC_REFLEX_CONTROL_PERIOD_S 0.001\n" in header
+        assert (
+            '#include "bionic_reflex_controller.h"' in (tmp_path / finger / SOURCE_NAME).read_text()
+        )
+    assert "finger" in capsys.readouterr().out
+
+
+def test_export_c_of_a_pinch_with_a_bad_override_is_one_line(tmp_path, capsys):
+    status = cli.main(["export-c", "pinch-lift", str(tmp_path), "--set", "grasp.nope=1"])
+    assert status == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "grasp.nope" in err
+    assert not any(p.exists() for p in pinch_targets(tmp_path))
