@@ -163,19 +163,20 @@ def _export_pinch_c(args: argparse.Namespace) -> int:
     """``export-c`` of a pinch scenario: each finger's controller (export/pinch_export.py)."""
     from bionic_reflex.export.c_export import ExportError
     from bionic_reflex.export.pinch_export import export_pinch, pinch_targets, write_pinch
+    from bionic_reflex.export.pinch_grasp import GraspExportError
     from bionic_reflex.pinch_runner import pinch_config
     from bionic_reflex.scenario.pinch_build import build_pinch
 
     overrides = dict(parse_override(o) for o in args.overrides or [])
     built = build_pinch(pinch_config(args.source, overrides))
     try:
-        exported = export_pinch(built.controller, args.source, __version__, args.precision)
-    except ExportError as exc:
+        exported = export_pinch(built, args.source, __version__, args.precision)
+    except (ExportError, GraspExportError) as exc:
         raise ConfigError(str(exc)) from None
     out = check_output_dir(args.out_dir, "DIR")
     check_result_targets(pinch_targets(out))
     written = write_pinch(exported, out)
-    print(f"wrote {', '.join(str(p) for p in written)} ({args.source}, per finger)")
+    print(f"wrote {', '.join(str(p) for p in written)} ({args.source}: grasp layer, fingers)")
     return 0
 
 

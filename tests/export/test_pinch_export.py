@@ -1,14 +1,18 @@
-"""The C export of each pinch finger's controller (export/pinch_export.py) against Python.
+"""The C export of the pinch (export/pinch_export.py, pinch_grasp.py) against Python.
 
 Over a recorded pinch run's measurements (each finger's angle, its rate, its normal force and
 the grasp layer's demand), the compiled C controller (double) of each finger gives the torque
 and the state of the Python step the pinch runs (``control.grasp.finger_command``) to 1e-12
-relative. ``export-c PINCH DIR`` writes both fingers' files, each pair whole.
+relative; the compiled C grasp layer gives, from each contact's recorded slip and normal force,
+the demands the run itself recorded, and each finger's gravity torque as Python. ``export-c
+PINCH DIR`` writes all the files.
 """
 
 from __future__ import annotations
 
+import ctypes
 import shutil
+import subprocess
 from dataclasses import replace
 
 import numpy as np
@@ -16,10 +20,11 @@ import pytest
 
 from bionic_reflex import cli
 from bionic_reflex.control.base import Measurement
-from bionic_reflex.control.grasp import finger_command
+from bionic_reflex.control.grasp import finger_command, gravity_torque_1
 from bionic_reflex.export.c_export import HEADER_NAME, SOURCE_NAME
-from bionic_reflex.export.native import CController, compile_shared
+from bionic_reflex.export.native import STRICT_FLAGS, CController, compile_shared
 from bionic_reflex.export.pinch_export import FINGERS, export_pinch, pinch_targets, write_pinch
+from bionic_reflex.export.pinch_grasp import GRASP_SOURCE, N_GRASP_STATE
 from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY, build_pinch
 from bionic_reflex.sim.pinch_simulate import base_gravity
 
@@ -80,7 +85,7 @@ def test_each_fingers_c_controller_gives_the_python_steps(tmp_path, name, force_
     )
     built = build_pinch(config)
     run = built.simulate()
-    exported = export_pinch(built.controller, name, "test")
+    exported = export_pinch(built, name, "test")
     write_pinch(exported, tmp_path)
     t = run["time_s"]
     for which, finger in enumerate(FINGERS):
@@ -91,7 +96,7 @@ def test_each_fingers_c_controller_gives_the_python_steps(tmp_path, name, force_
         assert np.max(desired) > 0.3 and np.max(force) > 0.3  # it grasped and held
         grip = getattr(built.controller, finger)
         library = compile_shared(tmp_path / finger, "double")
-        c = CController(library, exported[finger], grip, "double")
+        c = CController(library, exported.fingers[finger], grip, "double")
         want, want_states = _python_replay(built, which, t, theta, rate, force, desired)
         got, got_states = _c_replay(c, t, theta, rate, force, desired)
         assert np.all(np.abs(got - want) <= 1e-12 * np.abs(want)), finger
@@ -99,6 +104,58 @@ def test_each_fingers_c_controller_gives_the_python_steps(tmp_path, name, force_
         assert np.all(np.abs(got_states - want_states) <= 1e-12 * scale), finger
         # The command follows the demand: not a constant the test would pass on.
         assert np.ptp(want[t > 0.5]) > 1e-3
+
+
+def _grasp_library(directory, precision):
+    library = directory / f"libgrasp_{precision}.so"
+    command = ["cc", *STRICT_FLAGS, "-O2", "-fPIC", "-shared", f"-DBIONIC_REFLEX_{precision}"]
+    command += ["-o", str(library), str(directory / GRASP_SOURCE), "-lm"]
+    subprocess.run(command, check=True, capture_output=True, text=True)
+    lib = ctypes.CDLL(str(library))
+    real = ctypes.c_double if precision == "DOUBLE" else ctypes.c_float
+    lib.bionic_reflex_grasp_init.argtypes = [ctypes.c_void_p]
+    lib.bionic_reflex_grasp_init.restype = None
+    lib.bionic_reflex_grasp_step.argtypes = [ctypes.c_void_p, real] + [ctypes.c_void_p] * 3
+    lib.bionic_reflex_grasp_step.restype = None
+    lib.bionic_reflex_grasp_gravity.argtypes = [ctypes.c_int, real]
+    lib.bionic_reflex_grasp_gravity.restype = real
+    return lib
+
+
+@pytest.mark.parametrize("name", list(PINCH_REGISTRY))
+def test_the_c_grasp_layer_gives_the_runs_demands(tmp_path, name):
+    config = PINCH_REGISTRY[name]
+    config = replace(config, simulation=replace(config.simulation, duration_s=DURATION_S))
+    built = build_pinch(config)
+    run = built.simulate()
+    write_pinch(export_pinch(built, name, "test"), tmp_path)
+    lib = _grasp_library(tmp_path, "DOUBLE")
+    state = np.zeros(N_GRASP_STATE)
+    lib.bionic_reflex_grasp_init(state.ctypes.data)
+    slip, force, desired = np.zeros(2), np.zeros(2), np.zeros((len(run["time_s"]), 2))
+    for k, t in enumerate(run["time_s"]):
+        slip[:] = run["finger_slip_velocity_m_s"][k], run["thumb_slip_velocity_m_s"][k]
+        force[:] = run["finger_normal_force_n"][k], run["thumb_normal_force_n"][k]
+        lib.bionic_reflex_grasp_step(
+            state.ctypes.data, t, slip.ctypes.data, force.ctypes.data, desired[k].ctypes.data
+        )
+    for which, finger in enumerate(FINGERS):
+        want = run[f"{finger}_desired_force_n"]
+        assert np.max(want) > 0.3 and np.ptp(want[run["time_s"] > 1.0]) > 1e-3
+        assert np.all(np.abs(desired[:, which] - want) <= 1e-12 * np.abs(want)), finger
+        plant = built.plant
+        pf = plant.finger if which == 0 else plant.thumb
+        fc = built.controller.finger_control(which, base_gravity(pf, plant.gravity_m_s2))
+        for theta in run[f"{finger}_theta1_rad"][::50]:
+            py = gravity_torque_1(fc.model, fc.gravity_local, theta) / fc.act_gain
+            c = lib.bionic_reflex_grasp_gravity(which, theta)
+            assert abs(c - py) <= 1e-12 * abs(py) and py != 0.0
+    # The float build compiles and agrees to float's resolution.
+    single = _grasp_library(tmp_path, "FLOAT")
+    theta = float(run["finger_theta1_rad"][-1])
+    assert single.bionic_reflex_grasp_gravity(0, theta) == pytest.approx(
+        lib.bionic_reflex_grasp_gravity(0, theta), rel=1e-5
+    )
 
 
 def test_export_c_writes_both_fingers(tmp_path, capsys):

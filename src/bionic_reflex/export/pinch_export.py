@@ -12,56 +12,84 @@ tangential force 0: the reflex is the grasp layer's), then adds its gravity comp
 saturates the torque, as :func:`~bionic_reflex.control.grasp.finger_step` does. The two
 fingers' step code is the same; only their configs differ.
 
-Not exported: the grasp layer itself (the two reflexes, the balance and the gravity
-compensation of :mod:`bionic_reflex.control.grasp`).
+The grasp layer itself (the two reflexes, the balance and the gravity compensation) is
+exported beside them (:mod:`bionic_reflex.export.pinch_grasp`): its step gives each finger's
+demand, its gravity function the torque to add.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
-from bionic_reflex.control.grasp import PinchController
 from bionic_reflex.export.c_export import HEADER_NAME, SOURCE_NAME, ExportedController
 from bionic_reflex.export.c_export import export_controller as _export_one
+from bionic_reflex.export.pinch_grasp import GRASP_HEADER, GRASP_SOURCE, export_grasp
+from bionic_reflex.scenario.pinch_build import BuiltPinch
+from bionic_reflex.sim.result import atomic_writer, write_file_set
 
 # The fingers, in the order of the pinch's records; each one's subdirectory.
 FINGERS = ("finger", "thumb")
 
 
+@dataclass(frozen=True)
+class PinchExport:
+    """Each finger's controller (by name, :data:`FINGERS`) and the grasp layer's C text."""
+
+    fingers: dict[str, ExportedController]
+    grasp_header: str
+    grasp_source: str
+
+
 def export_pinch(
-    controller: PinchController, scenario: str, version: str, precision: str = "double"
-) -> dict[str, ExportedController]:
-    """The C99 files of each finger's controller, by finger name (:data:`FINGERS`).
+    built: BuiltPinch, scenario: str, version: str, precision: str = "double"
+) -> PinchExport:
+    """The C99 files of a built pinch: each finger's controller and the grasp layer.
 
     Raises
     ------
     ExportError
         As :func:`~bionic_reflex.export.c_export.export_controller`, for either finger.
+    GraspExportError
+        If the grasp layer cannot be translated.
     """
-    exported = {}
+    fingers = {}
     for name in FINGERS:
-        grip = getattr(controller, name)
+        grip = getattr(built.controller, name)
         if len(grip.desired_force_n.arrays()[1]) != 1:  # the grasp layer writes one entry
             raise ValueError(f"{name}: expected a one-entry desired-force schedule")
-        exported[name] = _export_one(grip, f"{scenario}, {name}", version, precision)
-    return exported
+        fingers[name] = _export_one(grip, f"{scenario}, {name}", version, precision)
+    header, source = export_grasp(built, scenario, version)
+    return PinchExport(fingers, header, source)
 
 
 def pinch_targets(directory: str | Path) -> list[Path]:
     """The files :func:`write_pinch` writes into ``directory``."""
     out = Path(directory)
-    return [out / name / file for name in FINGERS for file in (HEADER_NAME, SOURCE_NAME)]
+    fingers = [out / name / file for name in FINGERS for file in (HEADER_NAME, SOURCE_NAME)]
+    return [out / GRASP_HEADER, out / GRASP_SOURCE, *fingers]
 
 
-def write_pinch(exported: dict[str, ExportedController], directory: str | Path) -> list[Path]:
-    """Write each finger's files into ``directory/NAME/`` (created); return their paths.
+def _text(content: str) -> Callable[[Path], None]:
+    def write(path: Path) -> None:
+        with atomic_writer(path) as handle:
+            handle.write(content)
 
-    Each finger's pair appears whole or not at all
-    (:meth:`~bionic_reflex.export.c_export.ExportedController.write`).
+    return write
+
+
+def write_pinch(exported: PinchExport, directory: str | Path) -> list[Path]:
+    """Write the grasp layer into ``directory``, each finger's files into ``directory/NAME/``.
+
+    The finger directories are created. Returns the paths (:func:`pinch_targets`' order). Each
+    pair (the grasp layer's, each finger's) appears whole or not at all.
     """
-    written: list[Path] = []
-    for name, files in exported.items():
-        sub = Path(directory) / name
+    out = Path(directory)
+    grasp = {GRASP_HEADER: exported.grasp_header, GRASP_SOURCE: exported.grasp_source}
+    written = write_file_set(out, {name: _text(text) for name, text in grasp.items()})
+    for name, files in exported.fingers.items():
+        sub = out / name
         sub.mkdir(exist_ok=True)
         written.extend(files.write(sub))
     return written
