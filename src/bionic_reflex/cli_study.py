@@ -39,9 +39,15 @@ def add_parsers(sub: argparse._SubParsersAction[_Parser]) -> None:
         help="write the grip controller as C99 (bionic_reflex_controller.h and .c)",
     )
     export_c.add_argument(
-        "source", metavar="SCENARIO_OR_CONFIG", help="a registered scenario or a TOML config file"
+        "source",
+        metavar="SCENARIO_OR_CONFIG",
+        help="a registered scenario (a pinch one too) or a TOML config file",
     )
-    export_c.add_argument("out_dir", metavar="DIR", help="directory for the two files")
+    export_c.add_argument(
+        "out_dir",
+        metavar="DIR",
+        help="directory for the two files (a pinch: the grasp layer's, and finger/ and thumb/)",
+    )
     export_c.add_argument(
         "--precision",
         default="double",
