@@ -46,22 +46,36 @@ _IMPORT = re.compile(rf"^[ \t]*import[ \t]+({PACKAGE}(?:\.\w+)*)", re.MULTILINE)
 _scanned: dict[Path, tuple[tuple[int, int], str, frozenset[str]]] = {}
 
 
+# Per process: module name -> its file; a set of files -> (their stamps, digest).
+_paths: dict[tuple[str, Path], Path | None] = {}
+_digests: dict[tuple[Path, ...], tuple[list[tuple[Path, tuple[int, int]]], str]] = {}
+
+
+def _stamp(path: Path) -> tuple[int, int]:
+    st = path.stat()
+    return st.st_mtime_ns, st.st_size
+
+
 def module_path(module: str, package_dir: Path = _PACKAGE_DIR) -> Path | None:
     """The source file of the package's module ``module`` (dotted), or None if it has none."""
+    key = (module, package_dir)
+    if key in _paths:
+        return _paths[key]
     parts = module.split(".")
-    if parts[0] != PACKAGE:
-        return None
-    base = package_dir.joinpath(*parts[1:])
-    for candidate in (base.with_suffix(".py"), base / "__init__.py"):
-        if candidate.is_file():
-            return candidate
-    return None
+    found = None
+    if parts[0] == PACKAGE:
+        base = package_dir.joinpath(*parts[1:])
+        for candidate in (base.with_suffix(".py"), base / "__init__.py"):
+            if candidate.is_file():
+                found = candidate.resolve()
+                break
+    _paths[key] = found
+    return found
 
 
 def _scan(path: Path) -> tuple[str, frozenset[str]]:
     """``(content digest, package modules imported)`` of ``path``, read again if it changed."""
-    st = path.stat()
-    stamp = (st.st_mtime_ns, st.st_size)
+    stamp = _stamp(path)
     known = _scanned.get(path)
     if known is not None and known[0] == stamp:
         return known[1], known[2]
@@ -97,15 +111,28 @@ def dependencies(paths: tuple[Path, ...], package_dir: Path = _PACKAGE_DIR) -> l
 
 
 def source_digest(paths: tuple[Path, ...], package_dir: Path = _PACKAGE_DIR) -> str:
-    """A digest of the content of ``paths`` and of the package files they depend on."""
+    """A digest of the content of ``paths`` and of the package files they depend on.
+
+    Kept per process while none of the files changes (each kernel's cache asks for one).
+    """
+    known = _digests.get(paths)
+    if known is not None:
+        try:
+            if all(_stamp(path) == stamp for path, stamp in known[0]):
+                return known[1]
+        except OSError:
+            pass
+    files = dependencies(paths, package_dir)
     h = hashlib.sha256()
-    for path in dependencies(paths, package_dir):
+    for path in files:
         try:
             name = path.relative_to(package_dir).as_posix()
         except ValueError:  # a file outside the package (another module's step)
             name = path.as_posix()
         h.update(f"{name}\0{_scan(path)[0]}\n".encode())
-    return h.hexdigest()
+    digest = h.hexdigest()
+    _digests[paths] = ([(path, _scanned[path][0]) for path in files], digest)
+    return digest
 
 
 def _in_package(py_file: str) -> bool:
