@@ -22,7 +22,13 @@ import numpy as np
 from bionic_reflex._extras import require
 from bionic_reflex.backends.mujoco_pinch import pinch_mjcf
 from bionic_reflex.conditions.sensors import SensorModel
-from bionic_reflex.control.grasp import PinchController, balance_step, finger_step, reflex_demand
+from bionic_reflex.control.grasp import (
+    PinchController,
+    finger_step,
+    grasp_demands,
+    reflex_demand,
+    sideways_offset_m,
+)
 from bionic_reflex.model.pinch_plant import PinchPlant
 from bionic_reflex.model.schedule import schedule_value
 from bionic_reflex.sim.pinch_kernel import PINCH_ROWS, _measure
@@ -75,9 +81,12 @@ class _Contact:
     def read(
         self, model: mujoco.MjModel, data: mujoco.MjData, obj_xy: np.ndarray, w: float,
         v_obj: np.ndarray, mu: float,
-    ) -> tuple[float, float, float, bool]:  # fmt: skip
-        """``(f_n, F_t, slip downwards, sliding)`` of this pad's contact (N, N, m/s)."""
-        f_n = f_t = v_down = 0.0
+    ) -> tuple[float, float, float, bool, float]:  # fmt: skip
+        """``(f_n, F_t, slip downwards, sliding, load upwards)`` of this pad's contact.
+
+        In N, N, m/s, -, N: the load is the friction force on the object, upwards.
+        """
+        f_n = f_t = v_down = load = 0.0
         for i in range(data.ncon):
             c = data.contact[i]
             if {c.geom1, c.geom2} != {self.pad, self.obj}:
@@ -99,8 +108,9 @@ class _Contact:
             f_n += float(self._wrench[0])
             f_t = float(force_on_obj @ t)
             v_down = v_t * float(n[0])
+            load = f_t * float(n[0])
         sliding = f_n > 0.0 and abs(v_down) > SLIDING_SPEED_M_S
-        return f_n, f_t, (v_down if sliding else 0.0), sliding
+        return f_n, f_t, (v_down if sliding else 0.0), sliding, load
 
 
 def simulate_pinch_mujoco(
@@ -197,13 +207,14 @@ def simulate_pinch_mujoco(
         read = [c.read(model, data, obj_xy, w, v_obj, mu) for c in contacts]
         th = [float(data.qpos[q]) for q, _ in joints]
         dth = [float(data.qvel[v]) for _, v in joints]
-        measured = [(th[i], dth[i], read[i][0], read[i][2]) for i in range(2)]
+        measured = [(th[i], dth[i], read[i][0], read[i][2], read[i][4]) for i in range(2)]
         if sensing:
             measured = [_measure(sens[i], k, *measured[i]) for i in range(2)]
-        dem = [reflex_demand(ctrl[i].reflex, ctrl[i].rstate, measured[i][3], measured[i][2])
+        dem = [reflex_demand(ctrl[i], measured[i][3], measured[i][2], measured[i][4])
                for i in range(2)]  # fmt: skip
-        fd = balance_step(grasp, balance, t, period, dem[0], dem[1], measured[0][2],
-                          measured[1][2])  # fmt: skip
+        off = sideways_offset_m(ctrl[0], measured[0][0], ctrl[1], measured[1][0])
+        fd = grasp_demands(grasp, balance, t, period, dem[0], dem[1], measured[0][2],
+                           measured[1][2], off)  # fmt: skip
         tau = [finger_step(ctrl[i], gravity_on, t, *measured[i][:3], fd[i]) for i in range(2)]
         if k % record_every == 0:
             row = (

@@ -12,12 +12,19 @@ on its own contact's slip and force. The grasp layer combines them:
   ``u_d = k_b (f_finger - f_thumb)`` (``|u| <= f_g``), an integral action that removes a
   persistent difference of the two normal forces, the net push on the object, which the force
   loops leave when their models differ from the plant (e.g. the fingers' own weight);
+* the centring: ``u`` adds ``k_x dx``, ``dx = (H_f e_f - H_t e_t) / 2`` the object's sideways
+  offset (m, towards the thumb) that the fingers' angle errors ``e = theta - theta1e`` and
+  lever arms ``H`` (m/rad) at their contact angles say. Force loops alone leave the sideways
+  motion of the object together with both fingers without stiffness (a pure force balance
+  holds any position): under noisy force readings the pair drifts sideways until a finger
+  runs out of reach. ``k_x`` (N/m) gives that mode a spring; the balance's integral of the net
+  push (the object's momentum) is its damping;
 * gravity compensation: the fingers move in the object's plane, so each adds the torque
   ``G'(theta) / (L^T r)`` that its model's weight needs (the paper's law has no gravity term,
   its gravity being normal to the finger plane).
 
-Adaptation, documented: the reflex here is the paper's only (the robust reflex keeps a history
-the grip step packs in its own state; not wired for the pinch yet).
+Each contact's reflex is the paper's, the robust one or the load-following one
+(:mod:`bionic_reflex.control.grasp_reflex`), chosen per finger.
 """
 
 from __future__ import annotations
@@ -29,8 +36,12 @@ import numpy as np
 from numba import njit
 
 from bionic_reflex._validation import Range, check_field_ranges, param
+from bionic_reflex.control.grasp_reflex import contact_reflex
 from bionic_reflex.control.grip import GripController, grip_law
-from bionic_reflex.control.reflex import BionicReflex, reflex_step
+from bionic_reflex.control.grip_state import GripState, pack_state
+from bionic_reflex.control.load_reflex import LoadReflex
+from bionic_reflex.control.reflex import BionicReflex
+from bionic_reflex.control.robust_reflex import RobustReflex
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 from bionic_reflex.model.pinch_kernels import gravity_1dof
@@ -52,19 +63,27 @@ class GraspBalance:
     grasp_time_s : float
         Time of the grasp command (s): no force is demanded before it, the fingers close under
         position control.
+    centring_stiffness_n_per_m : float
+        ``k_x`` (N/m) of the centring (module docstring); 0 (default) turns it off.
     """
 
     balance_gain_per_s: float = param(20.0, range=Range(0.0, 1e4))
     gravity_compensation: bool = True
     grasp_time_s: float = param(0.2, range=Range(0.0, 1e6))
+    centring_stiffness_n_per_m: float = param(0.0, range=Range(0.0, 1e5))
 
     def __post_init__(self) -> None:
         check_field_ranges(self)
 
     def packed(self) -> FloatArray:
-        """``(k_b, gravity compensation flag, grasp time)`` for compiled code."""
+        """``(k_b, gravity compensation flag, grasp time, k_x)`` for compiled code."""
         return np.array(
-            [self.balance_gain_per_s, float(self.gravity_compensation), self.grasp_time_s]
+            [
+                self.balance_gain_per_s,
+                float(self.gravity_compensation),
+                self.grasp_time_s,
+                self.centring_stiffness_n_per_m,
+            ]
         )
 
 
@@ -103,25 +122,24 @@ def finger_command(
 
 
 @njit(cache=True)
-def reflex_demand(reflex: FloatArray, rstate: FloatArray, velocity: float, force: float) -> float:
-    """One period of a finger's reflex on its contact's slip and force: its demand (N)."""
-    f_d, a_hat, v_prev, u_f, f_f, primed = reflex_step(
-        reflex, rstate[0], rstate[1], rstate[2], rstate[3], rstate[4] > 0.5, velocity, force
-    )
-    rstate[0] = a_hat
-    rstate[1] = v_prev
-    rstate[2] = u_f
-    rstate[3] = f_f
-    rstate[4] = 1.0 if primed else 0.0
-    return f_d
-
-
-@njit(cache=True)
 def balance_step(
     grasp: FloatArray, balance: FloatArray, t: float, dt: float, demand_f: float,
     demand_t: float, force_f: float, force_t: float,
 ) -> tuple[float, float]:  # fmt: skip
-    """The grasp layer: the two fingers' desired forces (N); ``balance[0]`` holds ``u`` (N)."""
+    """The grasp layer without centring: :func:`grasp_demands` at no offset."""
+    return grasp_demands(grasp, balance, t, dt, demand_f, demand_t, force_f, force_t, 0.0)
+
+
+@njit(cache=True)
+def grasp_demands(
+    grasp: FloatArray, balance: FloatArray, t: float, dt: float, demand_f: float,
+    demand_t: float, force_f: float, force_t: float, offset_m: float,
+) -> tuple[float, float]:  # fmt: skip
+    """The grasp layer: the two fingers' desired forces (N); ``balance[0]`` holds ``u`` (N).
+
+    ``offset_m`` is the object's sideways offset towards the thumb (m,
+    :func:`sideways_offset_m`), which the centring turns into a part of ``u``.
+    """
     if t < grasp[2]:
         balance[0] = 0.0
         return 0.0, 0.0
@@ -132,6 +150,12 @@ def balance_step(
     elif u < -grip:
         u = -grip
     balance[0] = u
+    if grasp[3] > 0.0:
+        u += grasp[3] * offset_m
+        if u > grip:
+            u = grip
+        elif u < -grip:
+            u = -grip
     return grip - 0.5 * u, grip + 0.5 * u
 
 
@@ -141,8 +165,10 @@ class FingerControl(NamedTuple):
     The packed impedance and reflex parameters, its model ``(lengths, masses, coms, inertias, basis,
     offset)`` and force direction (base frame), the set-point schedule, a one-entry desired-force
     schedule the grasp layer writes, the measurement limits, the grip state
-    (:data:`~bionic_reflex.control.grip.GRIP_STATE`), the reflex state, gravity in the base frame
-    (m/s^2), the torque limit (N m) and the actuation gain ``L^T r``.
+    (:data:`~bionic_reflex.control.grip.GRIP_STATE`), the reflex state (the paper law's five
+    slots, ``a_hat`` first for every law) and the robust and load laws' state (a grip-state
+    vector), gravity in the base frame (m/s^2), the torque limit (N m), the actuation gain
+    ``L^T r`` and the lever arm ``H`` (m/rad) at the contact angle.
     """
 
     imp: FloatArray
@@ -156,9 +182,35 @@ class FingerControl(NamedTuple):
     limits: FloatArray
     state: FloatArray
     rstate: FloatArray
+    xstate: FloatArray
     gravity_local: FloatArray
     torque_limit: float
     act_gain: float
+    lever_m_per_rad: float
+
+
+@njit(cache=True)
+def sideways_offset_m(
+    fc_f: FingerControl, theta_f: float, fc_t: FingerControl, theta_t: float
+) -> float:
+    """The object's sideways offset towards the thumb (m) that the fingers' angles say.
+
+    ``(H_f (theta_f - theta1e_f) - H_t (theta_t - theta1e_t)) / 2``, with each finger's contact
+    angle its set-point and ``H`` its lever arm there.
+    """
+    e_f = theta_f - fc_f.sp_values[0]
+    e_t = theta_t - fc_t.sp_values[0]
+    return 0.5 * (fc_f.lever_m_per_rad * e_f - fc_t.lever_m_per_rad * e_t)
+
+
+@njit(cache=True)
+def reflex_demand(fc: FingerControl, velocity: float, force: float, shear: float) -> float:
+    """One period of a finger's reflex: its demand (N).
+
+    On its contact's slip (m/s, downwards), normal force and tangential force (N, the load the
+    contact carries).
+    """
+    return contact_reflex(fc.reflex, fc.rstate, fc.xstate, velocity, force, shear)
 
 
 @njit(cache=True)
@@ -189,15 +241,15 @@ class PinchController:
     finger, thumb : GripController
         Each finger's force loop on its own model (built without a reflex: the grasp layer
         sets their desired forces).
-    finger_reflex, thumb_reflex : BionicReflex
-        Each contact's reflex (the paper's law).
+    finger_reflex, thumb_reflex : BionicReflex, RobustReflex or LoadReflex
+        Each contact's reflex.
     balance : GraspBalance
     """
 
     finger: GripController
     thumb: GripController
-    finger_reflex: BionicReflex
-    thumb_reflex: BionicReflex
+    finger_reflex: BionicReflex | RobustReflex | LoadReflex
+    thumb_reflex: BionicReflex | RobustReflex | LoadReflex
     balance: GraspBalance
 
     def __post_init__(self) -> None:
@@ -222,14 +274,21 @@ class PinchController:
         )
         limits = grip.kernel_args()[-1]
         init = reflex.init()
+        packed = (
+            np.append(reflex.packed(), 0.0)
+            if isinstance(reflex, BionicReflex)
+            else reflex.packed()
+        )
         return FingerControl(
-            imp, np.append(reflex.packed(), 0.0), (lengths, masses, coms, inertias, basis, offset),
+            imp, packed, (lengths, masses, coms, inertias, basis, offset),
             direction, sp_t, sp_v, np.zeros(1), np.zeros(1), limits,
             grip.packed_state(grip.init()),
             np.array([init.a_hat_per_kg, 0.0, 0.0, 0.0, 0.0]),
+            pack_state(GripState(grip.impedance.init(False), init)),
             np.ascontiguousarray(gravity_local, dtype=float),
             float(getattr(grip.impedance, "torque_limit_n_m", np.inf)),
             float(imp[_act_gain_index(grip)]),
+            float(grip.impedance.lever_arm_m_per_rad),
         )  # fmt: skip
 
 

@@ -15,8 +15,7 @@ from bionic_reflex.conditions.sensors import SensorModel
 from bionic_reflex.control.grasp import PinchController
 from bionic_reflex.control.grip import GripController
 from bionic_reflex.control.impedance import ForceTrackingImpedance, ImpedanceGains
-from bionic_reflex.control.reflex import BionicReflex, ReflexParams
-from bionic_reflex.control.robust_force import RobustForceControl
+from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.model.constraints import CouplingConstraints
 from bionic_reflex.model.contact import ContactFace
 from bionic_reflex.model.finger import PlanarFinger
@@ -33,6 +32,7 @@ from bionic_reflex.scenario.pinch_config import (
     PinchObjectSection,
     PinchSimulationSection,
 )
+from bionic_reflex.scenario.pinch_laws import finger_force_law, finger_gains, finger_reflex
 from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.sim.pinch_simulate import PinchOptions, PinchResult, simulate_pinch
 
@@ -170,37 +170,34 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
             )
         angles.append(angle)
     period = config.simulation.control_period_s
+    sensors = _sensors(config.conditions)
     grips = []
     reflexes = []
-    for which in range(2):
+    for which, name in enumerate(("finger", "thumb")):
         pf = fingers[which]
+        own = sensors[which] if sensors is not None else SensorModel()
         reduced = _controller_coupling(pf.coupling).reduce(PlanarFinger(pf.finger))
         face = ContactFace.at_angle(reduced, angles[which])
         impedance = ForceTrackingImpedance(
-            reduced, face, angles[which], config.impedance, pf.actuation_vector
+            reduced, face, angles[which], finger_gains(config, name, own), pf.actuation_vector
         )
-        force_law: ForceTrackingImpedance | RobustForceControl = impedance
-        if getattr(config, ("finger", "thumb")[which]).force_law == "robust":
-            force_law = RobustForceControl(impedance, config.robust_force, period)
         grips.append(
             GripController(
-                force_law,
+                finger_force_law(config, name, impedance, period),
                 Schedule((0.0,), (angles[which],)),
                 Schedule((0.0,), (0.0,)),
                 None,
                 period,
             )
         )
-        reflexes.append(BionicReflex(replace(config.reflex, grasp_time_s=0.0), period))
+        reflexes.append(finger_reflex(config, name, own, period))
     controller = PinchController(grips[0], grips[1], reflexes[0], reflexes[1], config.grasp)
     sim: PinchSimulationSection = config.simulation
     options = PinchOptions(
         sim.duration_s, sim.integration_substeps, sim.record_period_s,
         config.finger.initial_angle_rad, config.thumb.initial_angle_rad,
     )  # fmt: skip
-    return BuiltPinch(
-        config, plant, controller, options, (angles[0], angles[1]), _sensors(config.conditions)
-    )
+    return BuiltPinch(config, plant, controller, options, (angles[0], angles[1]), sensors)
 
 
 _LOADS = PinchObjectSection(mass_times_s=(0.0, 5.0, 10.0), mass_kg=(0.05, 0.07, 0.08))

@@ -16,8 +16,11 @@ from typing import Any, Literal
 from bionic_reflex._validation import Range, check_field_ranges, param
 from bionic_reflex.control.grasp import GraspBalance
 from bionic_reflex.control.impedance import ImpedanceGains
+from bionic_reflex.control.load_design import LoadReflexParams
+from bionic_reflex.control.load_reflex import ALL_REFLEX_LAWS
 from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_force import IMPEDANCE_LAWS, RobustForceGains
+from bionic_reflex.control.robust_reflex import RobustReflexParams
 from bionic_reflex.model.params import PAPER_LINK_LENGTHS_M, PAPER_LINK_MASSES_KG
 from bionic_reflex.model.pinch_plant import PinchContact, PinchSupport
 from bionic_reflex.scenario.fields import ConfigError
@@ -80,6 +83,10 @@ class PinchFingerSection:
     force_law : {"paper", "robust"}
         The finger's force loop: the paper's impedance law or the robust one (its gains in
         ``[robust_force]``).
+    reflex_law : {"paper", "robust", "load"}
+        The contact's reflex: the paper's, the robust one (its keys in ``[robust_reflex]``) or
+        the load-following one (``[load_reflex]``); tuned from the finger's sensors
+        (:mod:`bionic_reflex.scenario.pinch_laws`).
     """
 
     link_lengths_m: tuple[float, ...] = param(PAPER_LINK_LENGTHS_M, range=Range(1e-4, 1.0))
@@ -93,6 +100,7 @@ class PinchFingerSection:
     max_angle_rad: float = param(1.2, range=Range(-math.pi, math.pi))
     passive_stiffness_n_m_per_rad: float = param(0.05, range=Range(0.0, 1e3))
     force_law: str = "paper"
+    reflex_law: str = "paper"
 
 
 @dataclass(frozen=True)
@@ -136,6 +144,8 @@ class PinchConfig:
     impedance: ImpedanceGains = field(default_factory=ImpedanceGains)
     robust_force: RobustForceGains = field(default_factory=RobustForceGains)
     reflex: ReflexParams = field(default_factory=ReflexParams)
+    robust_reflex: RobustReflexParams = field(default_factory=RobustReflexParams)
+    load_reflex: LoadReflexParams = field(default_factory=LoadReflexParams)
     grasp: GraspBalance = field(default_factory=GraspBalance)
     simulation: PinchSimulationSection = field(default_factory=PinchSimulationSection)
 
@@ -180,6 +190,11 @@ class PinchConfig:
             if section in ("finger", "thumb") and value.force_law not in IMPEDANCE_LAWS:
                 raise ConfigError(
                     f"{section}.force_law must be one of {IMPEDANCE_LAWS}, got {value.force_law!r}"
+                )
+            if section in ("finger", "thumb") and value.reflex_law not in ALL_REFLEX_LAWS:
+                raise ConfigError(
+                    f"{section}.reflex_law must be one of {ALL_REFLEX_LAWS}, got "
+                    f"{value.reflex_law!r}"
                 )
 
 

@@ -15,7 +15,13 @@ import numpy as np
 from numba import njit
 
 from bionic_reflex.conditions.sensors import sense
-from bionic_reflex.control.grasp import FingerControl, balance_step, finger_step, reflex_demand
+from bionic_reflex.control.grasp import (
+    FingerControl,
+    finger_step,
+    grasp_demands,
+    reflex_demand,
+    sideways_offset_m,
+)
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.pinch_kernels import N_CONTACT_OUT, N_OBJECT, pinch_rates, project_stick
 from bionic_reflex.model.pinch_plant import FingerRecord
@@ -42,18 +48,26 @@ def _slip_down(out: FloatArray) -> float:
 
 
 @njit(cache=True)
+def _load_up(out: FloatArray) -> float:
+    """The friction force the pad exerts on the object, upwards (N): the load it carries."""
+    return float(out[1] * out[5])  # F_t t_y with t_y = n_x
+
+
+@njit(cache=True)
 def _measure(
-    sensors: SensorRecord, k: int, theta: float, rate: float, force: float, slip: float
-) -> tuple[float, float, float, float]:
-    """The four channels as one finger's sensors report them at control period ``k``."""
+    sensors: SensorRecord, k: int, theta: float, rate: float, force: float, slip: float,
+    shear: float,
+) -> tuple[float, float, float, float, float]:  # fmt: skip
+    """The five channels as one finger's sensors report them at control period ``k``."""
     true_values = sensors.sensed[0]
     measured = sensors.sensed[1]
     true_values[0] = theta
     true_values[1] = rate
     true_values[2] = force
     true_values[3] = slip
+    true_values[4] = shear
     sense(sensors.params, sensors.noise, k, sensors.filter, sensors.line, true_values, measured)
-    return measured[0], measured[1], measured[2], measured[3]
+    return measured[0], measured[1], measured[2], measured[3], measured[4]
 
 
 @njit(cache=True)
@@ -101,15 +115,19 @@ def pinch_kernel(
         th_t, dth_t = float(y[2 * r1]), float(y[2 * r1 + r2])
         f_f, f_t = cs[0, 0], cs[1, 0]
         v_f, v_t = _slip_down(cs[0]), _slip_down(cs[1])
-        # What the controllers read: each finger's four channels through its own sensors.
-        m_th_f, m_dth_f, m_f_f, m_v_f = th_f, dth_f, f_f, v_f
-        m_th_t, m_dth_t, m_f_t, m_v_t = th_t, dth_t, f_t, v_t
+        s_f, s_t = _load_up(cs[0]), _load_up(cs[1])
+        # What the controllers read: each finger's five channels through its own sensors.
+        m_th_f, m_dth_f, m_f_f, m_v_f, m_s_f = th_f, dth_f, f_f, v_f, s_f
+        m_th_t, m_dth_t, m_f_t, m_v_t, m_s_t = th_t, dth_t, f_t, v_t, s_t
         if sensing:
-            m_th_f, m_dth_f, m_f_f, m_v_f = _measure(sens_f, k, th_f, dth_f, f_f, v_f)
-            m_th_t, m_dth_t, m_f_t, m_v_t = _measure(sens_t, k, th_t, dth_t, f_t, v_t)
-        dem_f = reflex_demand(ctrl_f.reflex, ctrl_f.rstate, m_v_f, m_f_f)
-        dem_t = reflex_demand(ctrl_t.reflex, ctrl_t.rstate, m_v_t, m_f_t)
-        fd_f, fd_t = balance_step(grasp, balance, t, control_period, dem_f, dem_t, m_f_f, m_f_t)
+            m_th_f, m_dth_f, m_f_f, m_v_f, m_s_f = _measure(sens_f, k, th_f, dth_f, f_f, v_f, s_f)
+            m_th_t, m_dth_t, m_f_t, m_v_t, m_s_t = _measure(sens_t, k, th_t, dth_t, f_t, v_t, s_t)
+        dem_f = reflex_demand(ctrl_f, m_v_f, m_f_f, m_s_f)
+        dem_t = reflex_demand(ctrl_t, m_v_t, m_f_t, m_s_t)
+        off = sideways_offset_m(ctrl_f, m_th_f, ctrl_t, m_th_t)
+        fd_f, fd_t = grasp_demands(
+            grasp, balance, t, control_period, dem_f, dem_t, m_f_f, m_f_t, off
+        )
         tau_f = finger_step(ctrl_f, gravity_on, t, m_th_f, m_dth_f, m_f_f, fd_f)
         tau_t = finger_step(ctrl_t, gravity_on, t, m_th_t, m_dth_t, m_f_t, fd_t)
         if k % record_every == 0:

@@ -1,0 +1,87 @@
+"""Each pinch finger's laws by name, tuned from that finger's own sensors.
+
+``finger.force_law`` / ``thumb.force_law`` choose the force loop (``paper``, ``robust``) and
+``finger.reflex_law`` / ``thumb.reflex_law`` the contact's reflex (``paper``, ``robust``,
+``load``). What a law takes from the sensors is derived by the single finger's rules
+(:mod:`bionic_reflex.control.tuning`) from the finger's own :class:`SensorModel`, each as at
+least the configured value (so a larger explicit value is kept, and ideal sensors change
+nothing):
+
+* robust force law: the touch and release thresholds from the force channel's noise and bias
+  (:func:`~bionic_reflex.control.tuning.contact_off_force_n`,
+  :func:`~bionic_reflex.control.tuning.contact_on_force_n`);
+* robust reflex: its slip dead zone from the slip channel's noise and the lag of the slip
+  channel behind the force channel (:func:`~bionic_reflex.control.tuning.slip_lag_s`);
+* load reflex: the load filters from the tangential and normal channels and the slip
+  threshold from the slip channel (:func:`~bionic_reflex.control.load_design.load_sensing`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
+from bionic_reflex.conditions.sensors import SensorModel
+from bionic_reflex.control.impedance import ForceTrackingImpedance, ImpedanceGains
+from bionic_reflex.control.load_design import load_sensing
+from bionic_reflex.control.load_reflex import ALL_REFLEX_LAWS, LoadReflex
+from bionic_reflex.control.reflex import BionicReflex
+from bionic_reflex.control.robust_force import RobustForceControl
+from bionic_reflex.control.robust_reflex import RobustReflex
+from bionic_reflex.control.tuning import ROBUST, contact_off_force_n, contact_on_force_n, slip_lag_s
+from bionic_reflex.scenario.fields import ConfigError
+
+if TYPE_CHECKING:
+    from bionic_reflex.scenario.pinch_config import PinchConfig
+
+Reflex = BionicReflex | RobustReflex | LoadReflex
+ForceLaw = ForceTrackingImpedance | RobustForceControl
+
+
+def finger_gains(config: PinchConfig, name: str, sensors: SensorModel) -> ImpedanceGains:
+    """The ``[impedance]`` gains of finger ``name``, with its derived touch thresholds."""
+    gains = config.impedance
+    if getattr(config, name).force_law != ROBUST:
+        return gains
+    force = sensors.contact_force
+    off = max(gains.contact_off_force_n, contact_off_force_n(ROBUST, force.noise_rms, force.bias))
+    on = max(gains.contact_on_force_n, contact_on_force_n(ROBUST, off, force.noise_rms))
+    return replace(gains, contact_on_force_n=on, contact_off_force_n=off)
+
+
+def finger_force_law(
+    config: PinchConfig, name: str, impedance: ForceTrackingImpedance, period_s: float
+) -> ForceLaw:
+    """Finger ``name``'s force loop around its paper law ``impedance``."""
+    if getattr(config, name).force_law == ROBUST:
+        return RobustForceControl(impedance, config.robust_force, period_s)
+    return impedance
+
+
+def finger_reflex(config: PinchConfig, name: str, sensors: SensorModel, period_s: float) -> Reflex:
+    """Finger ``name``'s reflex (its grasp time 0: the grasp layer holds it off before)."""
+    law = getattr(config, name).reflex_law
+    if law not in ALL_REFLEX_LAWS:
+        raise ConfigError(
+            f"{name}.reflex_law must be one of {', '.join(ALL_REFLEX_LAWS)}, got {law!r}"
+        )
+    shared = replace(config.reflex, grasp_time_s=0.0)
+    try:
+        if law == ROBUST:
+            slip, force = sensors.slip_velocity, sensors.contact_force
+            lag = slip_lag_s(
+                ROBUST, slip.delay_s, slip.bandwidth_hz, force.delay_s, force.bandwidth_hz
+            )
+            robust = replace(
+                config.robust_reflex,
+                slip_noise_rms_m_s=max(config.robust_reflex.slip_noise_rms_m_s, slip.noise_rms),
+                slip_lag_s=max(config.robust_reflex.slip_lag_s, lag),
+            )
+            return RobustReflex(shared, robust, period_s)
+        if law == "load":
+            s = sensors
+            sensing = load_sensing(s.tangential_force, s.contact_force, s.slip_velocity, period_s)
+            return LoadReflex(shared, config.load_reflex, sensing, period_s)
+    except ValueError as exc:
+        raise ConfigError(f"{name}.reflex_law = {law!r}: {exc}") from None
+    return BionicReflex(shared, period_s)
