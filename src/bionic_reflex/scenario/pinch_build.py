@@ -32,7 +32,12 @@ from bionic_reflex.scenario.pinch_config import (
     PinchObjectSection,
     PinchSimulationSection,
 )
-from bionic_reflex.scenario.pinch_laws import finger_force_law, finger_gains, finger_reflex
+from bionic_reflex.scenario.pinch_laws import (
+    finger_force_law,
+    finger_gains,
+    finger_reflex,
+    real_hand_variants,
+)
 from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.sim.pinch_simulate import PinchOptions, PinchResult, simulate_pinch
 
@@ -57,16 +62,19 @@ class BuiltPinch:
 PINCH_CONDITIONS = ("ideal", "real-hand")
 
 
-def _sensors(conditions: str) -> tuple[SensorModel, SensorModel] | None:
-    """Each finger's sensors under ``conditions``: the preset's, with the thumb's own noise."""
+def _sensors(conditions: str, seed: int = 0) -> tuple[SensorModel, SensorModel] | None:
+    """Each finger's sensors under ``conditions``: the preset's.
+
+    The finger's noise from ``seed``, the thumb's from ``seed + 1``.
+    """
     if conditions not in PINCH_CONDITIONS:
         raise ConfigError(
             f"--conditions {conditions}: the pinch runs under {' or '.join(PINCH_CONDITIONS)}"
         )
     if conditions == "ideal":
         return None
-    finger = sensor_model(REGISTRY["slip-reflex"].with_conditions(conditions))
-    return finger, replace(finger, seed=finger.seed + 1)
+    finger = replace(sensor_model(REGISTRY["slip-reflex"].with_conditions(conditions)), seed=seed)
+    return finger, replace(finger, seed=seed + 1)
 
 
 def _shape(section: PinchObjectSection) -> Cylinder | RoundedBox:
@@ -170,7 +178,7 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
             )
         angles.append(angle)
     period = config.simulation.control_period_s
-    sensors = _sensors(config.conditions)
+    sensors = _sensors(config.conditions, config.simulation.sensor_seed)
     grips = []
     reflexes = []
     for which, name in enumerate(("finger", "thumb")):
@@ -238,3 +246,5 @@ PINCH_REGISTRY: dict[str, PinchConfig] = {
         simulation=_HAND,
     ),
 }
+# The same under real-hand sensing with the robust laws (scenario/pinch_laws.py).
+PINCH_REGISTRY.update(real_hand_variants(PINCH_REGISTRY))

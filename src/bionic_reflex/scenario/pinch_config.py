@@ -119,6 +119,8 @@ class PinchSimulationSection:
         Sampling period of the result (s).
     aperture_m : float
         The design distance between the pads' surfaces (m); 0: the object's width.
+    sensor_seed : int
+        Seed of the finger's sensor noise under non-ideal conditions; the thumb's is the next.
     """
 
     duration_s: float = param(15.0, range=Range(0.0, 1e4, low_open=True))
@@ -126,6 +128,7 @@ class PinchSimulationSection:
     integration_substeps: int = param(10, range=Range(1, 10_000))
     record_period_s: float = param(1e-3, range=Range(1e-6, 10.0))
     aperture_m: float = param(0.0, range=Range(0.0, 0.5))
+    sensor_seed: int = param(0, range=Range(0, 2**62))
 
 
 @dataclass(frozen=True)

@@ -19,7 +19,7 @@ nothing):
 from __future__ import annotations
 
 from dataclasses import replace
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from bionic_reflex.conditions.sensors import SensorModel
 from bionic_reflex.control.impedance import ForceTrackingImpedance, ImpedanceGains
@@ -33,6 +33,32 @@ from bionic_reflex.scenario.fields import ConfigError
 
 if TYPE_CHECKING:
     from bionic_reflex.scenario.pinch_config import PinchConfig
+
+# The centring spring of the registered real-hand pinches (N/m): at a 1 mm sideways offset it
+# pulls with 20 mN, one RMS of the force sensor's noise, the random push it must outlast.
+REAL_HAND_CENTRING_N_PER_M = 20.0
+# The laws of the registered real-hand pinches, by the suffix of their names.
+REAL_HAND_LAWS: dict[str, dict[str, Any]] = {
+    ROBUST: {
+        "finger.force_law": ROBUST,
+        "thumb.force_law": ROBUST,
+        "finger.reflex_law": ROBUST,
+        "thumb.reflex_law": ROBUST,
+        "grasp.centring_stiffness_n_per_m": REAL_HAND_CENTRING_N_PER_M,
+    },
+    # The load-following reflex on the robust loop, with the single finger's 40 % margin. Its
+    # friction prior is the contacts' 0.5: from the default 1.0 (half the grip the load needs)
+    # the first slips at the lift drop the object on some seeds before it has learnt mu.
+    "load": {
+        "finger.force_law": ROBUST,
+        "thumb.force_law": ROBUST,
+        "finger.reflex_law": "load",
+        "thumb.reflex_law": "load",
+        "reflex.safety_margin": 0.4,
+        "load_reflex.load_friction_estimate": 0.5,
+        "grasp.centring_stiffness_n_per_m": REAL_HAND_CENTRING_N_PER_M,
+    },
+}
 
 Reflex = BionicReflex | RobustReflex | LoadReflex
 ForceLaw = ForceTrackingImpedance | RobustForceControl
@@ -85,3 +111,26 @@ def finger_reflex(config: PinchConfig, name: str, sensors: SensorModel, period_s
     except ValueError as exc:
         raise ConfigError(f"{name}.reflex_law = {law!r}: {exc}") from None
     return BionicReflex(shared, period_s)
+
+
+def real_hand_variants(registry: dict[str, PinchConfig]) -> dict[str, PinchConfig]:
+    """``NAME-real-hand-LAW`` of each scenario: under real-hand sensing.
+
+    With the laws of :data:`REAL_HAND_LAWS` on both fingers and the centring on.
+    """
+    out = {}
+    for name, config in registry.items():
+        for suffix, laws in REAL_HAND_LAWS.items():
+            variant = f"{name}-real-hand-{suffix}"
+            described = replace(
+                config.with_overrides(laws),
+                name=variant,
+                conditions="real-hand",
+                description=(
+                    f"{name} under the real-hand sensors with the robust force loop and the "
+                    f"{suffix} reflex on both fingers and a {REAL_HAND_CENTRING_N_PER_M:g} N/m "
+                    "centring spring on the grasp's sideways mode (docs/guide/pinch.md)."
+                ),
+            )
+            out[variant] = described
+    return out
