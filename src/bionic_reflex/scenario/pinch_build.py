@@ -37,6 +37,7 @@ from bionic_reflex.scenario.pinch_laws import (
     finger_gains,
     finger_reflex,
     real_hand_variants,
+    robust_variants,
 )
 from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.sim.pinch_simulate import PinchOptions, PinchResult, simulate_pinch
@@ -246,5 +247,6 @@ PINCH_REGISTRY: dict[str, PinchConfig] = {
         simulation=_HAND,
     ),
 }
-# The same under real-hand sensing with the robust laws (scenario/pinch_laws.py).
-PINCH_REGISTRY.update(real_hand_variants(PINCH_REGISTRY))
+# The same with the robust force loop, and under real-hand sensing with the robust laws
+# (scenario/pinch_laws.py).
+PINCH_REGISTRY.update({**robust_variants(PINCH_REGISTRY), **real_hand_variants(PINCH_REGISTRY)})

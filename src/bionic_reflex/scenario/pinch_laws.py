@@ -113,6 +113,23 @@ def finger_reflex(config: PinchConfig, name: str, sensors: SensorModel, period_s
     return BionicReflex(shared, period_s)
 
 
+def robust_variants(registry: dict[str, PinchConfig]) -> dict[str, PinchConfig]:
+    """``NAME-robust`` of each scenario: ideal sensing, the robust force loop on both fingers.
+
+    Its integral action removes the steady force error that the paper's law leaves against a
+    plant whose torques its model lacks (MuJoCo's model of the pinch: docs/guide/pinch.md).
+    """
+    laws = {"finger.force_law": ROBUST, "thumb.force_law": ROBUST}
+    return {
+        f"{name}-robust": replace(
+            config.with_overrides(laws),
+            name=f"{name}-robust",
+            description=f"{name} with the robust force loop on both fingers (the paper's reflex).",
+        )
+        for name, config in registry.items()
+    }
+
+
 def real_hand_variants(registry: dict[str, PinchConfig]) -> dict[str, PinchConfig]:
     """``NAME-real-hand-LAW`` of each scenario: under real-hand sensing.
 
