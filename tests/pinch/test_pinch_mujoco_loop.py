@@ -91,3 +91,22 @@ def test_mujoco_holds_the_lift_like_the_built_in_model(lift_runs) -> None:
     for key in ("internal_force_final_n", "finger_estimate_final_kg", "thumb_estimate_final_kg"):
         assert 0.5 * mb[key] < mm[key] < 2.0 * mb[key]
     assert mm["object_rotation_max_rad"] < 1e-9  # symmetric grasp: no torsional slip
+
+
+def test_the_robust_loop_holds_past_the_first_load_step_on_mujoco() -> None:
+    # With the paper's law MuJoCo's squeeze sits under the demand and the object is lost at
+    # 3.4 s; the robust loop's integral action removes that error. The tolerances are MuJoCo's
+    # own spread over its steps 1e-4 to 1.25e-5 s to 6 s (the pinch guide's convergence study):
+    # drop 0.41 to 0.45 mm against the built-in 0.30, slip per contact 0.18 to 0.24 mm against
+    # 0.24, squeeze and estimates 1.2 to 1.5 times the built-in run's (the paper reflex sees
+    # more slip at MuJoCo's load step).
+    built = build_pinch(pinch_config("pinch-lift-robust", {"simulation.duration_s": 6.0}))
+    lift = built.plant.support.lift_time_s if built.plant.support else 0.0
+    mb = pinch_metrics(built.simulate(), lift)
+    mm = pinch_metrics(simulate_pinch_mujoco(built.plant, built.controller, built.options), lift)
+    assert mb["outcome"] == mm["outcome"] == "held"
+    assert mm["object_drop_m"] == pytest.approx(mb["object_drop_m"], abs=2e-4)
+    for key in ("finger_slip_m", "thumb_slip_m"):
+        assert mm[key] == pytest.approx(mb[key], abs=1e-4)
+    for key in ("internal_force_final_n", "finger_estimate_final_kg", "thumb_estimate_final_kg"):
+        assert 0.8 * mb[key] < mm[key] < 1.6 * mb[key]

@@ -81,7 +81,7 @@ def test_the_touch_thresholds_are_derived_from_each_fingers_force_noise() -> Non
 
 
 def test_an_unknown_reflex_law_names_the_key() -> None:
-    with pytest.raises(ConfigError, match="thumb.reflex_law"):
+    with pytest.raises(ConfigError, match=r"thumb\.reflex_law"):
         build_pinch(PINCH_REGISTRY["pinch-lift"].with_overrides({"thumb.reflex_law": "fast"}))
 
 

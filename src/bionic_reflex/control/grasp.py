@@ -200,7 +200,7 @@ def sideways_offset_m(
     """
     e_f = theta_f - fc_f.sp_values[0]
     e_t = theta_t - fc_t.sp_values[0]
-    return 0.5 * (fc_f.lever_m_per_rad * e_f - fc_t.lever_m_per_rad * e_t)
+    return float(0.5 * (fc_f.lever_m_per_rad * e_f - fc_t.lever_m_per_rad * e_t))
 
 
 @njit(cache=True)
