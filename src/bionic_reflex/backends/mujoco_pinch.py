@@ -7,8 +7,15 @@ chain of hinges on a base body at its mount; the coupling is a set of joint equa
 joint with gear ``r``. A mirrored thumb's base is turned half a turn about its X axis, which
 maps ``y -> -y`` and turns its hinges about -Z: the built-in model's reflection. The object moves
 in the plane on two slides and a hinge; the pads and the support touch it through contact pairs
-with the plant's friction coefficient. The closed loop on this model (``--backend mujoco``) is
-:mod:`bionic_reflex.backends.mujoco_pinch_sim`.
+with the plant's friction coefficient. A pad touches the object as the built-in model's does:
+at its centre. Its contact pair is a point-like core sphere at the pad's centre against a hull
+of the object grown by the pad's radius (invisible, massless: the cylinder's capsule of radius
+``R + r_p``, the box's box of half-extents grown by ``r_p``, whose corners are square where the
+built-in model's hull is round); the gap, the normal and the friction are the built-in model's
+and the friction force acts at the pad's centre. (On the pad's own sphere it would act on its
+surface, ``r_p`` off the centre, and turn the finger by ``F_t r_p`` per unit of the pad's
+rotation, a torque the force law's model lacks: the pinch guide.) The closed loop on this model
+(``--backend mujoco``) is :mod:`bionic_reflex.backends.mujoco_pinch_sim`.
 """
 
 from __future__ import annotations
@@ -22,6 +29,8 @@ from bionic_reflex.model.pinch_shapes import Cylinder
 
 # The object's and the support's depth along Z (m): irrelevant to the planar motion.
 DEPTH_M = 0.02
+# The radius of a pad's contact core (m): a point for the contact, a sphere for MuJoCo.
+PAD_CORE_M = 1e-5
 
 
 def _f(value: float) -> str:
@@ -61,10 +70,19 @@ def _finger(name: str, pf: PinchFinger, lines: list[str]) -> None:
         f'{indent}<geom name="{name}_pad" type="sphere" pos="{tip}" '
         f'size="{_f(max(pf.pad_radius_m, 1e-4))}" contype="0" conaffinity="0"/>'
     )
+    lines.append(
+        f'{indent}<geom name="{name}_pad_core" type="sphere" pos="{tip}" '
+        f'size="{_f(PAD_CORE_M)}" contype="0" conaffinity="0" rgba="0 0 0 0"/>'
+    )
     for _ in range(pf.finger.n_links):
         indent = indent[:-2]
         lines.append(f"{indent}</body>")
     lines.append("    </body>")
+
+
+def _grown(pf: PinchFinger) -> float:
+    """How much the object's hull for ``pf``'s pad is grown (m): the pad's radius less its core."""
+    return max(pf.pad_radius_m - PAD_CORE_M, 0.0)
 
 
 def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
@@ -87,20 +105,26 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
     add('      <joint name="object_x" type="slide" axis="1 0 0" limited="false"/>')
     add('      <joint name="object_y" type="slide" axis="0 1 0" limited="false"/>')
     add(f'      <joint name="object_phi" type="hinge" axis="0 0 1" ref="{_f(obj.angle_rad)}"/>')
-    if isinstance(obj.shape, Cylinder):
-        # A capsule along Z: its side is the cylinder, and MuJoCo's sphere-capsule and
-        # box-capsule collisions are analytic (its sphere-cylinder one is a general convex
-        # search whose contact normal jitters from step to step).
-        add(
-            f'      <geom name="object" type="capsule" size="{_f(obj.shape.radius_m)} '
-            f'{_f(DEPTH_M / 2)}" contype="0" conaffinity="0"/>'
-        )
-    else:
-        hw, hh = obj.shape.half_width_m, obj.shape.half_height_m
-        add(
-            f'      <geom name="object" type="box" size="{_f(hw)} {_f(hh)} {_f(DEPTH_M / 2)}" '
-            'contype="0" conaffinity="0"/>'
-        )
+    for name, grow, rgba in (
+        ("object", 0.0, ""),
+        ("object_hull_finger", _grown(plant.finger), ' rgba="0 0 0 0"'),
+        ("object_hull_thumb", _grown(plant.thumb), ' rgba="0 0 0 0"'),
+    ):
+        if isinstance(obj.shape, Cylinder):
+            # A capsule along Z: its side is the cylinder, and MuJoCo's sphere-capsule and
+            # box-capsule collisions are analytic (its sphere-cylinder one is a general convex
+            # search whose contact normal jitters from step to step).
+            size = f"{_f(obj.shape.radius_m + grow)} {_f(DEPTH_M / 2)}"
+            add(
+                f'      <geom name="{name}" type="capsule" size="{size}" contype="0" '
+                f'conaffinity="0"{rgba}/>'
+            )
+        else:
+            hw, hh = obj.shape.half_width_m + grow, obj.shape.half_height_m + grow
+            add(
+                f'      <geom name="{name}" type="box" size="{_f(hw)} {_f(hh)} '
+                f'{_f(DEPTH_M / 2)}" contype="0" conaffinity="0"{rgba}/>'
+            )
     add("    </body>")
     if plant.support is not None:
         top = plant.support.height_m
@@ -133,7 +157,8 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
     add("  <contact>")
     for name in ("finger", "thumb"):
         add(
-            f'    <pair geom1="{name}_pad" geom2="object" condim="3" friction="{_f(mu)} {_f(mu)}"/>'
+            f'    <pair geom1="{name}_pad_core" geom2="object_hull_{name}" condim="3" '
+            f'friction="{_f(mu)} {_f(mu)}"/>'
         )
     if plant.support is not None:
         mu_s = plant.support.friction_coefficient

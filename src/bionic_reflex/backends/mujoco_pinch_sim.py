@@ -75,9 +75,10 @@ SLIDING_SPEED_M_S = 1e-4
 class _Contact:
     """One pad's contact with the object, read from MuJoCo's contact list."""
 
-    def __init__(self, model: mujoco.MjModel, pad: str) -> None:
-        self.pad = model.geom(pad).id
-        self.obj = model.geom("object").id
+    def __init__(self, model: mujoco.MjModel, name: str, pad_radius_m: float) -> None:
+        self.pad = model.geom(f"{name}_pad_core").id
+        self.obj = model.geom(f"object_hull_{name}").id
+        self.radius = pad_radius_m
         self._wrench = np.zeros(6)
         self._vel = np.zeros(6)
 
@@ -105,7 +106,7 @@ class _Contact:
             t = np.array([-n[1], n[0]])
             force_on_obj = sign * (frame.T @ self._wrench[:3])[:2]
             mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_GEOM, self.pad, self._vel, 0)
-            r = c.pos[:2] - obj_xy
+            r = c.pos[:2] - self.radius * n - obj_xy  # the object's surface point
             v_point = v_obj + w * np.array([-r[1], r[0]])
             v_t = float(t @ (self._vel[3:5] - v_point))
             f_n += float(self._wrench[0])
@@ -185,7 +186,10 @@ def simulate_pinch_mujoco(
     lift = plant.support.lift_time_s if plant.support is not None else 0.0
     support = model.geom("support").id if plant.support is not None else -1
     mu = plant.contact.friction_coefficient
-    contacts = [_Contact(model, "finger_pad"), _Contact(model, "thumb_pad")]
+    contacts = [
+        _Contact(model, "finger", plant.finger.pad_radius_m),
+        _Contact(model, "thumb", plant.thumb.pad_radius_m),
+    ]
     x0, y0 = plant.grasped.x_m, plant.grasped.y_m
     out = np.full((len(PINCH_ROWS), n_records), np.nan)
     slip_dist = [0.0, 0.0]
