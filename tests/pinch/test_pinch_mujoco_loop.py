@@ -65,48 +65,40 @@ def lift_runs():  # type: ignore[no-untyped-def]
 
 
 def test_mujoco_closes_both_fingers_on_the_object_and_squeezes_it(lift_runs) -> None:
-    # Before the lift both pads press with about the built-in run's force (MuJoCo's settles
-    # more slowly and 11 % lower by 0.9 s), and the object stays where it was.
+    # Before the lift both pads press with the built-in run's force (the paper's law meets its
+    # demand on both: each pad touches the object at its centre), and the object stays put.
     _, builtin, mj = lift_runs
     squeeze_b, squeeze_m = _squeeze(builtin, 0.8, 0.95), _squeeze(mj, 0.8, 0.95)
     assert squeeze_b > 0.3
-    assert squeeze_m == pytest.approx(squeeze_b, rel=0.15)
+    assert squeeze_m == pytest.approx(squeeze_b, rel=0.02)
     before = mj["time_s"] < 0.95
     assert np.max(np.abs(mj["object_y_m"] - builtin["object_y_m"])[before]) < 1e-4
     assert np.all(np.abs(mj["object_x_m"]) < 1e-6)  # symmetric: no net push
 
 
-def test_mujoco_holds_the_lift_like_the_built_in_model(lift_runs) -> None:
-    # The tolerances come from MuJoCo's own spread over its steps 5e-5 to 6.25e-6 s (the pinch
-    # guide's convergence study): held at every step, but the drop (0.09 to 0.71 mm), the slip
-    # per contact (0.1 to 0.36 mm), the final squeeze (0.50 to 1.13 N) and the reflexes'
-    # estimates (0.054 to 0.113 kg) move without a trend: the slip at the lift is an event.
-    built, builtin, mj = lift_runs
+def _agree(built, builtin, mj, rel: float) -> None:  # type: ignore[no-untyped-def]
+    """The outcome equal; drop and slip per contact within 0.15 mm; squeeze, estimates ``rel``."""
     lift = built.plant.support.lift_time_s if built.plant.support else 0.0
     mb, mm = pinch_metrics(builtin, lift), pinch_metrics(mj, lift)
     assert mb["outcome"] == mm["outcome"] == "held"
-    assert mm["object_drop_m"] == pytest.approx(mb["object_drop_m"], abs=7.5e-4)
+    assert mm["object_drop_m"] == pytest.approx(mb["object_drop_m"], abs=1.5e-4)
     for key in ("finger_slip_m", "thumb_slip_m"):
-        assert mm[key] == pytest.approx(mb[key], abs=3.5e-4)
+        assert mm[key] == pytest.approx(mb[key], abs=1.5e-4)
     for key in ("internal_force_final_n", "finger_estimate_final_kg", "thumb_estimate_final_kg"):
-        assert 0.5 * mb[key] < mm[key] < 2.0 * mb[key]
+        assert mm[key] == pytest.approx(mb[key], rel=rel)
     assert mm["object_rotation_max_rad"] < 1e-9  # symmetric grasp: no torsional slip
 
 
-def test_the_robust_loop_holds_past_the_first_load_step_on_mujoco() -> None:
-    # With the paper's law MuJoCo's squeeze sits under the demand and the object is lost at
-    # 3.4 s; the robust loop's integral action removes that error. The tolerances are MuJoCo's
-    # own spread over its steps 1e-4 to 1.25e-5 s to 6 s (the pinch guide's convergence study):
-    # drop 0.41 to 0.45 mm against the built-in 0.30, slip per contact 0.18 to 0.24 mm against
-    # 0.24, squeeze and estimates 1.2 to 1.5 times the built-in run's (the paper reflex sees
-    # more slip at MuJoCo's load step).
-    built = build_pinch(pinch_config("pinch-lift-robust", {"simulation.duration_s": 6.0}))
-    lift = built.plant.support.lift_time_s if built.plant.support else 0.0
-    mb = pinch_metrics(built.simulate(), lift)
-    mm = pinch_metrics(simulate_pinch_mujoco(built.plant, built.controller, built.options), lift)
-    assert mb["outcome"] == mm["outcome"] == "held"
-    assert mm["object_drop_m"] == pytest.approx(mb["object_drop_m"], abs=2e-4)
-    for key in ("finger_slip_m", "thumb_slip_m"):
-        assert mm[key] == pytest.approx(mb[key], abs=1e-4)
-    for key in ("internal_force_final_n", "finger_estimate_final_kg", "thumb_estimate_final_kg"):
-        assert 0.8 * mb[key] < mm[key] < 1.6 * mb[key]
+def test_mujoco_holds_the_lift_like_the_built_in_model(lift_runs) -> None:
+    # MuJoCo's metrics converge with its step (the pinch guide: to 1e-4 relative over 1e-4 to
+    # 6.25e-6 s), so the tolerances are the two models' difference, not MuJoCo's numerics:
+    # MuJoCo's friction has no stick spring, and its contacts creep below the 0.1 mm/s at which
+    # the reflex sees a slip, so at the lift its reflexes hardly raise their estimates (12 %
+    # below the built-in run's at 1.6 s), and its slip is 0.01 mm per contact against 0.1.
+    _agree(*lift_runs, rel=0.2)
+
+
+def test_mujoco_holds_past_the_first_load_step_like_the_built_in_model() -> None:
+    # Past the 5 s step (the paper's law lost the object at 3.4 s when the pads' friction acted
+    # on their surfaces): 9 % below the built-in squeeze and estimates at 6 s.
+    _agree(*_both(6.0), rel=0.2)
