@@ -45,12 +45,9 @@ if TYPE_CHECKING:
 else:
     mujoco = require("mujoco", "mujoco")
 
-# MuJoCo's step (s). The pinch-lift is held to 3 s at every step from 1e-4 to 6.25e-6 s, but
-# its drop, slip and squeeze move by factors of 2 to 8 between steps without a trend, and the
-# paper's force law loses it at 3.4 s: against MuJoCo's contact its squeeze sits 11-18 % under
-# the demand (no integral action). With the robust loop (pinch-lift-robust) the 15 s run holds
-# and the drop converges to 10 % over 1e-4 to 1.25e-5 s (the pinch guide). The controllers run
-# every control period.
+# MuJoCo's step (s). With each pad touching the object at its centre (backends/mujoco_pinch.py)
+# the pinch-lift's metrics converge with the step, to 0.1 % over 1e-4 to 6.25e-6 s (the pinch
+# guide). The controllers run every control period.
 TIMESTEP_S = 2.5e-5
 # The pad and support contacts' solver reference (time constant s, damping ratio) and impedance.
 # Calibrated to the plant's stiffness (``solref = (-k A / d^2, -c A / d^2)`` from each contact's
