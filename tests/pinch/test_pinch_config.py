@@ -11,7 +11,9 @@ import pytest
 from bionic_reflex import cli
 from bionic_reflex._validation import Range, param
 from bionic_reflex.control.grasp import GraspBalance
-from bionic_reflex.control.reflex import ReflexParams
+from bionic_reflex.control.load_reflex import LoadReflex
+from bionic_reflex.control.reflex import BionicReflex, ReflexParams
+from bionic_reflex.control.robust_reflex import RobustReflex
 from bionic_reflex.model.pinch_plant import PinchContact, PinchFinger, PinchSupport
 from bionic_reflex.model.pinch_shapes import SHAPES, Cylinder, RoundedBox
 from bionic_reflex.scenario import pinch_sections
@@ -218,3 +220,53 @@ def test_sections_pickle_and_compare_by_value() -> None:
     config = PINCH_REGISTRY["pinch-lift"]
     assert pickle.loads(pickle.dumps(config)) == config
     assert dataclasses.replace(config.object, radius_m=0.021) != config.object
+
+
+def test_the_reflex_laws_and_the_sensor_seed_are_keys_like_the_others(capsys) -> None:
+    sets = {
+        "finger.reflex_law": "load",
+        "thumb.reflex_law": "robust",
+        "simulation.sensor_seed": "3",
+        "robust_reflex.detection_sigmas": "6.5",
+        "load_reflex.load_friction_estimate": "0.6",
+        "grasp.centring_stiffness_n_per_m": "15.0",
+    }
+    args = [a for key, value in sets.items() for a in ("--set", f"{key}={value}")]
+    assert cli.main(["show-config", "pinch-lift", "--conditions", "real-hand", *args]) == 0
+    text = capsys.readouterr().out
+    for section in ("[robust_reflex]", "[load_reflex]"):
+        assert section in text
+    config = pinch_from_data(tomllib.loads(text), PINCH_REGISTRY)
+    assert config.finger.reflex_law == "load" and config.thumb.reflex_law == "robust"
+    assert config.simulation.sensor_seed == 3 and config.grasp.centring_stiffness_n_per_m == 15.0
+    built = build_pinch(config)
+    finger, thumb = built.controller.finger_reflex, built.controller.thumb_reflex
+    assert isinstance(finger, LoadReflex) and finger.load.load_friction_estimate == 0.6
+    assert isinstance(thumb, RobustReflex) and thumb.robust.detection_sigmas == 6.5
+    assert built.sensors is not None
+    assert [s.seed for s in built.sensors] == [3, 4]
+    # The default config keeps the paper's reflex on both fingers and the seed 0.
+    default = build_pinch(PINCH_REGISTRY["pinch-lift"])
+    assert isinstance(default.controller.finger_reflex, BionicReflex)
+    assert PINCH_REGISTRY["pinch-lift"].simulation.sensor_seed == 0
+
+
+@pytest.mark.parametrize(
+    ("override", "key"),
+    [
+        ("finger.reflex_law=fast", "finger.reflex_law"),
+        ("thumb.reflex_law=3", "thumb.reflex_law"),
+        ("simulation.sensor_seed=-1", "simulation.sensor_seed"),
+        ("simulation.sensor_seed=1.5", "simulation.sensor_seed"),
+        ("robust_reflex.detection_sigmas=0", "robust_reflex.detection_sigmas"),
+        ("load_reflex.load_tracking_hz=-1", "load_reflex.load_tracking_hz"),
+        ("load_reflex.friction=0.5", "load_reflex.friction"),
+        ("grasp.centring_stiffness_n_per_m=-1", "grasp.centring_stiffness_n_per_m"),
+    ],
+)
+def test_a_bad_new_key_exits_2_with_one_line(tmp_path, capsys, override: str, key: str) -> None:
+    out = tmp_path / "out"
+    assert cli.main(["run", "pinch-lift-real-hand-load", "--set", override, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and key in err[0] and "Traceback" not in err[0]
+    assert not out.exists()

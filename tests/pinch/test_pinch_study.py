@@ -9,6 +9,8 @@ from pathlib import Path
 import pytest
 
 from bionic_reflex import cli
+from bionic_reflex.scenario.fields import ConfigError
+from bionic_reflex.scenario.pinch_build import BuiltPinch
 from bionic_reflex.study.sweep_spec import expand, load_spec
 from bionic_reflex.study.tune_spec import load_tune_spec
 
@@ -130,3 +132,21 @@ def test_a_pinch_sweep_names_a_bad_key_and_writes_nothing(tmp_path, capsys) -> N
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "object.radius_m" in err[0] and "fit" in err[0]
     assert not out.exists()
+
+
+def test_a_pinch_sweep_replicates_over_the_sensor_seed(tmp_path) -> None:
+    path = tmp_path / "spec.toml"
+    path.write_text(
+        'base = "pinch-lift-real-hand-robust"\n[grid]\n"contact.friction_coefficient" = [0.5]\n'
+        '[replicates]\nn = 3\nkey = "simulation.sensor_seed"\nfirst_seed = 7\n'
+    )
+    built: dict[int, BuiltPinch] = {}
+    runs = expand(load_spec(path), keep_built=built)  # type: ignore[arg-type]
+    assert [r.overrides["simulation.sensor_seed"] for r in runs] == [7, 8, 9]
+    # Each replicate's fingers get their own noise streams: the seed and the next.
+    seeds = [[s.seed for s in built[r.run_id].sensors or ()] for r in runs]
+    assert seeds == [[7, 8], [8, 9], [9, 10]]
+    # The single finger's default key is no pinch key: the error names it.
+    path.write_text(path.read_text().replace('key = "simulation.sensor_seed"\n', ""))
+    with pytest.raises(ConfigError, match=r"sensors\.seed"):
+        expand(load_spec(path))

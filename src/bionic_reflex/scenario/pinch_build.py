@@ -8,16 +8,13 @@ shape, an object that does not fit between the open fingers, a finger that canno
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
-from typing import Any, TypeVar
 
 import numpy as np
 
 from bionic_reflex.conditions.sensors import SensorModel
 from bionic_reflex.control.grasp import GraspBalance, PinchController
 from bionic_reflex.control.grip import GripController
-from bionic_reflex.control.impedance import ForceTrackingImpedance, ImpedanceGains
-from bionic_reflex.control.reflex import BionicReflex, ReflexParams
-from bionic_reflex.control.robust_force import RobustForceControl, RobustForceGains
+from bionic_reflex.control.impedance import ForceTrackingImpedance
 from bionic_reflex.model.constraints import CouplingConstraints
 from bionic_reflex.model.contact import ContactFace
 from bionic_reflex.model.finger import PlanarFinger
@@ -35,6 +32,14 @@ from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.scenario.build import sensor_model
 from bionic_reflex.scenario.fields import ConfigError
 from bionic_reflex.scenario.pinch_config import PINCH_CONDITIONS, PinchConfig
+from bionic_reflex.scenario.pinch_laws import (
+    finger_force_law,
+    finger_gains,
+    finger_reflex,
+    real_hand_variants,
+    robust_variants,
+    section_params,
+)
 from bionic_reflex.scenario.pinch_sections import (
     PinchFingerSection,
     PinchImpedanceSection,
@@ -44,21 +49,6 @@ from bionic_reflex.scenario.pinch_sections import (
 )
 from bionic_reflex.scenario.registry import REGISTRY
 from bionic_reflex.sim.pinch_simulate import PinchOptions, PinchResult, simulate_pinch
-
-_P = TypeVar("_P")
-
-
-def section_params(cls: type[_P], section: Any, name: str, **fixed: Any) -> _P:
-    """The parameter class ``cls`` built from the config section ``name`` (and ``fixed``).
-
-    The section's keys are ``cls``'s fields (or some of them, the others ``fixed``), so its
-    range checks and its own checks name ``name.key``.
-    """
-    values = {f.name: getattr(section, f.name) for f in fields(section)}
-    try:
-        return cls(**values, **fixed)
-    except ValueError as exc:
-        raise ConfigError(f"{name}.{exc}") from None
 
 
 @dataclass(frozen=True)
@@ -77,16 +67,19 @@ class BuiltPinch:
         return simulate_pinch(self.plant, self.controller, self.options, self.sensors)
 
 
-def _sensors(conditions: str) -> tuple[SensorModel, SensorModel] | None:
-    """Each finger's sensors under ``conditions``: the preset's, with the thumb's own noise."""
+def _sensors(conditions: str, seed: int = 0) -> tuple[SensorModel, SensorModel] | None:
+    """Each finger's sensors under ``conditions``: the preset's.
+
+    The finger's noise from ``seed``, the thumb's from ``seed + 1``.
+    """
     if conditions not in PINCH_CONDITIONS:
         raise ConfigError(
             f"--conditions {conditions}: the pinch runs under {' or '.join(PINCH_CONDITIONS)}"
         )
     if conditions == "ideal":
         return None
-    finger = sensor_model(REGISTRY["slip-reflex"].with_conditions(conditions))
-    return finger, replace(finger, seed=finger.seed + 1)
+    finger = replace(sensor_model(REGISTRY["slip-reflex"].with_conditions(conditions)), seed=seed)
+    return finger, replace(finger, seed=seed + 1)
 
 
 def _shape(section: PinchObjectSection) -> Shape:
@@ -203,40 +196,35 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
             )
         angles.append(angle)
     period = config.simulation.control_period_s
-    gains = section_params(ImpedanceGains, config.impedance, "impedance")
-    robust = section_params(RobustForceGains, config.robust_force, "robust_force")
-    # The reflex acts from the grasp command on: the grasp layer's grasp_time_s.
-    reflex = section_params(ReflexParams, config.reflex, "reflex", grasp_time_s=0.0)
-    balance = section_params(GraspBalance, config.grasp, "grasp")
+    sensors = _sensors(config.conditions, config.simulation.sensor_seed)
     grips = []
     reflexes = []
-    for which in range(2):
+    for which, name in enumerate(("finger", "thumb")):
         pf = fingers[which]
+        own = sensors[which] if sensors is not None else SensorModel()
         reduced = _controller_coupling(pf.coupling).reduce(PlanarFinger(pf.finger))
         face = ContactFace.at_angle(reduced, angles[which])
-        impedance = ForceTrackingImpedance(reduced, face, angles[which], gains, pf.actuation_vector)
-        force_law: ForceTrackingImpedance | RobustForceControl = impedance
-        if getattr(config, ("finger", "thumb")[which]).force_law == "robust":
-            force_law = RobustForceControl(impedance, robust, period)
+        impedance = ForceTrackingImpedance(
+            reduced, face, angles[which], finger_gains(config, name, own), pf.actuation_vector
+        )
         grips.append(
             GripController(
-                force_law,
+                finger_force_law(config, name, impedance, period),
                 Schedule((0.0,), (angles[which],)),
                 Schedule((0.0,), (0.0,)),
                 None,
                 period,
             )
         )
-        reflexes.append(BionicReflex(reflex, period))
+        reflexes.append(finger_reflex(config, name, own, period))
+    balance = section_params(GraspBalance, config.grasp, "grasp")
     controller = PinchController(grips[0], grips[1], reflexes[0], reflexes[1], balance)
     sim: PinchSimulationSection = config.simulation
     options = PinchOptions(
         sim.duration_s, sim.integration_substeps, sim.record_period_s,
         config.finger.initial_angle_rad, config.thumb.initial_angle_rad,
     )  # fmt: skip
-    return BuiltPinch(
-        config, plant, controller, options, (angles[0], angles[1]), _sensors(config.conditions)
-    )
+    return BuiltPinch(config, plant, controller, options, (angles[0], angles[1]), sensors)
 
 
 _LOADS = PinchObjectSection(mass_times_s=(0.0, 5.0, 10.0), mass_kg=(0.05, 0.07, 0.08))
@@ -277,3 +265,6 @@ PINCH_REGISTRY: dict[str, PinchConfig] = {
         simulation=_HAND,
     ),
 }
+# The same with the robust force loop, and under real-hand sensing with the robust laws
+# (scenario/pinch_laws.py).
+PINCH_REGISTRY.update({**robust_variants(PINCH_REGISTRY), **real_hand_variants(PINCH_REGISTRY)})

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from bionic_reflex._validation import Range, range_error
+from bionic_reflex.control.load_reflex import ALL_REFLEX_LAWS
 from bionic_reflex.control.robust_force import IMPEDANCE_LAWS
 from bionic_reflex.model.pinch_shapes import SHAPES
 from bionic_reflex.scenario.fields import ConfigError, apply_data
@@ -23,9 +24,11 @@ from bionic_reflex.scenario.pinch_sections import (
     PinchFingerSection,
     PinchGraspSection,
     PinchImpedanceSection,
+    PinchLoadReflexSection,
     PinchObjectSection,
     PinchReflexSection,
     PinchRobustForceSection,
+    PinchRobustReflexSection,
     PinchSimulationSection,
     PinchSupportSection,
 )
@@ -60,6 +63,8 @@ class PinchConfig:
     impedance: PinchImpedanceSection = field(default_factory=PinchImpedanceSection)
     robust_force: PinchRobustForceSection = field(default_factory=PinchRobustForceSection)
     reflex: PinchReflexSection = field(default_factory=PinchReflexSection)
+    robust_reflex: PinchRobustReflexSection = field(default_factory=PinchRobustReflexSection)
+    load_reflex: PinchLoadReflexSection = field(default_factory=PinchLoadReflexSection)
     grasp: PinchGraspSection = field(default_factory=PinchGraspSection)
     simulation: PinchSimulationSection = field(default_factory=PinchSimulationSection)
 
@@ -119,6 +124,11 @@ class PinchConfig:
             law = getattr(self, name).force_law
             if law not in IMPEDANCE_LAWS:
                 raise ConfigError(f"{name}.force_law must be one of {IMPEDANCE_LAWS}, got {law!r}")
+            law = getattr(self, name).reflex_law
+            if law not in ALL_REFLEX_LAWS:
+                raise ConfigError(
+                    f"{name}.reflex_law must be one of {ALL_REFLEX_LAWS}, got {law!r}"
+                )
         times, masses = self.object.mass_times_s, self.object.mass_kg
         if not times or times[0] != 0.0:
             raise ConfigError(f"object.mass_times_s must start at 0 s, got {list(times)!r}")

@@ -2,11 +2,12 @@
 
 A :class:`~bionic_reflex.scenario.pinch_config.PinchConfig` has one frozen section per concept:
 the object, the two fingers (``[finger]`` and ``[thumb]``, one section class), the contact, the
-support, the impedance, the robust force loop, the reflex, the grasp layer and the numerics. As
-for the single-finger sections (:mod:`.scenario.sections`), a key a parameter class has takes its
-default, type, range and doc from that class's field (:func:`~.scenario.fields.taken`); a key
-the finger's own config already declares (the paper's links, coupling and actuation) is taken
-from that section; the keys of the pinch alone are declared here, once.
+support, the impedance, the robust force loop, the reflex (and the robust and load-following
+reflexes' own keys), the grasp layer and the numerics. As for the single-finger sections
+(:mod:`.scenario.sections`), a key a parameter class has takes its default, type, range and doc
+from that class's field (:func:`~.scenario.fields.taken`); a key the finger's own config already
+declares (the paper's links, coupling and actuation) is taken from that section; the keys of the
+pinch alone are declared here, once.
 
 The object's size keys are the fields of the shapes registered in
 :data:`bionic_reflex.model.pinch_shapes.SHAPES`, so a shape registered there adds its keys here.
@@ -19,8 +20,10 @@ from __future__ import annotations
 from bionic_reflex._validation import REACH, TIME, Range
 from bionic_reflex.control.grasp import GraspBalance
 from bionic_reflex.control.impedance import ImpedanceGains
+from bionic_reflex.control.load_design import LoadReflexParams
 from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_force import RobustForceGains
+from bionic_reflex.control.robust_reflex import RobustReflexParams
 from bionic_reflex.model.pinch_plant import PinchContact, PinchFinger, PinchSupport
 from bionic_reflex.model.pinch_shapes import SHAPES
 from bionic_reflex.scenario.fields import Key, Section, make_section, own, taken
@@ -100,10 +103,19 @@ PinchFingerSection = make_section(
             "force_law", str, "paper",
             doc="The finger's force loop: 'paper' or 'robust' (its gains in [robust_force]).",
         ),
+        own(
+            "reflex_law", str, "paper",
+            doc=(
+                "The contact's reflex: 'paper', 'robust' (its keys in [robust_reflex]) or 'load' "
+                "(the grip follows the tangential force, its keys in [load_reflex]); tuned from "
+                "the finger's sensors (scenario/pinch_laws.py)."
+            ),
+        ),
     ],
     note=(
         "the coupling has one column per joint; the base is placed so that the pad meets the "
-        "design aperture's edge at design_angle_rad; force_law = 'paper' | 'robust'"
+        "design aperture's edge at design_angle_rad; force_law = 'paper' | 'robust'; "
+        "reflex_law = 'paper' | 'robust' | 'load'"
     ),
     module=_MODULE,
 )  # fmt: skip
@@ -143,9 +155,28 @@ PinchReflexSection = make_section(
     module=_MODULE,
 )
 
+PinchRobustReflexSection = make_section(
+    "PinchRobustReflexSection",
+    "The robust reflex's own keys, for a finger with reflex_law = 'robust'.",
+    taken(RobustReflexParams),
+    note=(
+        "slip_noise_rms_m_s and slip_lag_s: at least the values the finger's sensors give "
+        "(0 for ideal sensors)"
+    ),
+    module=_MODULE,
+)
+
+PinchLoadReflexSection = make_section(
+    "PinchLoadReflexSection",
+    "The load-following reflex's own keys, for a finger with reflex_law = 'load'.",
+    taken(LoadReflexParams),
+    note="the load filters and the slip threshold come from the finger's sensors",
+    module=_MODULE,
+)
+
 PinchGraspSection = make_section(
     "PinchGraspSection",
-    "The grasp layer: balance of the two normal forces, gravity compensation, grasp command.",
+    "The grasp layer: force balance, centring, gravity compensation, grasp command.",
     taken(GraspBalance),
     module=_MODULE,
 )
@@ -171,6 +202,13 @@ PinchSimulationSection = make_section(
             "aperture_m", float, 0.0, range=Range(0.0, 0.5),
             doc="The design distance between the pads' surfaces (m); 0: the object's width.",
         ),
+        own(
+            "sensor_seed", int, 0, range=Range(0, 2**62),
+            doc=(
+                "Seed of the finger's sensor noise under non-ideal conditions; the thumb's is "
+                "the next."
+            ),
+        ),
     ],
     module=_MODULE,
 )  # fmt: skip
@@ -185,6 +223,8 @@ PINCH_SECTIONS: dict[str, type[Section]] = {
     "impedance": PinchImpedanceSection,
     "robust_force": PinchRobustForceSection,
     "reflex": PinchReflexSection,
+    "robust_reflex": PinchRobustReflexSection,
+    "load_reflex": PinchLoadReflexSection,
     "grasp": PinchGraspSection,
     "simulation": PinchSimulationSection,
 }
