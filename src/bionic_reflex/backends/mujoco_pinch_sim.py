@@ -22,7 +22,13 @@ import numpy as np
 from bionic_reflex._extras import require
 from bionic_reflex.backends.mujoco_pinch import pinch_mjcf
 from bionic_reflex.conditions.sensors import SensorModel
-from bionic_reflex.control.grasp import PinchController, balance_step, finger_step, reflex_demand
+from bionic_reflex.control.grasp import (
+    PinchController,
+    finger_step,
+    grasp_demands,
+    reflex_demand,
+    sideways_offset_m,
+)
 from bionic_reflex.model.pinch_plant import PinchPlant
 from bionic_reflex.model.schedule import schedule_value
 from bionic_reflex.sim.pinch_kernel import PINCH_ROWS, _measure
@@ -39,9 +45,9 @@ if TYPE_CHECKING:
 else:
     mujoco = require("mujoco", "mujoco")
 
-# MuJoCo's step (s). The pinch-lift is held at every step from 1e-4 to 6.25e-6 s, but its drop,
-# slip and squeeze move by factors of 2 to 8 between steps without a trend (the pinch guide);
-# at 1e-4 s the reflexes overshoot tenfold. The controllers run every control period.
+# MuJoCo's step (s). With each pad touching the object at its centre (backends/mujoco_pinch.py)
+# the pinch-lift's metrics converge with the step, to 0.1 % over 1e-4 to 6.25e-6 s (the pinch
+# guide). The controllers run every control period.
 TIMESTEP_S = 2.5e-5
 # The pad and support contacts' solver reference (time constant s, damping ratio) and impedance.
 # Calibrated to the plant's stiffness (``solref = (-k A / d^2, -c A / d^2)`` from each contact's
@@ -66,18 +72,22 @@ SLIDING_SPEED_M_S = 1e-4
 class _Contact:
     """One pad's contact with the object, read from MuJoCo's contact list."""
 
-    def __init__(self, model: mujoco.MjModel, pad: str) -> None:
-        self.pad = model.geom(pad).id
-        self.obj = model.geom("object").id
+    def __init__(self, model: mujoco.MjModel, name: str, pad_radius_m: float) -> None:
+        self.pad = model.geom(f"{name}_pad_core").id
+        self.obj = model.geom(f"object_hull_{name}").id
+        self.radius = pad_radius_m
         self._wrench = np.zeros(6)
         self._vel = np.zeros(6)
 
     def read(
         self, model: mujoco.MjModel, data: mujoco.MjData, obj_xy: np.ndarray, w: float,
         v_obj: np.ndarray, mu: float,
-    ) -> tuple[float, float, float, bool]:  # fmt: skip
-        """``(f_n, F_t, slip downwards, sliding)`` of this pad's contact (N, N, m/s)."""
-        f_n = f_t = v_down = 0.0
+    ) -> tuple[float, float, float, bool, float]:  # fmt: skip
+        """``(f_n, F_t, slip downwards, sliding, load upwards)`` of this pad's contact.
+
+        In N, N, m/s, -, N: the load is the friction force on the object, upwards.
+        """
+        f_n = f_t = v_down = load = 0.0
         for i in range(data.ncon):
             c = data.contact[i]
             if {c.geom1, c.geom2} != {self.pad, self.obj}:
@@ -93,14 +103,15 @@ class _Contact:
             t = np.array([-n[1], n[0]])
             force_on_obj = sign * (frame.T @ self._wrench[:3])[:2]
             mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_GEOM, self.pad, self._vel, 0)
-            r = c.pos[:2] - obj_xy
+            r = c.pos[:2] - self.radius * n - obj_xy  # the object's surface point
             v_point = v_obj + w * np.array([-r[1], r[0]])
             v_t = float(t @ (self._vel[3:5] - v_point))
             f_n += float(self._wrench[0])
             f_t = float(force_on_obj @ t)
             v_down = v_t * float(n[0])
+            load = f_t * float(n[0])
         sliding = f_n > 0.0 and abs(v_down) > SLIDING_SPEED_M_S
-        return f_n, f_t, (v_down if sliding else 0.0), sliding
+        return f_n, f_t, (v_down if sliding else 0.0), sliding, load
 
 
 def simulate_pinch_mujoco(
@@ -172,7 +183,10 @@ def simulate_pinch_mujoco(
     lift = plant.support.lift_time_s if plant.support is not None else 0.0
     support = model.geom("support").id if plant.support is not None else -1
     mu = plant.contact.friction_coefficient
-    contacts = [_Contact(model, "finger_pad"), _Contact(model, "thumb_pad")]
+    contacts = [
+        _Contact(model, "finger", plant.finger.pad_radius_m),
+        _Contact(model, "thumb", plant.thumb.pad_radius_m),
+    ]
     x0, y0 = plant.grasped.x_m, plant.grasped.y_m
     out = np.full((len(PINCH_ROWS), n_records), np.nan)
     slip_dist = [0.0, 0.0]
@@ -197,13 +211,14 @@ def simulate_pinch_mujoco(
         read = [c.read(model, data, obj_xy, w, v_obj, mu) for c in contacts]
         th = [float(data.qpos[q]) for q, _ in joints]
         dth = [float(data.qvel[v]) for _, v in joints]
-        measured = [(th[i], dth[i], read[i][0], read[i][2]) for i in range(2)]
+        measured = [(th[i], dth[i], read[i][0], read[i][2], read[i][4]) for i in range(2)]
         if sensing:
             measured = [_measure(sens[i], k, *measured[i]) for i in range(2)]
-        dem = [reflex_demand(ctrl[i].reflex, ctrl[i].rstate, measured[i][3], measured[i][2])
+        dem = [reflex_demand(ctrl[i], measured[i][3], measured[i][2], measured[i][4])
                for i in range(2)]  # fmt: skip
-        fd = balance_step(grasp, balance, t, period, dem[0], dem[1], measured[0][2],
-                          measured[1][2])  # fmt: skip
+        off = sideways_offset_m(ctrl[0], measured[0][0], ctrl[1], measured[1][0])
+        fd = grasp_demands(grasp, balance, t, period, dem[0], dem[1], measured[0][2],
+                           measured[1][2], off)  # fmt: skip
         tau = [finger_step(ctrl[i], gravity_on, t, *measured[i][:3], fd[i]) for i in range(2)]
         if k % record_every == 0:
             row = (
