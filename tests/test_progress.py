@@ -140,3 +140,24 @@ def test_a_single_finger_command_ignores_the_pinch_kernels(monkeypatch) -> None:
     assert not [n for n in names if n.startswith("bionic_reflex.sim.pinch_")]
     everything = _numba_cache.uncached_kernels()
     assert names == [n for n in everything if not n.startswith("bionic_reflex.sim.pinch_")]
+
+
+def test_a_mistake_in_a_fresh_install_is_one_line_without_the_notice(monkeypatch, capsys, tmp_path):
+    """In a fresh install (no kernel cached) a value that fails its check at build time is still
+    one line: the notice comes only once the config has passed its checks; a valid run in the
+    same state does print it, once."""
+    from bionic_reflex import cli
+
+    monkeypatch.setattr(progress, "_noticed", False)
+    monkeypatch.setattr(progress, "uncached_kernels", lambda exclude=(): ["bionic_reflex.sim.k"])
+    out = tmp_path / "out"
+    # Derived at build time from the sensors, and out of its range there.
+    bad = "sensors.slip_velocity_delay_s=0.2"
+    status = cli.main(["run", "slip-reflex-real-hand-robust", "--set", bad, "--out", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and "reflex.slip_lag_s" in err[0], err
+    assert not out.exists()
+    status = cli.main(["run", "step-response", "--set", "simulation.duration_s=0.01",
+                       "--out", str(out)])  # fmt: skip
+    assert status == 0
+    assert capsys.readouterr().err.count(COMPILE_NOTICE) == 1

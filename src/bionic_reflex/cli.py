@@ -172,8 +172,6 @@ def _configs(names: Sequence[str], args: argparse.Namespace) -> list[ScenarioCon
     backend = getattr(args, "backend", "builtin")
     for c in configs:  # first: a missing extra is one line, before the compile notice
         check_backend(c, "mujoco" if args.command in ("compare", "export-mjcf") else backend)
-    if args.command == "compare" or (args.command == "run" and backend == "builtin"):
-        compile_notice(exclude=PINCH_KERNELS)  # building and running compile the kernels
     for c in configs:
         build(c)  # every error surfaces before any simulation runs or any file is written
     names_seen = [c.name for c in configs]
@@ -183,6 +181,10 @@ def _configs(names: Sequence[str], args: argparse.Namespace) -> list[ScenarioCon
             f"scenario name(s) {', '.join(duplicates)} given more than once: their files would "
             "overwrite each other"
         )
+    # After the checks, so that a mistake is one line even in a fresh install (building
+    # compiles a few small kernels first; the loop's long compilation is still ahead).
+    if args.command == "compare" or (args.command == "run" and backend == "builtin"):
+        compile_notice(exclude=PINCH_KERNELS)
     return configs
 
 
