@@ -82,6 +82,7 @@ def test_the_papers_laws_derive_the_values_the_keys_had_before(name):
     c = resolved(REGISTRY[name])
     assert (c.impedance.contact_on_force_n, c.impedance.contact_off_force_n) == (0.02, 0.01)
     assert c.reflex.safety_margin == 0.0 and c.reflex.slip_lag_s == 0.0
+    assert c.impedance.reference_lag_s == 0.023
     if "real-hand" not in name:
         assert c.simulation.integration_substeps == 1
 
@@ -173,3 +174,22 @@ def test_the_rule_with_its_release_at_1_sigma_is_rejected(monkeypatch):
     monkeypatch.setattr(tuning, "RELEASE_SIGMAS", 1.0)
     touch, _ = false_switches(REGISTRY["slip-reflex-real-hand-robust"])
     assert touch > 1.0
+
+
+def test_the_reference_lag_is_the_force_loops_lag_and_an_explicit_number_is_kept():
+    """Under real-hand (1 kHz, 50 Hz motor, force channel 2 ms late behind 100 Hz, the law's
+    10 Hz force filter) the lag is T/2 + the three time constants + the delay, summed here by
+    hand; a slower motor lengthens it by the difference of time constants; a number is kept."""
+    c = resolved(REGISTRY["force-tracking-real-hand-robust"])
+    tau = [1.0 / (2.0 * math.pi * hz) for hz in (50.0, 100.0, 10.0)]
+    assert c.impedance.reference_lag_s == pytest.approx(0.5e-3 + 2e-3 + sum(tau), rel=1e-12)
+    assert 0.022 < c.impedance.reference_lag_s < 0.024
+    slow = resolved(REGISTRY["force-tracking-real-hand-robust"].with_overrides(
+        {"actuation.motor_bandwidth_hz": 25.0}
+    ))  # fmt: skip
+    extra = 1.0 / (2.0 * math.pi * 25.0) - tau[0]
+    assert slow.impedance.reference_lag_s - c.impedance.reference_lag_s == pytest.approx(extra)
+    given = REGISTRY["force-tracking-real-hand-robust"].with_overrides(
+        {"impedance.reference_lag_s": 0.03}
+    )
+    assert resolved(given).impedance.reference_lag_s == 0.03

@@ -22,7 +22,9 @@ from typing import Any
 
 from bionic_reflex.control.impedance import ImpedanceGains
 from bionic_reflex.control.reflex import ReflexParams
+from bionic_reflex.control.base import whole_periods
 from bionic_reflex.control.robust_force import RobustForceGains
+from bionic_reflex.control.robust_force_gains import loop_lag_s
 from bionic_reflex.control.robust_reflex import RobustReflexParams
 
 # The value of a key whose number its rule computes.
@@ -154,6 +156,39 @@ def reference_filter_hz(reflex_enabled: bool) -> float:
     if reflex_enabled:
         return REFLEX_REFERENCE_FILTER_HZ
     return float(_default(RobustForceGains, "reference_filter_hz"))
+
+
+@_rule(
+    "impedance.reference_lag_s",
+    "impedance.law",
+    "simulation.control_rate_hz",
+    "actuation.motor_bandwidth_hz",
+    "sensors.contact_force_delay_s",
+    "sensors.contact_force_bandwidth_hz",
+    "impedance.force_filter_hz",
+)
+def reference_lag_s(
+    law: str,
+    control_rate_hz: float,
+    motor_bandwidth_hz: float,
+    force_delay_s: float,
+    force_bandwidth_hz: float,
+    force_filter_hz: float,
+) -> float:
+    """The robust force law's reference lag (s): the loop's lag from command to filtered force.
+
+    The integrator compares the filtered force measurement with the reference passed through
+    this first-order lag, so the lag is the one between them: half a period of zero-order hold,
+    the motor's time constant, the force channel's delay (whole periods, as the sensors round it)
+    and filter time constant, and the law's own force filter (``loop_lag_s`` of
+    :mod:`bionic_reflex.control.robust_force_gains`). Under ``real-hand`` that is 23.2 ms. The
+    paper's law does not use the key: it keeps the class default.
+    """
+    if law != ROBUST:
+        return float(_default(RobustForceGains, "reference_lag_s"))
+    period = 1.0 / control_rate_hz
+    delay = whole_periods(force_delay_s, period) * period
+    return loop_lag_s(period, motor_bandwidth_hz, delay, force_bandwidth_hz, force_filter_hz)
 
 
 # The robust force law's joint-rate damping where nothing lags the rate feedback (N m s/rad).
