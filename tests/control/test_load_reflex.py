@@ -79,11 +79,14 @@ def test_plus_40_percent_barely_slips_and_the_grip_follows_the_load(seed):
 
 
 @pytest.mark.parametrize("seed", HELD_OUT)
-def test_plus_100_percent_slips_under_a_millimetre(seed):
+def test_plus_100_percent_slips_under_a_millimetre_and_barely_overshoots(seed):
     config, r = _run("slip-reflex-real-hand-load-double", seed)
     assert 0.0 < claims.slip_distance_claim(config, r).measured[0] <= 1.0e-3
     assert 0.0 < claims.slip_arrest_claim(config, r).measured[0] <= 0.04
     assert abs(_settled(config, r, 2.0, 0.10)) <= 0.15
+    # The peak grip is at most 30 % over the new holding force and not below the settled band:
+    # the friction read while the object slides is not taken for load (the motion measures it).
+    assert -0.15 <= claims.grip_overshoot_claim(config, r).measured[0] <= 0.3
 
 
 @pytest.mark.parametrize("seed", HELD_OUT)

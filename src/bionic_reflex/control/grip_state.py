@@ -19,7 +19,7 @@ import numpy as np
 from bionic_reflex._validation import Range, check_field_ranges, param
 from bionic_reflex.control.impedance import IMPEDANCE_STATE, ImpedanceState
 from bionic_reflex.control.layout import Layout, Slot
-from bionic_reflex.control.load_reflex import (
+from bionic_reflex.control.load_state import (
     LOAD_REFLEX_STATE,
     LOAD_REFLEX_STATE_FIELDS,
     LoadReflexState,

@@ -126,6 +126,22 @@ def load_sensing(
 def kalman_design(lag: ChannelLag, tracking_hz: float, period_s: float) -> np.ndarray:
     """``(A row-major (9,), K (3,))`` of the steady-state filter of one channel, concatenated.
 
+    :func:`kalman_fixed_point` says how.
+    """
+    big_a, gain, _ = kalman_fixed_point(lag, tracking_hz, period_s)
+    return np.concatenate([big_a.ravel(), gain])
+
+
+def estimate_rms(lag: ChannelLag, tracking_hz: float, period_s: float) -> float:
+    """The steady-state filter's error RMS of its estimate of the force (N): ``sqrt(P_00)``."""
+    return float(math.sqrt(kalman_fixed_point(lag, tracking_hz, period_s)[2][0, 0]))
+
+
+def kalman_fixed_point(
+    lag: ChannelLag, tracking_hz: float, period_s: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(A, K, P)`` of the steady-state filter of one channel, ``P`` the corrected covariance.
+
     State ``(x, x_dot, s)``; ``s`` the sensor filter's state, measured. White-noise
     acceleration of density ``q = R T omega^4`` (``omega = 2 pi tracking_hz``), which puts the
     continuous filter's bandwidth at ``omega``; the discrete ``Q`` is its exact integral over a
@@ -149,7 +165,7 @@ def kalman_design(lag: ChannelLag, tracking_hz: float, period_s: float) -> np.nd
             gain = new_gain
             break
         gain = new_gain
-    return np.concatenate([big_a.ravel(), gain])
+    return big_a, gain, p
 
 
 __all__ = [
@@ -159,6 +175,8 @@ __all__ = [
     "LoadReflexParams",
     "LoadSensing",
     "SensorFigures",
+    "estimate_rms",
     "kalman_design",
+    "kalman_fixed_point",
     "load_sensing",
 ]

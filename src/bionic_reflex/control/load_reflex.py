@@ -33,6 +33,14 @@ triggers a fast grip increase. This law does the same with the tangential (shear
   the force loop can follow without undershooting into a slip).
 * **Preload**: until the estimated load has reached half the initial estimate's, the grip holds
   the initial estimate's force (an object on its support loads the fingertip only at the lift).
+* **Sliding** (the ratio at ``SLIDE_RATIO mu_hat`` or more): the shear is the grip's own
+  friction ``mu f_n``, not the load, so it is not predicted over the delay; once the slip
+  channel has seen the slip for ``MOTION_TIME_S``, the load is measured from the motion (the
+  load is the weight, ``m = L / g``: ``m (v - v0) = L T - J``, ``J`` the friction impulse,
+  aligned with the slip channel), and when the contact sticks again the filter's rate is set to
+  0 and the grip follows the shear down at once for the filter's settling time.
+* **Noise band**: rises beyond ``BAND_SIGMAS`` of the estimate's steady-state error RMS are
+  followed at once, anything else with the release time (noise is not rectified upwards).
 
 The recorded estimate ``m_hat`` is ``L_hat / (mu_hat g)``.
 """
@@ -41,21 +49,26 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from bionic_reflex._validation import positive
 from bionic_reflex.control.base import whole_periods
-from bionic_reflex.control.layout import Layout, Slot
+from bionic_reflex.control.layout import Slot
 from bionic_reflex.control.load_design import (
     MU_MAX,
     MU_MIN,
     LoadReflexParams,
     LoadSensing,
+    estimate_rms,
     kalman_design,
     load_sensing,
+)
+from bionic_reflex.control.load_state import (
+    LOAD_REFLEX_STATE,
+    LoadReflexState,
 )
 from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, ReflexParams
 from bionic_reflex.control.robust_reflex import HISTORY_LENGTH, MAX_ALIGNMENT_PERIODS, REFLEX_LAWS
@@ -86,6 +99,9 @@ LOAD_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
     Slot("l_align", doc="slip channel's lag behind the tangential one, in periods"),
     Slot("l_tmin", unit="s", doc="least slip time that measures mu"),
     Slot("l_release", doc="fraction of a fall in the holding force followed per period"),
+    Slot("l_slide", doc="ratio over mu_hat above which the contact is taken to slide"),
+    Slot("l_tmotion", unit="s", doc="least slip time that measures the load from the motion"),
+    Slot("l_band", unit="N", doc="noise band of the load estimate"),
 )
 _DT, _G, _M_MIN, _M_MAX, _MARGIN = LOAD_REFLEX_PARAMS.offsets("dt", "g", "m_min", "m_max", "margin")
 _LAW = LOAD_REFLEX_PARAMS.offset("law")
@@ -95,39 +111,18 @@ _LT_A, _LT_K, _LT_LEAD, _LN_A, _LN_K, _LN_LEAD = LOAD_REFLEX_PARAMS.offsets(
 _MU0, _M0, _VTH, _KV, _BOOST, _ALIGN, _TMIN, _RELEASE = LOAD_REFLEX_PARAMS.offsets(
     "l_mu0", "l_m0", "l_vth", "l_kv", "l_boost", "l_align", "l_tmin", "l_release"
 )
+_SLIDE, _TMOTION, _BAND = LOAD_REFLEX_PARAMS.offsets("l_slide", "l_tmotion", "l_band")
 # A slip's measurement moves the friction estimate by at most this factor either way.
 MU_STEP = 1.5
+# The contact slides when the ratio reaches this fraction of mu_hat (it holds at 1/(1 + margin)).
+SLIDE_RATIO = 0.9
+# Slip time on the slip channel's time line after which its motion measures the load (s).
+MOTION_TIME_S = 0.003
+# The holding force's noise band, in RMS of the load estimate's steady-state error.
+BAND_SIGMAS = 1.0
 
-# The law's part of the grip controller's packed state (the estimate in use is a_hat).
-LOAD_REFLEX_STATE = Layout(
-    Slot("l_xt", size=3, unit="N, N/s, N", doc="load, its rate, the sensor filter's state"),
-    Slot("l_xn", size=3, unit="N, N/s, N", doc="normal force, its rate, the filter's state"),
-    Slot("l_mu", doc="friction estimate"),
-    Slot("l_hold", unit="N", doc="holding force demanded at the last period"),
-    Slot("l_ep", doc="largest aligned ratio of the slip being seen"),
-    Slot("l_mu_start", doc="friction estimate when the slip was first seen"),
-    Slot("l_len", unit="s", doc="how long the slip has been seen"),
-    Slot("l_pos", doc="the ratio ring's next slot (whole number)"),
-    Slot("l_ring", size=HISTORY_LENGTH, doc="ring of the last tangential-to-normal ratios"),
-    Slot("l_loaded", doc="flag: the load has been seen"),
-    Slot("l_primed", doc="flag: 0 until the first sample"),
-)
-_XT, _XN, _MU, _HOLDF, _EP, _MU_START, _LEN, _POS, _RING, _LOADED, _PRIMED = (
-    LOAD_REFLEX_STATE.offsets(*LOAD_REFLEX_STATE.names)
-)
-LOAD_REFLEX_STATE_FIELDS = {
-    "l_xt": "load_filter",
-    "l_xn": "normal_filter",
-    "l_mu": "friction_estimate",
-    "l_hold": "holding_force_n",
-    "l_ep": "slip_ratio",
-    "l_mu_start": "slip_start_friction",
-    "l_len": "slip_time_s",
-    "l_pos": "ring_position",
-    "l_ring": "ratio_ring",
-    "l_loaded": "loaded",
-    "l_primed": "primed",
-}
+(_XT, _XN, _MU, _HOLDF, _EP, _MU_START, _LEN, _POS, _RING, _LOADED, _PRIMED, _SETTLE, _FRING,
+ _IMPULSE, _V0, _MOTION) = LOAD_REFLEX_STATE.offsets(*LOAD_REFLEX_STATE.names)  # fmt: skip
 
 
 @njit(cache=True, inline="always")
@@ -176,10 +171,15 @@ def load_reflex_step(
         state[base + _MU] = params[_MU0]
         for j in range(HISTORY_LENGTH):
             state[base + _RING + j] = 0.0
+            state[base + _FRING + j] = shear
+        state[base + _IMPULSE] = 0.0
+        state[base + _V0] = 0.0
+        state[base + _MOTION] = 0.0
         state[base + _POS] = 0.0
         state[base + _EP] = 0.0
         state[base + _LEN] = 0.0
         state[base + _HOLDF] = 0.0
+        state[base + _SETTLE] = 0.0
         state[base + _PRIMED] = 1.0
     else:
         estimate_t = _filter_step(params, _LT_A, _LT_K, state, xt, shear)
@@ -194,12 +194,15 @@ def load_reflex_step(
     if lr_read < 0.0:
         lr_read += HISTORY_LENGTH
     lr_aligned = lr_ratio
+    lr_shear = estimate_t
     for j in range(HISTORY_LENGTH):
         if params[_ALIGN] > 0.0 and j == lr_read:
             lr_aligned = state[base + _RING + j]
+            lr_shear = state[base + _FRING + j]
     for j in range(HISTORY_LENGTH):
         if j == lr_position:
             state[base + _RING + j] = lr_ratio
+            state[base + _FRING + j] = estimate_t
     lr_position += 1.0
     if lr_position >= HISTORY_LENGTH:
         lr_position -= HISTORY_LENGTH
@@ -212,9 +215,17 @@ def load_reflex_step(
         if state[base + _LEN] <= 0.0:
             state[base + _EP] = lr_aligned
             state[base + _MU_START] = state[base + _MU]
+            state[base + _IMPULSE] = 0.0
+            state[base + _V0] = velocity
         elif lr_aligned > state[base + _EP]:
             state[base + _EP] = lr_aligned
         state[base + _LEN] += params[_DT]
+        # The load from the motion (the object's weight is the load, L = m g): over the slip,
+        # m (v - v0) = L T - J with J the friction impulse, so L = J / (T - (v - v0) / g).
+        state[base + _IMPULSE] += lr_shear * params[_DT]
+        lr_span = state[base + _LEN] - (velocity - state[base + _V0]) / g
+        if state[base + _LEN] >= params[_TMOTION] and lr_span > 0.25 * state[base + _LEN]:
+            state[base + _MOTION] = state[base + _IMPULSE] / lr_span
         if state[base + _LEN] >= params[_TMIN]:
             lr_mu = state[base + _EP]
             if lr_mu > MU_STEP * state[base + _MU_START]:
@@ -229,12 +240,22 @@ def load_reflex_step(
     else:
         lr_excess = 0.0
         state[base + _LEN] = 0.0
+        state[base + _MOTION] = 0.0
     lr_mu_hat = state[base + _MU]
-    # The load now: the delayed estimate predicted forward over the delay, upwards only.
+    # Sliding (the ratio at the friction limit): the shear is this grip's friction, whose rise
+    # is no load rate. It is not predicted over the delay, and the filter's rate is set to 0
+    # as the contact sticks again (the load is then the shear, constant).
+    lr_sliding = lr_ratio >= params[_SLIDE] * lr_mu_hat
+    if not lr_sliding and state[base + _SETTLE] >= params[_TMIN] - 0.5 * params[_DT]:
+        state[xt + 1] = 0.0
+    # The load now: the delayed estimate predicted forward over the delay, upwards only; the
+    # load measured from the slip's motion once there is one.
     lr_load = state[xt]
     lr_rate = state[xt + 1]
-    if lr_rate > 0.0:
+    if lr_rate > 0.0 and not lr_sliding:
         lr_load += lr_rate * params[_LT_LEAD]
+    if state[base + _MOTION] > 0.0:
+        lr_load = state[base + _MOTION]
     lr_preload = params[_MU0] * params[_M0] * g
     if state[base + _LOADED] < 0.5:
         if lr_load >= 0.5 * lr_preload:
@@ -246,38 +267,34 @@ def load_reflex_step(
         lr_m_hat = params[_M_MIN]
     elif lr_m_hat > params[_M_MAX]:
         lr_m_hat = params[_M_MAX]
-    lr_holding = (1.0 + params[_MARGIN]) * lr_m_hat * g
-    # Up at once, down with the release time (a falling demand the force loop follows gently).
-    if state[base + _HOLDF] > 0.0 and lr_holding < state[base + _HOLDF]:
-        lr_holding = state[base + _HOLDF] + (lr_holding - state[base + _HOLDF]) * params[_RELEASE]
-        lr_m_hat = lr_holding / ((1.0 + params[_MARGIN]) * g)
+    lr_gain = 1.0 + params[_MARGIN]
+    lr_settle = state[base + _SETTLE] - params[_DT]
+    if lr_sliding:
+        # Once the contact sticks again the shear is the load, and the grip follows it down
+        # at once for the filter's settling time (no slow release of a friction peak).
+        lr_settle = params[_TMIN]
+    if lr_settle < 0.0:
+        lr_settle = 0.0
+    state[base + _SETTLE] = lr_settle
+    lr_holding = lr_gain * lr_m_hat * g
+    # A rise beyond the estimate's noise band at once, anything else with the release time (a
+    # falling demand the force loop follows gently; inside the band symmetric, so that the
+    # estimate's noise is not rectified into a grip above the load's).
+    lr_band = lr_gain * params[_BAND] / lr_mu_hat
+    if lr_sliding:
+        lr_band = 0.0  # the ratchet follows the friction at once
+    lr_last = state[base + _HOLDF]
+    if lr_last > 0.0 and lr_settle <= 0.0:
+        if lr_holding > lr_last + lr_band:
+            lr_holding -= lr_band
+        else:
+            lr_holding = lr_last + (lr_holding - lr_last) * params[_RELEASE]
+        lr_m_hat = lr_holding / (lr_gain * g)
     state[base + _HOLDF] = lr_holding
     lr_boost = params[_KV] * lr_excess
     if lr_boost > params[_BOOST] * lr_holding:
         lr_boost = params[_BOOST] * lr_holding
     return lr_holding + lr_boost, lr_m_hat
-
-
-class LoadReflexState(NamedTuple):
-    """State of :class:`LoadReflex` (the packed slots of :data:`LOAD_REFLEX_STATE`)."""
-
-    a_hat_per_kg: float
-    load_filter: tuple[float, ...] = (0.0, 0.0, 0.0)
-    normal_filter: tuple[float, ...] = (0.0, 0.0, 0.0)
-    friction_estimate: float = 0.0
-    holding_force_n: float = 0.0
-    slip_ratio: float = 0.0
-    slip_start_friction: float = 0.0
-    slip_time_s: float = 0.0
-    ring_position: float = 0.0
-    ratio_ring: tuple[float, ...] = (0.0,) * HISTORY_LENGTH
-    loaded: bool = False
-    primed: bool = False
-
-    @property
-    def mass_over_mu_estimate_kg(self) -> float:
-        """``m_hat`` in use (kg)."""
-        return -1.0 / self.a_hat_per_kg
 
 
 @dataclass(frozen=True)
@@ -316,6 +333,9 @@ class LoadReflex:
             # Three of the ratio filter's time constants of slip: its ratio has reached mu.
             "l_tmin": 3.0 / (2.0 * math.pi * lp.load_tracking_hz) + period,
             "l_release": -math.expm1(-period / lp.load_release_time_s),
+            "l_slide": SLIDE_RATIO,
+            "l_tmotion": MOTION_TIME_S,
+            "l_band": BAND_SIGMAS * estimate_rms(s.tangential, lp.load_tracking_hz, period),
         }
         for prefix, lag in (("lt", s.tangential), ("ln", s.normal)):
             design = kalman_design(lag, lp.load_tracking_hz, period)

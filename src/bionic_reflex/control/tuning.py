@@ -20,9 +20,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, fields
 from typing import Any
 
+from bionic_reflex.control.base import whole_periods
 from bionic_reflex.control.impedance import ImpedanceGains
 from bionic_reflex.control.reflex import ReflexParams
-from bionic_reflex.control.base import whole_periods
 from bionic_reflex.control.robust_force import RobustForceGains
 from bionic_reflex.control.robust_force_gains import loop_lag_s
 from bionic_reflex.control.robust_reflex import RobustReflexParams

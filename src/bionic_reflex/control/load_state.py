@@ -1,0 +1,76 @@
+"""The load-following reflex's packed state (:mod:`.load_reflex`) and its Python record."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from bionic_reflex.control.layout import Layout, Slot
+from bionic_reflex.control.robust_reflex import HISTORY_LENGTH
+
+# The law's part of the grip controller's packed state (the estimate in use is a_hat).
+LOAD_REFLEX_STATE = Layout(
+    Slot("l_xt", size=3, unit="N, N/s, N", doc="load, its rate, the sensor filter's state"),
+    Slot("l_xn", size=3, unit="N, N/s, N", doc="normal force, its rate, the filter's state"),
+    Slot("l_mu", doc="friction estimate"),
+    Slot("l_hold", unit="N", doc="holding force demanded at the last period"),
+    Slot("l_ep", doc="largest aligned ratio of the slip being seen"),
+    Slot("l_mu_start", doc="friction estimate when the slip was first seen"),
+    Slot("l_len", unit="s", doc="how long the slip has been seen"),
+    Slot("l_pos", doc="the ratio ring's next slot (whole number)"),
+    Slot("l_ring", size=HISTORY_LENGTH, doc="ring of the last tangential-to-normal ratios"),
+    Slot("l_loaded", doc="flag: the load has been seen"),
+    Slot("l_primed", doc="flag: 0 until the first sample"),
+    Slot("l_settle", unit="s", doc="time left in which the grip follows a falling load at once"),
+    Slot("l_shear_ring", size=HISTORY_LENGTH, doc="ring of the last load filter estimates"),
+    Slot("l_impulse", unit="N s", doc="friction impulse since the slip channel saw the slip"),
+    Slot("l_v0", unit="m/s", doc="slip velocity when the slip channel first saw the slip"),
+    Slot("l_motion", unit="N", doc="load measured from the slip's motion (0: none)"),
+)
+LOAD_REFLEX_STATE_FIELDS = {
+    "l_xt": "load_filter",
+    "l_xn": "normal_filter",
+    "l_mu": "friction_estimate",
+    "l_hold": "holding_force_n",
+    "l_ep": "slip_ratio",
+    "l_mu_start": "slip_start_friction",
+    "l_len": "slip_time_s",
+    "l_pos": "ring_position",
+    "l_ring": "ratio_ring",
+    "l_loaded": "loaded",
+    "l_primed": "primed",
+    "l_settle": "settle_time_s",
+    "l_shear_ring": "shear_ring",
+    "l_impulse": "slip_impulse_n_s",
+    "l_v0": "slip_start_velocity_m_s",
+    "l_motion": "motion_load_n",
+}
+
+
+class LoadReflexState(NamedTuple):
+    """State of :class:`LoadReflex` (the packed slots of :data:`LOAD_REFLEX_STATE`)."""
+
+    a_hat_per_kg: float
+    load_filter: tuple[float, ...] = (0.0, 0.0, 0.0)
+    normal_filter: tuple[float, ...] = (0.0, 0.0, 0.0)
+    friction_estimate: float = 0.0
+    holding_force_n: float = 0.0
+    slip_ratio: float = 0.0
+    slip_start_friction: float = 0.0
+    slip_time_s: float = 0.0
+    ring_position: float = 0.0
+    ratio_ring: tuple[float, ...] = (0.0,) * HISTORY_LENGTH
+    loaded: bool = False
+    primed: bool = False
+    settle_time_s: float = 0.0
+    shear_ring: tuple[float, ...] = (0.0,) * HISTORY_LENGTH
+    slip_impulse_n_s: float = 0.0
+    slip_start_velocity_m_s: float = 0.0
+    motion_load_n: float = 0.0
+
+    @property
+    def mass_over_mu_estimate_kg(self) -> float:
+        """``m_hat`` in use (kg)."""
+        return -1.0 / self.a_hat_per_kg
+
+
+__all__ = ["LOAD_REFLEX_STATE", "LOAD_REFLEX_STATE_FIELDS", "LoadReflexState"]
