@@ -145,9 +145,10 @@ class RobustForceGains:
         The reference rate (N/s), > 0, at which half of ``F_c`` is fed forward.
     reference_lag_s : float
         ``L`` (s), >= 0: the loop's lag from the reference to the filtered force measurement as
-        the controller knows it (:func:`loop_lag_s`). The integrator compares the measurement
-        with the reference through a first-order lag of ``L``, so it does not wind up on the
-        loop's own lag while the reference moves.
+        the controller knows it (:func:`loop_lag_s`; the config derives it from the run's
+        motor, force channel, rate and force filter, :mod:`bionic_reflex.control.tuning`). The
+        integrator compares the measurement with the reference through a first-order lag of
+        ``L``, so it does not wind up on the loop's own lag while the reference moves.
     position_filter_hz : float
         Natural frequency (Hz), > 0, of the critically damped filter of the free-space
         set-point, so that the finger reaches the object slowly enough not to bounce off it;
