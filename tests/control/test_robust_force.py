@@ -176,12 +176,14 @@ def test_bad_gains_name_the_key(key, value):
         RobustForceGains(**{key: value})
 
 
-def test_force_settles_in_100_ms_at_1_khz_with_ideal_sensors_at_every_stiffness():
-    """Ideal sensors, 1 kHz: the 2 N and 5 N steps settle (2 %) in 100-200 ms at 3, 10 and
-    30 kN/m with the same gains, against 637 ms for the paper's law (issue 9's measurement).
-    Measured: 123-149 ms; the integral rate (20/s, designed for the real-hand preset's phase
-    margin) sets the pace, and the derived rate damping (no lag: 0.01 N m s/rad) damps the
-    frictionless contact. Outside the band means a gain or a rule changed.
+def test_force_settles_within_50_ms_at_1_khz_with_ideal_sensors_at_every_stiffness():
+    """Ideal sensors, 1 kHz: the 2 N and 5 N steps settle (2 %) in 25-50 ms at 3, 10 and
+    30 kN/m with the same gains, against 637 ms for the paper's law. Measured: 32-38 ms, with
+    the reference lag derived for these sensors (half a period of hold and the law's 10 Hz
+    force filter: 16.4 ms) and the derived rate damping (no lag: 0.01 N m s/rad) damping the
+    frictionless contact. With the real-hand preset's 23 ms lag instead, the reference runs
+    ahead of the filtered force and the integrator winds against it: 120-160 ms (measured
+    123-149 ms). Outside either band means a gain or a rule changed.
     """
     from bionic_reflex.analysis.real_hand_claims import force_settling_claim
     from bionic_reflex.runner import run_scenario
@@ -192,8 +194,12 @@ def test_force_settles_in_100_ms_at_1_khz_with_ideal_sensors_at_every_stiffness(
     config = resolve(
         "force-tracking", simulation={"control_rate_hz": 1000.0}, impedance={"law": "robust"}
     )
+    assert resolved(config).impedance.reference_lag_s == pytest.approx(0.5e-3 + 0.5 / (np.pi * 10))
     for stiffness in (3e3, 1e4, 3e4):
         c = config.with_overrides({"contact.stiffness_n_per_m": stiffness})
         check = force_settling_claim(c, run_scenario(c).result)
-        assert all(0.1 <= t <= 0.2 for t in check.measured), (stiffness, check)
+        assert all(0.025 <= t <= 0.05 for t in check.measured), (stiffness, check)
+    mismatched = config.with_overrides({"impedance.reference_lag_s": 0.023})
+    check = force_settling_claim(mismatched, run_scenario(mismatched).result)
+    assert all(0.12 <= t <= 0.16 for t in check.measured), check
     assert np.isfinite(resolved(config).impedance.reference_filter_hz)
