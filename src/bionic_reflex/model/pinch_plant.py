@@ -24,7 +24,7 @@ from bionic_reflex.model.constraints import CouplingConstraints
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.friction import GRAVITY_RANGE, STANDARD_GRAVITY_M_S2
 from bionic_reflex.model.params import FingerParams
-from bionic_reflex.model.pinch_shapes import Cylinder, RoundedBox
+from bionic_reflex.model.pinch_shapes import Shape
 from bionic_reflex.model.schedule import Schedule
 
 POSITION = Range(-1.0, 1.0)  # a base or support position within a metre of the object (m)
@@ -183,7 +183,7 @@ class PinchObject:
 
     Parameters
     ----------
-    shape : RoundedBox or Cylinder
+    shape : RoundedBox, Cylinder or Ellipse
     mass_kg : Schedule
         Mass over time (kg): a load step adds mass at rest. The moment of inertia follows it,
         ``I = m * shape.unit_inertia_m2()`` (uniform density).
@@ -191,7 +191,7 @@ class PinchObject:
         Initial pose of the centre of mass (m, m, rad).
     """
 
-    shape: RoundedBox | Cylinder
+    shape: Shape
     mass_kg: Schedule
     x_m: float = param(0.0, range=POSITION)
     y_m: float = param(0.0, range=POSITION)
