@@ -35,7 +35,7 @@ def test_a_pinch_run_writes_csv_png_and_json(tmp_path, capsys) -> None:
         ("finger.coupling_matrix=[[1.0, -0.8]]", "finger.coupling_matrix"),  # wrong shape
         ("thumb.coupling_matrix=[[1.0, -0.8, 0.0], [2.0, -1.6, 0.0]]", "thumb.coupling_matrix"),
         ("finger.max_angle_rad=0.4", "finger.max_angle_rad"),  # cannot close on the object
-        ("object.shape='ellipse'", "object.shape"),
+        ("object.shape='egg'", "object.shape"),
         ("contact.friction_coefficient=-1.0", "contact.friction_coefficient"),
         ("thumb.force_law='fuzzy'", "thumb.force_law"),
     ],

@@ -45,3 +45,45 @@ def test_export_mjcf_writes_the_pinch_model(tmp_path, capsys) -> None:
         "thumb_base",
     }
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pinch.xml"]
+
+
+@pytest.mark.parametrize("pose", [(0.0, 0.0, 0.0), (0.001, -0.002, 0.3), (-0.002, 0.001, -1.1)])
+def test_mujoco_contact_on_the_ellipse_matches_the_built_in_distance(pose) -> None:
+    from dataclasses import replace
+
+    from bionic_reflex.model.pinch_geometry import contact_angle
+    from bionic_reflex.model.pinch_shapes import shape_distance
+
+    config = PINCH_REGISTRY["pinch-lift"].with_overrides(
+        {"object.shape": "ellipse", "object.semi_axis_x_m": 0.02, "object.semi_axis_y_m": 0.03}
+    )
+    built = build_pinch(config).plant
+    x, y, phi = pose
+    plant = replace(built, grasped=replace(built.grasped, x_m=x, y_m=y, angle_rad=phi))
+    # The MJCF's object at (x, y), turned by its hinge (its angle in the file is 0).
+    placed = replace(built, grasped=replace(built.grasped, x_m=x, y_m=y))
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(placed))
+    data = mujoco.MjData(model)
+    data.qpos[model.joint("object_phi").qposadr[0]] = phi
+    fingers = (("finger", plant.finger), ("thumb", plant.thumb))
+    touch = [contact_angle(plant, which, 0.2) for which in (0, 1)]
+    assert None not in touch
+    for past in (1e-3, 5e-3):  # rad past the touch: penetrations of some 10 to 50 um
+        for which, (label, pf) in enumerate(fingers):
+            q = pf.coupling.basis[:, 0] * (touch[which] + past) + pf.coupling.particular
+            for j, value in enumerate(q):
+                data.qpos[model.joint(f"{label}_j{j + 1}").qposadr[0]] = value
+        mujoco.mj_forward(model, data)
+        for which, (label, pf) in enumerate(fingers):
+            _, tip, _ = finger_kinematics(pf.record(), np.array([touch[which] + past]))
+            c, s = np.cos(phi), np.sin(phi)
+            rx, ry = tip[0] - x, tip[1] - y
+            d, nx, ny, _ = shape_distance(plant.object_record(), c * rx + s * ry, -s * rx + c * ry)
+            assert d < pf.pad_radius_m
+            pad = model.geom(f"{label}_pad").id
+            hits = [k for k in range(data.ncon) if pad in data.contact[k].geom[:]]
+            assert len(hits) == 1
+            con = data.contact[hits[0]]
+            assert con.dist == pytest.approx(d - pf.pad_radius_m, abs=1e-7)
+            normal = con.frame[:3] if con.geom[1] == pad else -con.frame[:3]
+            assert normal[:2] == pytest.approx((c * nx - s * ny, s * nx + c * ny), abs=1e-4)

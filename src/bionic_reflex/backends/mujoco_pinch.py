@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 from bionic_reflex.model.pinch_plant import PinchFinger, PinchPlant
-from bionic_reflex.model.pinch_shapes import Cylinder
+from bionic_reflex.model.pinch_shapes import Cylinder, Ellipse
 
 # The object's and the support's depth along Z (m): irrelevant to the planar motion.
 DEPTH_M = 0.02
@@ -93,6 +93,15 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
         # search whose contact normal jitters from step to step).
         add(
             f'      <geom name="object" type="capsule" size="{_f(obj.shape.radius_m)} '
+            f'{_f(DEPTH_M / 2)}" contype="0" conaffinity="0"/>'
+        )
+    elif isinstance(obj.shape, Ellipse):
+        # An ellipsoid whose section in the plane z = 0, where the pads and the support meet
+        # it, is the ellipse: a smooth convex geom (MuJoCo's general convex collision) whose
+        # surface is exact there, where a mesh extrusion would be faceted.
+        ax, ay = obj.shape.semi_axis_x_m, obj.shape.semi_axis_y_m
+        add(
+            f'      <geom name="object" type="ellipsoid" size="{_f(ax)} {_f(ay)} '
             f'{_f(DEPTH_M / 2)}" contype="0" conaffinity="0"/>'
         )
     else:

@@ -7,6 +7,7 @@ shape, an object that does not fit between the open fingers, a finger that canno
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -23,7 +24,7 @@ from bionic_reflex.model.finger import PlanarFinger
 from bionic_reflex.model.params import FingerParams
 from bionic_reflex.model.pinch_geometry import contact_angle, mount, pad_clearance_m
 from bionic_reflex.model.pinch_plant import PinchFinger, PinchObject, PinchPlant
-from bionic_reflex.model.pinch_shapes import Cylinder, RoundedBox
+from bionic_reflex.model.pinch_shapes import SHAPES, Shape, make_shape
 from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.scenario.build import sensor_model
 from bionic_reflex.scenario.fields import ConfigError
@@ -69,12 +70,9 @@ def _sensors(conditions: str) -> tuple[SensorModel, SensorModel] | None:
     return finger, replace(finger, seed=finger.seed + 1)
 
 
-def _shape(section: PinchObjectSection) -> Cylinder | RoundedBox:
+def _shape(section: PinchObjectSection) -> Shape:
     try:
-        if section.shape == "cylinder":
-            return Cylinder(section.radius_m)
-        corner = section.corner_radius_m if section.shape == "rounded-box" else 0.0
-        return RoundedBox(section.half_width_m, section.half_height_m, corner)
+        return make_shape(section.shape, dataclasses.asdict(section))
     except ValueError as exc:
         raise ConfigError(f"object.{exc}") from None
 
@@ -110,8 +108,7 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
     """Build a pinch config; :class:`ConfigError` names the offending key."""
     config.check()
     shape = _shape(config.object)
-    half_width = shape.radius_m if isinstance(shape, Cylinder) else shape.half_width_m
-    half_height = shape.radius_m if isinstance(shape, Cylinder) else shape.half_height_m
+    half_width, half_height = shape.half_extents_m()
     aperture = config.simulation.aperture_m or 2.0 * half_width
     fingers = []
     for which, name in enumerate(("finger", "thumb")):
@@ -152,7 +149,7 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
     grasped = PinchObject(shape, mass, y_m=-sag)
     plant = PinchPlant(fingers[0], fingers[1], grasped, config.contact, support)
     angles = []
-    size_key = "object.radius_m" if isinstance(shape, Cylinder) else "object.half_width_m"
+    size_key = "object." + SHAPES[config.object.shape].size_keys()[0]
     for which, name in enumerate(("finger", "thumb")):
         start = getattr(config, name).initial_angle_rad
         if pad_clearance_m(plant, which, start) <= 0.0:

@@ -22,8 +22,8 @@ from bionic_reflex.model.params import PAPER_LINK_LENGTHS_M, PAPER_LINK_MASSES_K
 from bionic_reflex.model.pinch_plant import PinchContact, PinchSupport
 from bionic_reflex.scenario.fields import ConfigError
 
-ShapeName = Literal["cylinder", "box", "rounded-box"]
-SHAPES = ("cylinder", "box", "rounded-box")
+ShapeName = Literal["cylinder", "box", "rounded-box", "ellipse"]
+SHAPES = ("cylinder", "box", "rounded-box", "ellipse")
 PAPER_COUPLING = ((1.0, -0.8, 0.0), (1.0, 0.0, -1.2))
 
 
@@ -33,11 +33,13 @@ class PinchObjectSection:
 
     Parameters
     ----------
-    shape : {"cylinder", "box", "rounded-box"}
+    shape : {"cylinder", "box", "rounded-box", "ellipse"}
     radius_m : float
         The cylinder's radius (m).
     half_width_m, half_height_m, corner_radius_m : float
         The box's half-extents and corner radius (m); a "box" has no rounding.
+    semi_axis_x_m, semi_axis_y_m : float
+        The ellipse's semi-axes, horizontal and vertical (m).
     mass_times_s, mass_kg : tuple of float
         The mass schedule (s, kg): load steps.
     """
@@ -47,6 +49,8 @@ class PinchObjectSection:
     half_width_m: float = param(0.02, range=Range(1e-3, 0.2))
     half_height_m: float = param(0.03, range=Range(1e-3, 0.2))
     corner_radius_m: float = param(0.005, range=Range(0.0, 0.2))
+    semi_axis_x_m: float = param(0.02, range=Range(1e-3, 0.2))
+    semi_axis_y_m: float = param(0.03, range=Range(1e-3, 0.2))
     mass_times_s: tuple[float, ...] = param((0.0,), range=Range(0.0, 1e6))
     mass_kg: tuple[float, ...] = param((0.05,), range=Range(1e-4, 100.0))
 
@@ -115,7 +119,7 @@ class PinchSimulationSection:
 
     duration_s: float = param(15.0, range=Range(0.0, 1e4, low_open=True))
     control_period_s: float = param(1e-3, range=Range(1e-6, 0.1))
-    integration_substeps: int = param(10, range=Range(1, 10_000))
+    integration_substeps: int = param(2, range=Range(1, 10_000))
     record_period_s: float = param(1e-3, range=Range(1e-6, 10.0))
     aperture_m: float = param(0.0, range=Range(0.0, 0.5))
 

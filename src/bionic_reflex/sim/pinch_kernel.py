@@ -1,7 +1,8 @@
 """The compiled closed loop of the pinch (numba), apart from the single finger's loop.
 
 The plant (:mod:`bionic_reflex.model.pinch_kernels`) is integrated with classical RK4 at
-``T / substeps`` with the actuator torques held over each control period ``T``; after each
+``T / substeps`` (``T / support_substeps`` while the support is under the object) with the
+actuator torques held over each control period ``T``; after each
 step the contacts' stick states are projected on their friction cones. Every control period
 the fingers' controllers and the grasp layer (:mod:`bionic_reflex.control.grasp`) read the
 true (ideal) measurements: each finger's actuated angle and rate, its contact's normal force
@@ -62,9 +63,12 @@ def pinch_kernel(
     support: FloatArray, lift_time: float, gravity: float, mass_times: FloatArray,
     mass_values: FloatArray, y0: FloatArray, ctrl_f: FingerControl, ctrl_t: FingerControl,
     grasp: FloatArray, sens_f: SensorRecord, sens_t: SensorRecord, control_period: float,
-    substeps: int, n_periods: int, record_every: int, out: FloatArray,
+    substeps: int, support_substeps: int, n_periods: int, record_every: int, out: FloatArray,
 ) -> tuple[int, int]:  # fmt: skip
     """Run the loop; fill ``out`` (rows :data:`PINCH_ROWS`).
+
+    ``substeps`` RK4 steps per control period, ``support_substeps`` while the object rests on
+    the support (whose regularised friction is the stiffest term).
 
     Returns ``(status, period)``: 0 on success, 1 if the state became non-finite at that control
     period.
@@ -72,7 +76,6 @@ def pinch_kernel(
     r1 = finger.basis.shape[1]
     r2 = thumb.basis.shape[1]
     o = 2 * r1 + 2 * r2
-    h = control_period / substeps
     y = y0.copy()
     n = y.shape[0]
     k1 = np.zeros(n)
@@ -91,12 +94,14 @@ def pinch_kernel(
             sensing = True
     col = 0
     mass = schedule_value(mass_times, mass_values, 0.0)
-    pinch_rates(finger, thumb, shape, contact, support, lift_time > 0.0, gravity, mass, 0.0,
-                0.0, y, k1, cs)  # fmt: skip
+    pinch_rates(finger, thumb, shape, contact, support, lift_time > 0.0, gravity,
+                mass, 0.0, 0.0, y, k1, cs)  # fmt: skip
     for k in range(n_periods):
         t = k * control_period
         mass = schedule_value(mass_times, mass_values, t)
         support_on = t < lift_time
+        n_sub = support_substeps if support_on else substeps
+        h = control_period / n_sub
         th_f, dth_f = float(y[0]), float(y[r1])
         th_t, dth_t = float(y[2 * r1]), float(y[2 * r1 + r2])
         f_f, f_t = cs[0, 0], cs[1, 0]
@@ -125,25 +130,25 @@ def pinch_kernel(
         for i in range(n):
             if not np.isfinite(y[i]):
                 return 1, k
-        for _ in range(substeps):
+        for _ in range(n_sub):
             for i in range(n):
                 tmp[i] = y[i] + 0.5 * h * k1[i]
-            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
-                        tau_f, tau_t, tmp, k2, scratch)  # fmt: skip
+            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity,
+                        mass, tau_f, tau_t, tmp, k2, scratch)  # fmt: skip
             for i in range(n):
                 tmp[i] = y[i] + 0.5 * h * k2[i]
-            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
-                        tau_f, tau_t, tmp, k3, scratch)  # fmt: skip
+            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity,
+                        mass, tau_f, tau_t, tmp, k3, scratch)  # fmt: skip
             for i in range(n):
                 tmp[i] = y[i] + h * k3[i]
-            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
-                        tau_f, tau_t, tmp, k4, scratch)  # fmt: skip
+            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity,
+                        mass, tau_f, tau_t, tmp, k4, scratch)  # fmt: skip
             for i in range(n):
                 y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
             # The terms at the step's end serve as the next step's first stage, unless the
             # stick states must be projected on the cones of the normal forces there.
-            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
-                        tau_f, tau_t, y, k1, cs)  # fmt: skip
+            pinch_rates(finger, thumb, shape, contact, support, support_on, gravity,
+                        mass, tau_f, tau_t, y, k1, cs)  # fmt: skip
             projected = False
             for c in range(2):
                 slip_dist[c] += h * _slip_down(cs[c])
@@ -153,6 +158,6 @@ def pinch_kernel(
                     y[o + N_OBJECT + c] = p
                     projected = True
             if projected:
-                pinch_rates(finger, thumb, shape, contact, support, support_on, gravity, mass,
-                            tau_f, tau_t, y, k1, cs)  # fmt: skip
+                pinch_rates(finger, thumb, shape, contact, support, support_on,
+                            gravity, mass, tau_f, tau_t, y, k1, cs)  # fmt: skip
     return 0, n_periods

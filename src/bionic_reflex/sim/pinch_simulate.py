@@ -15,9 +15,14 @@ from bionic_reflex.control.grasp import PinchController
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.pinch_kernels import N_OBJECT
 from bionic_reflex.model.pinch_plant import PinchFinger, PinchPlant
+from bionic_reflex.model.pinch_shapes import support_point
 from bionic_reflex.sim.pinch_kernel import PINCH_ROWS, pinch_kernel
 from bionic_reflex.sim.records import SensorRecord
 from bionic_reflex.sim.simulate import MAX_INTEGRATION_STEPS, MAX_RECORDED_SAMPLES, SimulationError
+
+# RK4 is stable on the negative real axis up to h |lambda| = 2.785; the support's step keeps
+# h |lambda| at 1.5, a margin for a support force up to 1.8 times the object's weight.
+SUPPORT_STEP_RATE = 1.5
 
 
 @dataclass(frozen=True)
@@ -29,7 +34,8 @@ class PinchOptions:
     duration_s : float
         Simulated time (s).
     integration_substeps : int
-        RK4 steps per control period.
+        RK4 steps per control period; more while the object rests on the support, if its
+        friction needs them for stability (:func:`support_substeps`).
     record_period_s : float
         Sampling period of the result (s), a whole number of control periods.
     finger_angle_rad, thumb_angle_rad : float
@@ -37,7 +43,7 @@ class PinchOptions:
     """
 
     duration_s: float
-    integration_substeps: int = 10
+    integration_substeps: int = 2
     record_period_s: float = 1e-3
     finger_angle_rad: float = 0.0
     thumb_angle_rad: float = 0.0
@@ -86,6 +92,38 @@ def initial_state(plant: PinchPlant, options: PinchOptions) -> FloatArray:
     return y
 
 
+def support_friction_rate(plant: PinchPlant) -> float:
+    """The largest decay rate (1/s) of the object's sliding on its support, at the initial pose.
+
+    The support's regularised friction ``-mu f_n tanh(v / v_eps)`` on the contact point's
+    velocity ``v = v_x - omega p_y`` (``p`` the lowest point from the centre of mass) acts as a
+    damper of ``mu f_n / v_eps``; with ``f_n = m g`` and ``I = m k^2`` the rolling-and-sliding
+    mode decays at ``lambda = mu g (1 + |p|^2 / k^2) / v_eps``, whatever the mass (``|p|``
+    bounds ``|p_y|``). 0 with no support.
+    """
+    sup = plant.support
+    if sup is None:
+        return 0.0
+    phi = plant.grasped.angle_rad
+    px, py = support_point(plant.grasped.shape.packed(), -math.sin(phi), -math.cos(phi))
+    lever = (px * px + py * py) / plant.grasped.shape.unit_inertia_m2()
+    g = plant.gravity_m_s2
+    return float(sup.friction_coefficient * g * (1.0 + lever) / sup.slip_scale_m_s)
+
+
+def support_substeps(plant: PinchPlant, control_period_s: float, substeps: int) -> int:
+    """RK4 steps per control period while the object rests on its support (at least ``substeps``).
+
+    The support's friction is the plant's stiffest term (about 1.5e4 1/s for the registered
+    scenarios, against 1.8e3 rad/s for the pads' contacts): explicit RK4 needs ``h lambda <
+    2.785`` on it, or its rolling mode, antisymmetric between the fingers, grows from round-off
+    until the friction saturates and turns the object. Its step keeps ``h lambda`` at
+    :data:`SUPPORT_STEP_RATE`.
+    """
+    needed = math.ceil(control_period_s * support_friction_rate(plant) / SUPPORT_STEP_RATE)
+    return max(substeps, needed)
+
+
 def _sensor_record(model: SensorModel, period: float, n_periods: int) -> SensorRecord:
     filt, line = model.memory(period)
     return SensorRecord(
@@ -108,7 +146,8 @@ def simulate_pinch(
     n_periods = round(options.duration_s / period)
     record_every = max(1, round(options.record_period_s / period))
     n_records = (n_periods + record_every - 1) // record_every
-    if n_periods * options.integration_substeps > MAX_INTEGRATION_STEPS:
+    on_support = support_substeps(plant, period, options.integration_substeps)
+    if n_periods * on_support > MAX_INTEGRATION_STEPS:
         raise ValueError("duration_s: the run would take too many integration steps")
     if n_records > MAX_RECORDED_SAMPLES:
         raise ValueError("record_period_s: the run would record too many samples")
@@ -124,7 +163,7 @@ def simulate_pinch(
         plant.finger.record(), plant.thumb.record(), plant.object_record(),
         plant.contact.packed(), support, lift, g, mass_t, mass_v, initial_state(plant, options),
         ctrl_f, ctrl_t, controller.balance.packed(), sens[0], sens[1], period,
-        options.integration_substeps, n_periods, record_every, out,
+        options.integration_substeps, on_support, n_periods, record_every, out,
     )  # fmt: skip
     if status != 0:
         raise SimulationError(
@@ -135,6 +174,7 @@ def simulate_pinch(
         "backend": "builtin",
         "control_period_s": period,
         "integration_step_s": period / options.integration_substeps,
+        "support_integration_step_s": period / on_support,
         "duration_s": options.duration_s,
     }
     return PinchResult(columns, info)
