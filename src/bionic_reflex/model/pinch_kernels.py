@@ -33,14 +33,18 @@ from numba import njit
 from bionic_reflex.model import finger_kernels as fk
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.pinch_plant import FingerRecord
-from bionic_reflex.model.pinch_shapes import shape_distance, support_point
+from bionic_reflex.model.pinch_scalar import (
+    ContactTerms,
+    contact_terms,
+    store_contact,
+    support_terms,
+    terms_3,
+)
 
 # Per-contact outputs of contact_force: normal force, tangential force, slip rate, sliding flag,
 # penetration, normal x, normal y, surface point x, y, stick state rate.
 N_CONTACT_OUT = 10
 N_OBJECT = 6
-# What the scalar contact returns: the force on the pad (x, y), then those outputs.
-ContactTerms = tuple[float, ...]
 
 
 @njit(cache=True)
@@ -114,41 +118,6 @@ def gravity_1dof(
 
 
 @njit(cache=True, inline="always")
-def _terms_3(
-    fr: FingerRecord, theta: float, gx: float, gy: float
-) -> tuple[float, float, float, float, float, float, float]:
-    """A three-link chain's ``(D', dD'/dtheta, G', tip x, tip y, J x, J y)`` (base frame, SI).
-
-    :func:`~bionic_reflex.model.finger_kernels.reduced_terms_1dof` and :func:`gravity_1dof` in
-    one pass on the same sines and cosines: the same arithmetic, bit for bit.
-    """
-    b, off, m, cm, ii, ln = fr.basis0, fr.offset, fr.masses, fr.coms, fr.inertias, fr.lengths
-    w0 = 0.0 + b[0]
-    w1 = w0 + b[1]
-    w2 = w1 + b[2]
-    phi0 = 0.0 + (b[0] * theta + off[0])
-    phi1 = phi0 + (b[1] * theta + off[1])
-    phi2 = phi1 + (b[2] * theta + off[2])
-    c0, s0 = np.cos(phi0), np.sin(phi0)
-    c1, s1 = np.cos(phi1), np.sin(phi1)
-    c2, s2 = np.cos(phi2), np.sin(phi2)
-    # G' = -sum m_i v_i . g with v_i link i's centre velocity from the running sums (vx, vy).
-    g = 0.0 - m[0] * ((0.0 - cm[0] * w0 * s0) * gx + (0.0 + cm[0] * w0 * c0) * gy)
-    px, py, vx, vy, ax, ay, dp, slope = fk._link_sums(
-        m[0], cm[0], ii[0], ln[0], w0, c0, s0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    )
-    g -= m[1] * ((vx - cm[1] * w1 * s1) * gx + (vy + cm[1] * w1 * c1) * gy)
-    px, py, vx, vy, ax, ay, dp, slope = fk._link_sums(
-        m[1], cm[1], ii[1], ln[1], w1, c1, s1, px, py, vx, vy, ax, ay, dp, slope
-    )
-    g -= m[2] * ((vx - cm[2] * w2 * s2) * gx + (vy + cm[2] * w2 * c2) * gy)
-    px, py, vx, vy, ax, ay, dp, slope = fk._link_sums(
-        m[2], cm[2], ii[2], ln[2], w2, c2, s2, px, py, vx, vy, ax, ay, dp, slope
-    )
-    return dp, slope, g, px, py, vx, vy
-
-
-@njit(cache=True, inline="always")
 def finger_terms_1dof(
     fr: FingerRecord, theta: float, gravity: float
 ) -> tuple[float, float, float, float, float, float, float]:
@@ -161,7 +130,7 @@ def finger_terms_1dof(
     gx = sb * -gravity
     gy = mir * (cb * -gravity)
     if fr.lengths.shape[0] == 3:
-        dp, slope, g, tx, ty, jx, jy = _terms_3(fr, theta, gx, gy)
+        dp, slope, g, tx, ty, jx, jy = terms_3(fr, theta, gx, gy)
     else:
         dp, slope, tx, ty, jx, jy = fk.reduced_terms_1dof(
             fr.lengths, fr.masses, fr.coms, fr.inertias, fr.basis0, fr.offset, theta
@@ -194,74 +163,12 @@ def contact_force_xy(
     v_x: float, v_y: float, pose: FloatArray, stick: float, out: FloatArray,
 ) -> tuple[float, float]:  # fmt: skip
     """:func:`contact_force` with the pad centre's position and velocity as scalars."""
-    terms = _contact(
+    terms = contact_terms(
         shape, contact, pad, tip_x, tip_y, v_x, v_y, pose[0], pose[1], pose[2], pose[3],
         pose[4], pose[5], stick,
     )  # fmt: skip
-    _store(terms, out)
+    store_contact(terms, out)
     return terms[0], terms[1]
-
-
-@njit(cache=True, inline="always")
-def _store(terms: ContactTerms, out: FloatArray) -> None:
-    """The outputs of :func:`_contact` into ``out`` (:data:`N_CONTACT_OUT`; 1-D)."""
-    out[0] = terms[2]
-    out[1] = terms[3]
-    out[2] = terms[4]
-    out[3] = terms[5]
-    out[4] = terms[6]
-    out[5] = terms[7]
-    out[6] = terms[8]
-    out[7] = terms[9]
-    out[8] = terms[10]
-    out[9] = terms[11]
-
-
-@njit(cache=True, inline="always")
-def _contact(
-    shape: FloatArray, contact: FloatArray, pad: float, tip_x: float, tip_y: float,
-    v_x: float, v_y: float, ox: float, oy: float, phi: float, ovx: float, ovy: float,
-    omega: float, stick: float,
-) -> ContactTerms:  # fmt: skip
-    """The contact on scalars: ``(F_x, F_y)`` then the :data:`N_CONTACT_OUT` outputs."""
-    c = math.cos(phi)
-    s = math.sin(phi)
-    rx = tip_x - ox
-    ry = tip_y - oy
-    d, nbx, nby, _ = shape_distance(shape, c * rx + s * ry, -s * rx + c * ry)
-    nx = c * nbx - s * nby
-    ny = s * nbx + c * nby
-    xs = tip_x - d * nx
-    ys = tip_y - d * ny
-    # Velocity of the pad centre relative to the object's material point at x_s.
-    vrx = v_x - (ovx - omega * (ys - oy))
-    vry = v_y - (ovy + omega * (xs - ox))
-    delta = pad - d
-    tx = -ny
-    ty = nx
-    v_t = tx * vrx + ty * vry
-    f_n = 0.0
-    if delta > 0.0:
-        f_n = contact[0] * delta - contact[1] * (nx * vrx + ny * vry)
-        if f_n < 0.0:
-            f_n = 0.0
-    cap = contact[4] * f_n
-    f_t = contact[2] * stick + contact[3] * v_t
-    sliding = 0.0
-    if f_n <= 0.0:
-        f_t = 0.0  # out of contact: no friction, and no slip to report
-    elif f_t > cap:
-        f_t = cap
-        sliding = 1.0
-    elif f_t < -cap:
-        f_t = -cap
-        sliding = 1.0
-    # The stick spring stretches only while the contact sticks; out of contact or sliding it
-    # holds (and the loop's projection relaxes it onto the cone).
-    return (
-        f_n * nx - f_t * tx, f_n * ny - f_t * ty, f_n, f_t, v_t if sliding > 0.5 else 0.0,
-        sliding, delta, nx, ny, xs, ys, v_t if f_n > 0.0 and sliding < 0.5 else 0.0,
-    )  # fmt: skip
 
 
 @njit(cache=True, inline="always")
@@ -280,31 +187,7 @@ def support_force(
     shape: FloatArray, support: FloatArray, pose: FloatArray
 ) -> tuple[float, float, float]:
     """Force ``(F_x, F_y)`` (N) and moment (N m) of the support surface on the object."""
-    return _support(shape, support, pose[1], pose[2], pose[3], pose[4], pose[5])
-
-
-@njit(cache=True, inline="always")
-def _support(
-    shape: FloatArray, support: FloatArray, oy: float, phi: float, ovx: float, ovy: float,
-    omega: float,
-) -> tuple[float, float, float]:  # fmt: skip
-    """:func:`support_force` on the object's height, angle and velocities as scalars."""
-    c = math.cos(phi)
-    s = math.sin(phi)
-    # Lowest point: the support point along world -Y, (-s, -c) in the body frame, rotated back.
-    bx, by = support_point(shape, -s, -c)
-    px = c * bx - s * by
-    py = s * bx + c * by
-    pen = support[0] - (oy + py)
-    if pen <= 0.0:
-        return 0.0, 0.0, 0.0
-    vx = ovx - omega * py
-    vy = ovy + omega * px
-    f_n = support[1] * pen - support[2] * vy
-    if f_n < 0.0:
-        f_n = 0.0
-    f_t = -support[3] * f_n * math.tanh(vx / support[4])
-    return f_t, f_n, px * f_n - py * f_t
+    return support_terms(shape, support, pose[1], pose[2], pose[3], pose[4], pose[5])
 
 
 @njit(cache=True, inline="always")
@@ -312,9 +195,9 @@ def _finger_1dof(
     fr: FingerRecord, shape: FloatArray, contact: FloatArray, gravity: float, tau: float,
     theta: float, rate: float, y: FloatArray, o: int, stick: float,
 ) -> tuple[float, ContactTerms]:  # fmt: skip
-    """A one-coordinate finger's acceleration (rad/s^2) and its contact's :func:`_contact`."""
+    """A one-coordinate finger's acceleration (rad/s^2) and its contact's :func:`contact_terms`."""
     dp1, slope, g1, px, py, jx, jy = finger_terms_1dof(fr, theta, gravity)
-    terms = _contact(
+    terms = contact_terms(
         shape, contact, fr.pad, px, py, jx * rate, jy * rate, y[o], y[o + 1], y[o + 2],
         y[o + 3], y[o + 4], y[o + 5], stick,
     )  # fmt: skip
@@ -348,7 +231,7 @@ def _rates_1dof(
     fy_obj -= ct[1]
     m_obj -= (ct[9] - ox) * ct[1] - (ct[10] - oy) * ct[0]
     if support_on:
-        sx, sy, sm = _support(shape, support, oy, y[o + 2], y[o + 3], y[o + 4], y[o + 5])
+        sx, sy, sm = support_terms(shape, support, oy, y[o + 2], y[o + 3], y[o + 4], y[o + 5])
         fx_obj += sx
         fy_obj += sy
         m_obj += sm
@@ -360,8 +243,8 @@ def _rates_1dof(
     dy[o + 5] = m_obj / (mass * shape[4])
     dy[o + 6] = cf[11]
     dy[o + 7] = ct[11]
-    _store(cf, contacts[0])
-    _store(ct, contacts[1])
+    store_contact(cf, contacts[0])
+    store_contact(ct, contacts[1])
 
 
 @njit(cache=True)

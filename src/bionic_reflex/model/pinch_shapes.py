@@ -253,7 +253,7 @@ def ellipse_distance(
 ) -> tuple[float, float, float, float]:
     """Signed distance (m), outward normal and curvature (1/m) of an ellipse at ``(px, py)``.
 
-    Semi-axes ``a`` (X), ``b`` (Y). The closest point ``x`` by :func:`_ellipse_closest`; the
+    Semi-axes ``a`` (X), ``b`` (Y). The closest point ``x`` by ``_ellipse_closest``; the
     normal is the outline's at ``x`` (the gradient of ``d``, defined also on the outline).
     """
     ux = abs(px)
