@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from bionic_reflex.model.pinch_plant import PinchFinger, PinchPlant
-from bionic_reflex.model.pinch_shapes import Cylinder
+from bionic_reflex.model.pinch_shapes import Cylinder, Ellipse
 
 # The object's and the support's depth along Z (m): irrelevant to the planar motion.
 DEPTH_M = 0.02
@@ -110,21 +110,26 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
         ("object_hull_finger", _grown(plant.finger), ' rgba="0 0 0 0"'),
         ("object_hull_thumb", _grown(plant.thumb), ' rgba="0 0 0 0"'),
     ):
+        end = f'contype="0" conaffinity="0"{rgba}/>'
         if isinstance(obj.shape, Cylinder):
             # A capsule along Z: its side is the cylinder, and MuJoCo's sphere-capsule and
             # box-capsule collisions are analytic (its sphere-cylinder one is a general convex
             # search whose contact normal jitters from step to step).
             size = f"{_f(obj.shape.radius_m + grow)} {_f(DEPTH_M / 2)}"
-            add(
-                f'      <geom name="{name}" type="capsule" size="{size}" contype="0" '
-                f'conaffinity="0"{rgba}/>'
-            )
+            add(f'      <geom name="{name}" type="capsule" size="{size}" {end}')
+        elif isinstance(obj.shape, Ellipse):
+            # An ellipsoid whose section in the plane z = 0, where the pads and the support meet
+            # it, is the ellipse: a smooth convex geom (MuJoCo's general convex collision) whose
+            # surface is exact there, where a mesh extrusion would be faceted. The pads' hull
+            # has the semi-axes grown by r_p: not the ellipse's offset curve, which it meets on
+            # the axes and lies inside of elsewhere (the bound: the pinch guide).
+            ax, ay = obj.shape.semi_axis_x_m + grow, obj.shape.semi_axis_y_m + grow
+            size = f"{_f(ax)} {_f(ay)} {_f(DEPTH_M / 2)}"
+            add(f'      <geom name="{name}" type="ellipsoid" size="{size}" {end}')
         else:
             hw, hh = obj.shape.half_width_m + grow, obj.shape.half_height_m + grow
-            add(
-                f'      <geom name="{name}" type="box" size="{_f(hw)} {_f(hh)} '
-                f'{_f(DEPTH_M / 2)}" contype="0" conaffinity="0"{rgba}/>'
-            )
+            size = f"{_f(hw)} {_f(hh)} {_f(DEPTH_M / 2)}"
+            add(f'      <geom name="{name}" type="box" size="{size}" {end}')
     add("    </body>")
     if plant.support is not None:
         top = plant.support.height_m

@@ -28,6 +28,7 @@ from bionic_reflex.model.pinch_plant import PinchContact, PinchFinger, PinchSupp
 from bionic_reflex.model.pinch_shapes import SHAPES
 from bionic_reflex.scenario.fields import Key, Section, make_section, own, taken
 from bionic_reflex.scenario.sections import ActuationSection, CouplingSection, FingerSection
+from bionic_reflex.sim.pinch_simulate import PinchOptions
 
 _MODULE = "bionic_reflex.scenario.pinch_sections"
 _FLOATS = tuple[float, ...]
@@ -36,10 +37,9 @@ _FLOATS = tuple[float, ...]
 def _size_keys() -> list[Key]:
     """Every registered shape's size fields, each once (in the registry's order)."""
     out: dict[str, Key] = {}
-    for cls, fixed in SHAPES.values():
-        for key in taken(cls):
-            if key.name not in fixed:
-                out.setdefault(key.name, key)
+    for kind in SHAPES.values():
+        for key in taken(kind.cls, list(kind.size_keys())):
+            out.setdefault(key.name, key)
     return list(out.values())
 
 
@@ -191,8 +191,12 @@ PinchSimulationSection = make_section(
         ),
         own("control_period_s", float, 1e-3, range=Range(1e-6, 0.1), doc="Controller period (s)."),
         own(
-            "integration_substeps", int, 10, range=Range(1, 10_000),
-            doc="RK4 steps per control period.",
+            "integration_substeps", int, PinchOptions.integration_substeps,
+            range=Range(1, 10_000),
+            doc=(
+                "RK4 steps per control period; more while the object rests on the support, if "
+                "its friction needs them for stability."
+            ),
         ),
         own(
             "record_period_s", float, 1e-3, range=Range(1e-6, 10.0),
