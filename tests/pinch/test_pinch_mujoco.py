@@ -92,12 +92,14 @@ def test_mujoco_contact_on_the_ellipse_matches_its_grown_hull_and_the_built_in_d
             # MuJoCo's gap is the core's against the ellipse grown on both semi-axes ...
             grow = pf.pad_radius_m - PAD_CORE_M
             hull_d, nx, ny, _ = ellipse_distance(a + grow, b + grow, bx, by)
-            assert con.dist == pytest.approx(hull_d - PAD_CORE_M, abs=1e-7)
+            assert con.dist == pytest.approx(hull_d - PAD_CORE_M, abs=1e-9)
             normal = con.frame[:3] if con.geom[1] == core else -con.frame[:3]
             assert normal[:2] == pytest.approx((c * nx - s * ny, s * nx + c * ny), abs=1e-4)
             # ... which lies inside the offset curve, by at most 84 um for this ellipse (the
             # guide), and meets it on the axes: exact on the grasp line of the unturned pose.
-            error = (d - pf.pad_radius_m) - con.dist
-            assert -1e-7 <= error <= 85e-6
+            excess = con.dist - (d - pf.pad_radius_m)
+            assert -1e-9 <= excess <= 85e-6
             if phi == 0.0:
-                assert error == pytest.approx(0.0, abs=1e-7)
+                assert excess == pytest.approx(0.0, abs=1e-9)
+            else:
+                assert excess > 1e-6  # off the axes: the hull's error, not round-off

@@ -145,6 +145,7 @@ class Ellipse:
 
 Shape = RoundedBox | Cylinder | Ellipse
 
+
 @njit(cache=True, inline="always")
 def shape_distance(shape: FloatArray, px: float, py: float) -> tuple[float, float, float, float]:
     """Signed distance (m), outward normal ``(nx, ny)`` and curvature (1/m) at body point p."""
@@ -247,9 +248,7 @@ def _ellipse_closest(e0: float, e1: float, y0: float, y1: float) -> tuple[float,
 
 
 @njit(cache=True)
-def ellipse_distance(
-    a: float, b: float, px: float, py: float
-) -> tuple[float, float, float, float]:
+def ellipse_distance(a: float, b: float, px: float, py: float) -> tuple[float, float, float, float]:
     """Signed distance (m), outward normal and curvature (1/m) of an ellipse at ``(px, py)``.
 
     Semi-axes ``a`` (X), ``b`` (Y). The closest point ``x`` by ``_ellipse_closest``; the
