@@ -44,7 +44,7 @@ def test_a_pinch_sweep_records_what_the_single_runs_measure(tmp_path, capsys) ->
     spec = tmp_path / "spec.toml"
     spec.write_text(
         f'base = "pinch-lift"\n[set]\n{_set_table(FIXED)}\n[grid]\n'
-        '"object.radius_m" = [0.019, 0.021]\n"object.mass_kg[1]" = [0.07, 0.12]\n'
+        '"object.radius_m" = [0.019, 0.021]\n"object.mass_kg[1]" = [0.07, 0.3]\n'
     )
     out = tmp_path / "sweep"
     args = ["sweep", str(spec), "--out", str(out), "--workers", "1", "--no-progress"]
@@ -52,25 +52,25 @@ def test_a_pinch_sweep_records_what_the_single_runs_measure(tmp_path, capsys) ->
     capsys.readouterr()
     rows = list(csv.DictReader((out / "sweep.csv").open()))
     assert [(float(r["object.radius_m"]), float(r["object.mass_kg[1]"])) for r in rows] == [
-        (0.019, 0.07), (0.019, 0.12), (0.021, 0.07), (0.021, 0.12),
+        (0.019, 0.07), (0.019, 0.3), (0.021, 0.07), (0.021, 0.3),
     ]  # fmt: skip
-    statuses = set()
     for i, row in enumerate(rows):
         radius, load = float(row["object.radius_m"]), float(row["object.mass_kg[1]"])
         settings = {**FIXED, "object.radius_m": radius, "object.mass_kg": [0.05, load]}
         single = _single(tmp_path, f"single-{i}", settings, capsys)
         assert row["status"] == single["outcome"] == row["metrics.pinch.outcome"]
-        statuses.add(row["status"])
         for key in ("finger_slip_m", "thumb_slip_m", "object_rotation_max_rad",
                     "internal_force_final_n", "object_drop_m"):  # fmt: skip
             assert float(row[f"metrics.pinch.{key}"]) == pytest.approx(single[key], rel=1e-12)
         assert float(row["worst_contact_slip_m"]) == pytest.approx(
             max(single["finger_slip_m"], single["thumb_slip_m"]), rel=1e-12
         )
-    # The swept keys act: the loads differ in their slip, and the heavy one is dropped.
+    # The swept keys act: the loads differ in their slip, and the heavy one is dropped (0.3 kg
+    # at both radii and at 2 to 10 steps per period; 0.12 kg was at the edge, held or dropped
+    # by the stepping).
     slips = [float(r["metrics.pinch.finger_slip_m"]) for r in rows]
     assert len(set(slips)) == 4
-    assert statuses == {"held", "dropped"}
+    assert [r["status"] for r in rows] == ["held", "dropped", "held", "dropped"]
 
 
 def test_a_pinch_tune_scores_its_trials_as_the_single_runs_do(tmp_path, capsys) -> None:
