@@ -15,7 +15,7 @@ from bionic_reflex.control.load_reflex import LoadReflex
 from bionic_reflex.control.reflex import BionicReflex, ReflexParams
 from bionic_reflex.control.robust_reflex import RobustReflex
 from bionic_reflex.model.pinch_plant import PinchContact, PinchFinger, PinchSupport
-from bionic_reflex.model.pinch_shapes import SHAPES, Cylinder, RoundedBox
+from bionic_reflex.model.pinch_shapes import SHAPES, Cylinder, Ellipse, RoundedBox, ShapeKind
 from bionic_reflex.scenario import pinch_sections
 from bionic_reflex.scenario.fields import ConfigError
 from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY, build_pinch
@@ -64,25 +64,30 @@ def test_the_fingers_reuse_the_single_finger_keys_and_the_model_defaults() -> No
 
 def test_the_object_has_every_registered_shapes_size_keys() -> None:
     keys = {f.name for f in fields(PinchConfig().object)}
-    for cls, fixed in SHAPES.values():
-        assert {f.name for f in fields(cls)} - set(fixed) <= keys
+    for kind in SHAPES.values():
+        assert {f.name for f in fields(kind.cls)} - dict(kind.fixed).keys() <= keys
     assert PinchConfig().object.radius_m == Cylinder().radius_m
     assert PinchConfig().object.half_height_m == RoundedBox().half_height_m
+    assert PinchConfig().object.semi_axis_y_m == Ellipse().semi_axis_y_m
+    assert "'ellipse'" in pinch_sections.PinchObjectSection.note
+    (semi_axis,) = [k for k in pinch_sections._size_keys() if k.name == "semi_axis_x_m"]
+    assert semi_axis.doc == "semi-axis along X (m)"
 
 
 def test_a_shape_registered_in_the_model_adds_its_size_keys(monkeypatch) -> None:
     @dataclass(frozen=True)
-    class Ellipse:
-        semi_axis_x_m: float = param(0.03, range=Range(1e-4, 0.5))
-        semi_axis_y_m: float = param(0.01, range=Range(1e-4, 0.5))
+    class Slot:
+        slot_length_m: float = param(0.03, range=Range(1e-4, 0.5), doc="length (m)")
+        slot_width_m: float = param(0.01, range=Range(1e-4, 0.5), doc="width (m)")
 
-    monkeypatch.setitem(SHAPES, "ellipse", (Ellipse, {}))
+    monkeypatch.setitem(SHAPES, "slot", ShapeKind(Slot, "a slot", fixed=(("slot_width_m", 0.01),)))
     keys = {k.name: k for k in pinch_sections._size_keys()}
-    assert keys["semi_axis_x_m"].default == 0.03
-    assert keys["semi_axis_y_m"].range == Range(1e-4, 0.5)
-    assert "radius_m" in keys  # the others stay
-    monkeypatch.delitem(SHAPES, "ellipse")
-    assert "semi_axis_x_m" not in {k.name for k in pinch_sections._size_keys()}
+    assert keys["slot_length_m"].default == 0.03
+    assert keys["slot_length_m"].range == Range(1e-4, 0.5)
+    assert "slot_width_m" not in keys  # fixed by the registry
+    assert "radius_m" in keys and "semi_axis_x_m" in keys  # the others stay
+    monkeypatch.delitem(SHAPES, "slot")
+    assert "slot_length_m" not in {k.name for k in pinch_sections._size_keys()}
 
 
 @pytest.mark.parametrize("name", list(PINCH_REGISTRY))
@@ -182,7 +187,8 @@ def test_a_pinch_config_and_a_single_finger_scenario_run_apart(tmp_path, capsys)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.toml"]
 
 
-# From the run of each scenario on the code before its config moved onto the sections (15 s).
+# From the run of each scenario on the code before its config moved onto the sections (15 s),
+# at the old stepping: RK4 at 10 steps per period throughout.
 _STORED = {
     "pinch-lift": {
         "object_drop_m": 0.00018595002445728884,
@@ -201,17 +207,54 @@ _STORED = {
         "thumb_estimate_final_kg": 0.07448111339044458,
     },
 }
+# The same at the default numerics (2 steps per period, the support's step before the lift),
+# checked to differ from the above by the stepping alone (the test below).
+_STORED_DEFAULT = {
+    "pinch-lift": {
+        "object_drop_m": 0.000194888598691245,
+        "finger_slip_m": 0.0001339619446897138,
+        "thumb_slip_m": 0.00013396194468977125,
+        "internal_force_final_n": 0.8940188464473481,
+        "internal_force_max_n": 0.8951363838538614,
+        "finger_estimate_final_kg": 0.07792933582024823,
+    },
+    "pinch-box-load-steps": {
+        "object_drop_m": 0.00016627017594888759,
+        "finger_slip_m": 9.927618739106293e-05,
+        "thumb_slip_m": 0.00010069781286968412,
+        "object_rotation_max_rad": 7.382068243923291e-05,
+        "internal_force_final_n": 0.8865379412108386,
+        "thumb_estimate_final_kg": 0.07194950614345116,
+    },
+}
 
 
 @pytest.mark.parametrize("name", list(_STORED))
-def test_the_ideal_runs_are_those_of_before(name: str) -> None:
+def test_the_ideal_runs_are_those_of_before_at_the_old_stepping(name: str, monkeypatch) -> None:
+    from bionic_reflex.analysis.pinch_metrics import pinch_metrics
+    from bionic_reflex.sim import pinch_simulate
+
+    # No extra steps on the support (its stable step then needs 10 for the cylinder, 14 for
+    # the box), 10 throughout: the stepping of before.
+    monkeypatch.setattr(pinch_simulate, "SUPPORT_STEP_RATE", 1e12)
+    config = PINCH_REGISTRY[name].with_overrides({"simulation.integration_substeps": 10})
+    metrics = pinch_metrics(build_pinch(config).simulate(), config.support.lift_time_s)
+    assert metrics["outcome"] == "held"
+    for key, value in _STORED[name].items():
+        assert metrics[key] == pytest.approx(value, rel=1e-9, abs=0.0), key
+
+
+@pytest.mark.parametrize("name", list(_STORED_DEFAULT))
+def test_the_ideal_runs_at_the_default_numerics(name: str) -> None:
     from bionic_reflex.analysis.pinch_metrics import pinch_metrics
 
     config = PINCH_REGISTRY[name]
     metrics = pinch_metrics(build_pinch(config).simulate(), config.support.lift_time_s)
     assert metrics["outcome"] == "held"
-    for key, value in _STORED[name].items():
+    for key, value in _STORED_DEFAULT[name].items():
         assert metrics[key] == pytest.approx(value, rel=1e-9, abs=0.0), key
+        if "rotation" not in key:  # the stepping moves them by a few percent only
+            assert metrics[key] == pytest.approx(_STORED[name][key], rel=0.1), key
 
 
 def test_sections_pickle_and_compare_by_value() -> None:

@@ -45,3 +45,61 @@ def test_export_mjcf_writes_the_pinch_model(tmp_path, capsys) -> None:
         "thumb_base",
     }
     assert sorted(p.name for p in tmp_path.iterdir()) == ["pinch.xml"]
+
+
+@pytest.mark.parametrize("pose", [(0.0, 0.0, 0.0), (0.001, -0.002, 0.3), (-0.002, 0.001, -1.1)])
+def test_mujoco_contact_on_the_ellipse_matches_its_grown_hull_and_the_built_in_distance(
+    pose,
+) -> None:
+    from dataclasses import replace
+
+    from bionic_reflex.backends.mujoco_pinch import PAD_CORE_M
+    from bionic_reflex.model.pinch_geometry import contact_angle
+    from bionic_reflex.model.pinch_shapes import ellipse_distance, shape_distance
+
+    a, b = 0.02, 0.03
+    config = PINCH_REGISTRY["pinch-lift"].with_overrides(
+        {"object.shape": "ellipse", "object.semi_axis_x_m": a, "object.semi_axis_y_m": b}
+    )
+    built = build_pinch(config).plant
+    x, y, phi = pose
+    plant = replace(built, grasped=replace(built.grasped, x_m=x, y_m=y, angle_rad=phi))
+    # The MJCF's object at (x, y), turned by its hinge (its angle in the file is 0).
+    placed = replace(built, grasped=replace(built.grasped, x_m=x, y_m=y))
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(placed))
+    data = mujoco.MjData(model)
+    data.qpos[model.joint("object_phi").qposadr[0]] = phi
+    fingers = (("finger", plant.finger), ("thumb", plant.thumb))
+    touch = [contact_angle(plant, which, 0.2) for which in (0, 1)]
+    assert None not in touch
+    for past in (1e-3, 5e-3):  # rad past the touch: penetrations of some 10 to 50 um
+        for which, (label, pf) in enumerate(fingers):
+            q = pf.coupling.basis[:, 0] * (touch[which] + past) + pf.coupling.particular
+            for j, value in enumerate(q):
+                data.qpos[model.joint(f"{label}_j{j + 1}").qposadr[0]] = value
+        mujoco.mj_forward(model, data)
+        for which, (label, pf) in enumerate(fingers):
+            _, tip, _ = finger_kinematics(pf.record(), np.array([touch[which] + past]))
+            c, s = np.cos(phi), np.sin(phi)
+            rx, ry = tip[0] - x, tip[1] - y
+            bx, by = c * rx + s * ry, -s * rx + c * ry
+            d, _, _, _ = shape_distance(plant.object_record(), bx, by)
+            assert d < pf.pad_radius_m
+            core = model.geom(f"{label}_pad_core").id
+            hits = [k for k in range(data.ncon) if core in data.contact[k].geom[:]]
+            assert len(hits) == 1
+            con = data.contact[hits[0]]
+            # MuJoCo's gap is the core's against the ellipse grown on both semi-axes ...
+            grow = pf.pad_radius_m - PAD_CORE_M
+            hull_d, nx, ny, _ = ellipse_distance(a + grow, b + grow, bx, by)
+            assert con.dist == pytest.approx(hull_d - PAD_CORE_M, abs=1e-9)
+            normal = con.frame[:3] if con.geom[1] == core else -con.frame[:3]
+            assert normal[:2] == pytest.approx((c * nx - s * ny, s * nx + c * ny), abs=1e-4)
+            # ... which lies inside the offset curve, by at most 84 um for this ellipse (the
+            # guide), and meets it on the axes: exact on the grasp line of the unturned pose.
+            excess = con.dist - (d - pf.pad_radius_m)
+            assert -1e-9 <= excess <= 85e-6
+            if phi == 0.0:
+                assert excess == pytest.approx(0.0, abs=1e-9)
+            else:
+                assert excess > 1e-6  # off the axes: the hull's error, not round-off

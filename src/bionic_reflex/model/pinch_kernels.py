@@ -33,7 +33,13 @@ from numba import njit
 from bionic_reflex.model import finger_kernels as fk
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.pinch_plant import FingerRecord
-from bionic_reflex.model.pinch_shapes import shape_distance, support_point
+from bionic_reflex.model.pinch_scalar import (
+    ContactTerms,
+    contact_terms,
+    store_contact,
+    support_terms,
+    terms_3,
+)
 
 # Per-contact outputs of contact_force: normal force, tangential force, slip rate, sliding flag,
 # penetration, normal x, normal y, surface point x, y, stick state rate.
@@ -120,14 +126,16 @@ def finger_terms_1dof(
     The allocation-free path of :func:`finger_terms` for ``r = 1``: the Coriolis term is then
     ``1/2 dD'/dtheta theta_d^2``.
     """
-    dp, slope, tx, ty, jx, jy = fk.reduced_terms_1dof(
-        fr.lengths, fr.masses, fr.coms, fr.inertias, fr.basis0, fr.offset, theta
-    )
     cb, sb, mir = fr.frame[2], fr.frame[3], fr.frame[4]
-    g = gravity_1dof(
-        fr.lengths, fr.masses, fr.coms, fr.basis0, fr.offset, theta, sb * -gravity,
-        mir * (cb * -gravity),
-    )  # fmt: skip
+    gx = sb * -gravity
+    gy = mir * (cb * -gravity)
+    if fr.lengths.shape[0] == 3:
+        dp, slope, g, tx, ty, jx, jy = terms_3(fr, theta, gx, gy)
+    else:
+        dp, slope, tx, ty, jx, jy = fk.reduced_terms_1dof(
+            fr.lengths, fr.masses, fr.coms, fr.inertias, fr.basis0, fr.offset, theta
+        )
+        g = gravity_1dof(fr.lengths, fr.masses, fr.coms, fr.basis0, fr.offset, theta, gx, gy)
     px = fr.frame[0] + cb * tx - sb * mir * ty
     py = fr.frame[1] + sb * tx + cb * mir * ty
     return dp, slope, g, px, py, cb * jx - sb * mir * jy, sb * jx + cb * mir * jy
@@ -155,51 +163,12 @@ def contact_force_xy(
     v_x: float, v_y: float, pose: FloatArray, stick: float, out: FloatArray,
 ) -> tuple[float, float]:  # fmt: skip
     """:func:`contact_force` with the pad centre's position and velocity as scalars."""
-    c = math.cos(pose[2])
-    s = math.sin(pose[2])
-    rx = tip_x - pose[0]
-    ry = tip_y - pose[1]
-    d, nbx, nby, _ = shape_distance(shape, c * rx + s * ry, -s * rx + c * ry)
-    nx = c * nbx - s * nby
-    ny = s * nbx + c * nby
-    xs = tip_x - d * nx
-    ys = tip_y - d * ny
-    # Velocity of the pad centre relative to the object's material point at x_s.
-    vrx = v_x - (pose[3] - pose[5] * (ys - pose[1]))
-    vry = v_y - (pose[4] + pose[5] * (xs - pose[0]))
-    delta = pad - d
-    tx = -ny
-    ty = nx
-    v_t = tx * vrx + ty * vry
-    f_n = 0.0
-    if delta > 0.0:
-        f_n = contact[0] * delta - contact[1] * (nx * vrx + ny * vry)
-        if f_n < 0.0:
-            f_n = 0.0
-    cap = contact[4] * f_n
-    f_t = contact[2] * stick + contact[3] * v_t
-    sliding = 0.0
-    if f_n <= 0.0:
-        f_t = 0.0  # out of contact: no friction, and no slip to report
-    elif f_t > cap:
-        f_t = cap
-        sliding = 1.0
-    elif f_t < -cap:
-        f_t = -cap
-        sliding = 1.0
-    out[0] = f_n
-    out[1] = f_t
-    out[2] = v_t if sliding > 0.5 else 0.0
-    out[3] = sliding
-    out[4] = delta
-    out[5] = nx
-    out[6] = ny
-    out[7] = xs
-    out[8] = ys
-    # The stick spring stretches only while the contact sticks; out of contact or sliding it
-    # holds (and the loop's projection relaxes it onto the cone).
-    out[9] = v_t if f_n > 0.0 and sliding < 0.5 else 0.0
-    return f_n * nx - f_t * tx, f_n * ny - f_t * ty
+    terms = contact_terms(
+        shape, contact, pad, tip_x, tip_y, v_x, v_y, pose[0], pose[1], pose[2], pose[3],
+        pose[4], pose[5], stick,
+    )  # fmt: skip
+    store_contact(terms, out)
+    return terms[0], terms[1]
 
 
 @njit(cache=True, inline="always")
@@ -218,22 +187,64 @@ def support_force(
     shape: FloatArray, support: FloatArray, pose: FloatArray
 ) -> tuple[float, float, float]:
     """Force ``(F_x, F_y)`` (N) and moment (N m) of the support surface on the object."""
-    c = math.cos(pose[2])
-    s = math.sin(pose[2])
-    # Lowest point: the support point along world -Y, in the body frame (s, -c)... rotated.
-    bx, by = support_point(shape, -s, -c)
-    px = c * bx - s * by
-    py = s * bx + c * by
-    pen = support[0] - (pose[1] + py)
-    if pen <= 0.0:
-        return 0.0, 0.0, 0.0
-    vx = pose[3] - pose[5] * py
-    vy = pose[4] + pose[5] * px
-    f_n = support[1] * pen - support[2] * vy
-    if f_n < 0.0:
-        f_n = 0.0
-    f_t = -support[3] * f_n * math.tanh(vx / support[4])
-    return f_t, f_n, px * f_n - py * f_t
+    return support_terms(shape, support, pose[1], pose[2], pose[3], pose[4], pose[5])
+
+
+@njit(cache=True, inline="always")
+def _finger_1dof(
+    fr: FingerRecord, shape: FloatArray, contact: FloatArray, gravity: float, tau: float,
+    theta: float, rate: float, y: FloatArray, o: int, stick: float,
+) -> tuple[float, ContactTerms]:  # fmt: skip
+    """A one-coordinate finger's acceleration (rad/s^2) and its contact's :func:`contact_terms`."""
+    dp1, slope, g1, px, py, jx, jy = finger_terms_1dof(fr, theta, gravity)
+    terms = contact_terms(
+        shape, contact, fr.pad, px, py, jx * rate, jy * rate, y[o], y[o + 1], y[o + 2],
+        y[o + 3], y[o + 4], y[o + 5], stick,
+    )  # fmt: skip
+    acc = (fr.act[0] * tau - 0.5 * slope * rate * rate - g1 + jx * terms[0] + jy * terms[1]) / dp1
+    return acc, terms
+
+
+@njit(cache=True, inline="always")
+def _rates_1dof(
+    finger: FingerRecord, thumb: FingerRecord, shape: FloatArray, contact: FloatArray,
+    support: FloatArray, support_on: bool, gravity: float, mass: float, tau_f: float,
+    tau_t: float, y: FloatArray, dy: FloatArray, contacts: FloatArray,
+) -> None:  # fmt: skip
+    """:func:`pinch_rates` of two one-coordinate fingers on scalars: no views, no allocation."""
+    o = 4
+    acc_f, cf = _finger_1dof(finger, shape, contact, gravity, tau_f, y[0], y[1], y, o, y[o + 6])
+    acc_t, ct = _finger_1dof(thumb, shape, contact, gravity, tau_t, y[2], y[3], y, o, y[o + 7])
+    dy[0] = y[1]
+    dy[1] = acc_f
+    dy[2] = y[3]
+    dy[3] = acc_t
+    ox = y[o]
+    oy = y[o + 1]
+    fx_obj = 0.0
+    fy_obj = -mass * gravity
+    m_obj = 0.0
+    fx_obj -= cf[0]
+    fy_obj -= cf[1]
+    m_obj -= (cf[9] - ox) * cf[1] - (cf[10] - oy) * cf[0]
+    fx_obj -= ct[0]
+    fy_obj -= ct[1]
+    m_obj -= (ct[9] - ox) * ct[1] - (ct[10] - oy) * ct[0]
+    if support_on:
+        sx, sy, sm = support_terms(shape, support, oy, y[o + 2], y[o + 3], y[o + 4], y[o + 5])
+        fx_obj += sx
+        fy_obj += sy
+        m_obj += sm
+    dy[o] = y[o + 3]
+    dy[o + 1] = y[o + 4]
+    dy[o + 2] = y[o + 5]
+    dy[o + 3] = fx_obj / mass
+    dy[o + 4] = fy_obj / mass
+    dy[o + 5] = m_obj / (mass * shape[4])
+    dy[o + 6] = cf[11]
+    dy[o + 7] = ct[11]
+    store_contact(cf, contacts[0])
+    store_contact(ct, contacts[1])
 
 
 @njit(cache=True)
@@ -249,6 +260,10 @@ def pinch_rates(
     """
     r1 = finger.basis.shape[1]
     r2 = thumb.basis.shape[1]
+    if r1 == 1 and r2 == 1:
+        _rates_1dof(finger, thumb, shape, contact, support, support_on, gravity, mass, tau_f,
+                    tau_t, y, dy, contacts)  # fmt: skip
+        return
     o = 2 * r1 + 2 * r2
     pose = y[o : o + N_OBJECT]
     inertia = mass * shape[4]

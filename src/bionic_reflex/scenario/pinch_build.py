@@ -7,7 +7,7 @@ shape, an object that does not fit between the open fingers, a finger that canno
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -27,7 +27,7 @@ from bionic_reflex.model.pinch_plant import (
     PinchPlant,
     PinchSupport,
 )
-from bionic_reflex.model.pinch_shapes import SHAPES, Shape, support_point
+from bionic_reflex.model.pinch_shapes import SHAPES, Shape, make_shape
 from bionic_reflex.model.schedule import Schedule
 from bionic_reflex.scenario.build import sensor_model
 from bionic_reflex.scenario.fields import ConfigError
@@ -84,10 +84,9 @@ def _sensors(conditions: str, seed: int = 0) -> tuple[SensorModel, SensorModel] 
 
 def _shape(section: PinchObjectSection) -> Shape:
     """The registered shape ``section.shape`` with its size keys (the registry fixes some)."""
-    cls, fixed = SHAPES[section.shape]
-    sizes = {f.name: getattr(section, f.name) for f in fields(cls) if f.name not in fixed}
+    sizes = {key: getattr(section, key) for key in SHAPES[section.shape].size_keys()}
     try:
-        return cls(**sizes, **fixed)
+        return make_shape(section.shape, sizes)
     except ValueError as exc:
         raise ConfigError(f"object.{exc}") from None
 
@@ -119,22 +118,11 @@ def _controller_coupling(coupling: CouplingConstraints) -> CouplingConstraints:
     return CouplingConstraints(np.vstack([coupling.matrix, *extra]), independent=(independent[0],))
 
 
-def _half_extents(shape: Shape) -> tuple[float, float]:
-    """The outline's half width and half height (m), from its support points."""
-    packed = shape.packed()
-    return float(support_point(packed, 1.0, 0.0)[0]), float(support_point(packed, 0.0, 1.0)[1])
-
-
-def _size_field(shape: Shape) -> str:
-    """The size key that sets the object's width: the shape's first field."""
-    return fields(shape)[0].name
-
-
 def build_pinch(config: PinchConfig) -> BuiltPinch:
     """Build a pinch config; :class:`ConfigError` names the offending key."""
     config.check()
     shape = _shape(config.object)
-    half_width, half_height = _half_extents(shape)
+    half_width, half_height = shape.half_extents_m()
     aperture = config.simulation.aperture_m or 2.0 * half_width
     fingers = []
     for which, name in enumerate(("finger", "thumb")):
@@ -178,7 +166,7 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
     grasped = PinchObject(shape, mass, y_m=-sag)
     plant = PinchPlant(fingers[0], fingers[1], grasped, contact, support)
     angles = []
-    size_key = f"object.{_size_field(shape)}"
+    size_key = "object." + SHAPES[config.object.shape].size_keys()[0]
     for which, name in enumerate(("finger", "thumb")):
         start = getattr(config, name).initial_angle_rad
         if pad_clearance_m(plant, which, start) <= 0.0:
