@@ -180,9 +180,12 @@ def _export_pinch_c(args: argparse.Namespace) -> int:
     except (ExportError, GraspExportError) as exc:
         raise ConfigError(str(exc)) from None
     out = check_output_dir(args.out_dir, "DIR")
-    check_result_targets(pinch_targets(out))
+    check_result_targets(pinch_targets(out, exported))
     written = write_pinch(exported, out)
-    print(f"wrote {', '.join(str(p) for p in written)} ({args.source}: grasp layer, fingers)")
+    parts = "fingers" if exported.grasp_note else "grasp layer, fingers"
+    print(f"wrote {', '.join(str(p) for p in written)} ({args.source}: {parts})")
+    if exported.grasp_note:
+        print(f"  no grasp layer: {exported.grasp_note}")
     return 0
 
 

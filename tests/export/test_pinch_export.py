@@ -73,7 +73,12 @@ def _c_replay(controller, t, theta, rate, force, desired):
 
 @pytest.mark.parametrize(
     "name, force_law",
-    [("pinch-lift", "paper"), ("pinch-box-load-steps", "paper"), ("pinch-lift", "robust")],
+    [
+        ("pinch-lift", "paper"),
+        ("pinch-box-load-steps", "paper"),
+        ("pinch-lift", "robust"),
+        ("pinch-lift-real-hand-load", "robust"),  # a grasp layer the export does not carry
+    ],
 )
 def test_each_fingers_c_controller_gives_the_python_steps(tmp_path, name, force_law):
     config = PINCH_REGISTRY[name]
@@ -122,7 +127,17 @@ def _grasp_library(directory, precision):
     return lib
 
 
-@pytest.mark.parametrize("name", list(PINCH_REGISTRY))
+# The registered pinches whose grasp layer the C export carries (the paper's reflex, no
+# centring); the others export their fingers only (test below).
+GRASP_EXPORTED = [n for n, c in PINCH_REGISTRY.items() if c.grasp.centring_stiffness_n_per_m == 0]
+
+
+def test_the_exported_grasp_layers_are_the_ideal_pinches():
+    assert len(GRASP_EXPORTED) >= 4 and all("real-hand" not in n for n in GRASP_EXPORTED)
+    assert all(PINCH_REGISTRY[n].finger.reflex_law == "paper" for n in GRASP_EXPORTED)
+
+
+@pytest.mark.parametrize("name", GRASP_EXPORTED)
 def test_the_c_grasp_layer_gives_the_runs_demands(tmp_path, name):
     config = PINCH_REGISTRY[name]
     config = replace(config, simulation=replace(config.simulation, duration_s=DURATION_S))
@@ -160,7 +175,9 @@ def test_the_c_grasp_layer_gives_the_runs_demands(tmp_path, name):
 
 def test_export_c_writes_both_fingers(tmp_path, capsys):
     assert cli.main(["export-c", "pinch-lift", str(tmp_path)]) == 0
-    for path in pinch_targets(tmp_path):
+    exported = export_pinch(build_pinch(PINCH_REGISTRY["pinch-lift"]), "pinch-lift", "test")
+    assert (tmp_path / GRASP_SOURCE) in pinch_targets(tmp_path, exported)
+    for path in pinch_targets(tmp_path, exported):
         assert path.is_file()
     for finger in FINGERS:
         header = (tmp_path / finger / HEADER_NAME).read_text()
@@ -177,4 +194,27 @@ def test_export_c_of_a_pinch_with_a_bad_override_is_one_line(tmp_path, capsys):
     assert status == 2
     err = capsys.readouterr().err
     assert len(err.strip().splitlines()) == 1 and "grasp.nope" in err
-    assert not any(p.exists() for p in pinch_targets(tmp_path))
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize(
+    "name, key",
+    [
+        ("pinch-lift-real-hand-robust", "finger.reflex_law = 'robust'"),
+        ("pinch-lift-real-hand-load", "finger.reflex_law = 'load'"),
+    ],
+)
+def test_a_grasp_layer_the_export_does_not_carry_gives_the_fingers_and_says_why(
+    tmp_path, capsys, name, key
+):
+    assert cli.main(["export-c", name, str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert f"no grasp layer: {key}" in out
+    assert not (tmp_path / GRASP_SOURCE).exists()
+    for finger in FINGERS:
+        assert (tmp_path / finger / SOURCE_NAME).is_file()
+    # With the paper's reflex on both contacts, only the centring is left to name.
+    status = cli.main(["export-c", name, str(tmp_path / "b"), "--set", "finger.reflex_law='paper'",
+                       "--set", "thumb.reflex_law='paper'"])  # fmt: skip
+    assert status == 0
+    assert "no grasp layer: grasp.centring_stiffness_n_per_m = 20" in capsys.readouterr().out

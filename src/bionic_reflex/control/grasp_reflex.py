@@ -40,7 +40,13 @@ _L_BASE = GRIP_STATE.offset(LOAD_REFLEX_STATE.names[0])
 
 
 @njit(cache=True)
-def _paper(reflex: FloatArray, rstate: FloatArray, velocity: float, force: float) -> float:
+def paper_contact_reflex(
+    reflex: FloatArray, rstate: FloatArray, velocity: float, force: float
+) -> float:
+    """The paper's reflex on a contact's slip (m/s) and force (N): its demand (N).
+
+    ``rstate`` (the five slots) is updated in place. The C grasp layer is translated from it.
+    """
     f_d, a_hat, v_prev, u_f, f_f, primed = reflex_step(
         reflex, rstate[0], rstate[1], rstate[2], rstate[3], rstate[4] > 0.5, velocity, force
     )
@@ -94,4 +100,4 @@ def contact_reflex(
         f_d = _robust(reflex, xstate, velocity, force)
         rstate[0] = xstate[_A_HAT]
         return f_d
-    return _paper(reflex, rstate, velocity, force)
+    return paper_contact_reflex(reflex, rstate, velocity, force)

@@ -14,7 +14,9 @@ fingers' step code is the same; only their configs differ.
 
 The grasp layer itself (the two reflexes, the balance and the gravity compensation) is
 exported beside them (:mod:`bionic_reflex.export.pinch_grasp`): its step gives each finger's
-demand, its gravity function the torque to add.
+demand, its gravity function the torque to add. It carries the paper's reflex and the balance
+without centring; with another reflex law or the centring on, the fingers' controllers are
+exported alone and the export says why.
 """
 
 from __future__ import annotations
@@ -25,7 +27,12 @@ from pathlib import Path
 
 from bionic_reflex.export.c_export import HEADER_NAME, SOURCE_NAME, ExportedController
 from bionic_reflex.export.c_export import export_controller as _export_one
-from bionic_reflex.export.pinch_grasp import GRASP_HEADER, GRASP_SOURCE, export_grasp
+from bionic_reflex.export.pinch_grasp import (
+    GRASP_HEADER,
+    GRASP_SOURCE,
+    GraspNotExportableError,
+    export_grasp,
+)
 from bionic_reflex.scenario.pinch_build import BuiltPinch
 from bionic_reflex.sim.result import atomic_writer, write_file_set
 
@@ -35,11 +42,16 @@ FINGERS = ("finger", "thumb")
 
 @dataclass(frozen=True)
 class PinchExport:
-    """Each finger's controller (by name, :data:`FINGERS`) and the grasp layer's C text."""
+    """Each finger's controller (by name, :data:`FINGERS`) and the grasp layer's C text.
+
+    ``grasp_header`` and ``grasp_source`` are None when the config uses a part of the grasp
+    layer the C export does not carry; ``grasp_note`` then says which (naming the key).
+    """
 
     fingers: dict[str, ExportedController]
-    grasp_header: str
-    grasp_source: str
+    grasp_header: str | None
+    grasp_source: str | None
+    grasp_note: str | None = None
 
 
 def export_pinch(
@@ -52,7 +64,9 @@ def export_pinch(
     ExportError
         As :func:`~bionic_reflex.export.c_export.export_controller`, for either finger.
     GraspExportError
-        If the grasp layer cannot be translated.
+        If the grasp layer cannot be translated. A config whose grasp layer the export does
+        not carry (:func:`~bionic_reflex.export.pinch_grasp.exportable_reason`) gives the
+        fingers' controllers only, with the reason in ``grasp_note``.
     """
     fingers = {}
     for name in FINGERS:
@@ -60,14 +74,19 @@ def export_pinch(
         if len(grip.desired_force_n.arrays()[1]) != 1:  # the grasp layer writes one entry
             raise ValueError(f"{name}: expected a one-entry desired-force schedule")
         fingers[name] = _export_one(grip, f"{scenario}, {name}", version, precision)
-    header, source = export_grasp(built, scenario, version)
+    try:
+        header, source = export_grasp(built, scenario, version)
+    except GraspNotExportableError as exc:  # the fingers' controllers are still exported
+        return PinchExport(fingers, None, None, str(exc))
     return PinchExport(fingers, header, source)
 
 
-def pinch_targets(directory: str | Path) -> list[Path]:
+def pinch_targets(directory: str | Path, exported: PinchExport) -> list[Path]:
     """The files :func:`write_pinch` writes into ``directory``."""
     out = Path(directory)
     fingers = [out / name / file for name in FINGERS for file in (HEADER_NAME, SOURCE_NAME)]
+    if exported.grasp_header is None:
+        return fingers
     return [out / GRASP_HEADER, out / GRASP_SOURCE, *fingers]
 
 
@@ -86,8 +105,10 @@ def write_pinch(exported: PinchExport, directory: str | Path) -> list[Path]:
     pair (the grasp layer's, each finger's) appears whole or not at all.
     """
     out = Path(directory)
-    grasp = {GRASP_HEADER: exported.grasp_header, GRASP_SOURCE: exported.grasp_source}
-    written = write_file_set(out, {name: _text(text) for name, text in grasp.items()})
+    written: list[Path] = []
+    if exported.grasp_header is not None and exported.grasp_source is not None:
+        grasp = {GRASP_HEADER: exported.grasp_header, GRASP_SOURCE: exported.grasp_source}
+        written = write_file_set(out, {name: _text(text) for name, text in grasp.items()})
     for name, files in exported.fingers.items():
         sub = out / name
         sub.mkdir(exist_ok=True)

@@ -1,8 +1,8 @@
 """The pinch's grasp layer as C99: both contacts' reflexes, the balance, gravity compensation.
 
 The functions are translated (:mod:`bionic_reflex.export.translate`) from the compiled kernels
-the pinch runs (:func:`~bionic_reflex.control.grasp.reflex_demand`,
-:func:`~bionic_reflex.control.grasp.balance_step`,
+the pinch runs (:func:`~bionic_reflex.control.grasp_reflex.paper_contact_reflex`,
+:func:`~bionic_reflex.control.grasp.grasp_demands` without centring,
 :func:`~bionic_reflex.model.pinch_kernels.gravity_1dof`), with the scenario's parameters as
 constants. ``bionic_reflex_grasp.c`` provides:
 
@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from bionic_reflex.control.grasp import N_REFLEX_STATE, balance_step, reflex_demand
+from bionic_reflex.control.grasp import N_REFLEX_STATE, grasp_demands
+from bionic_reflex.control.grasp_reflex import paper_contact_reflex as reflex_demand
 from bionic_reflex.export.c_source import MATH_PRELUDE
 from bionic_reflex.export.subset import ARRAY, C_REAL, REAL, Kernel, TranslationError
 from bionic_reflex.export.translate import Translator
@@ -39,6 +40,35 @@ _MODEL = ("lengths", "masses", "coms", "basis", "offset")
 
 class GraspExportError(ValueError):
     """The grasp layer cannot be exported (the message names the part)."""
+
+
+class GraspNotExportableError(GraspExportError):
+    """The config uses a part of the grasp layer that the C export does not carry.
+
+    The message names the key; the fingers' controllers are exported without the layer.
+    """
+
+
+def exportable_reason(built: BuiltPinch) -> str | None:
+    """Why the grasp layer of ``built`` cannot be exported, naming the key; None if it can.
+
+    The C grasp layer carries the paper's reflex on each contact and the balance without
+    centring; the robust and load-following reflexes and the centring run in Python only.
+    """
+    config = built.config
+    for name in ("finger", "thumb"):
+        law = getattr(config, name).reflex_law
+        if law != "paper":
+            return (
+                f"{name}.reflex_law = {law!r}: the grasp layer's C export carries the paper's "
+                "reflex only"
+            )
+    k = config.grasp.centring_stiffness_n_per_m
+    if k > 0.0:
+        return (
+            f"grasp.centring_stiffness_n_per_m = {k:g}: the grasp layer's C export has no centring"
+        )
+    return None
 
 
 def _types(func: Callable[..., Any]) -> dict[str, str]:
@@ -69,12 +99,15 @@ def _call(kernel: Kernel, args: dict[str, str], outs: tuple[str, ...] = ()) -> s
 
 def export_grasp(built: BuiltPinch, scenario: str, version: str) -> tuple[str, str]:
     """``(header, source)`` text of the grasp layer of ``built`` (a pinch scenario)."""
+    reason = exportable_reason(built)
+    if reason is not None:
+        raise GraspNotExportableError(reason)
     ctrl = built.controller
     plant = built.plant
     translator = Translator()
     try:
         demand = translator.add(reflex_demand, _types(reflex_demand))
-        balance = translator.add(balance_step, _types(balance_step))
+        balance = translator.add(grasp_demands, _types(grasp_demands))
         gravity = translator.add(gravity_1dof, _types(gravity_1dof))
         body = translator.emit()
     except TranslationError as exc:
@@ -107,7 +140,7 @@ def export_grasp(built: BuiltPinch, scenario: str, version: str) -> tuple[str, s
         "    "
         + _call(balance, dict(grasp="br_grasp", balance=f"(state + {b})", t="t",
                               dt=f"BR_C({period!r})", demand_f="dem_f", demand_t="dem_t",
-                              force_f="force[0]", force_t="force[1]"),
+                              force_f="force[0]", force_t="force[1]", offset_m="BR_C(0.0)"),
                 ("&desired[0]", "&desired[1]")) + ";",
         "}",
     ]  # fmt: skip
