@@ -19,6 +19,7 @@ RANKS = {
     "_validation": 0,
     "_numba_cache": 0,
     "_numba_locator": 0,
+    "_jit": 0,
     "_extras": 0,
     "model": 1,
     "control": 2,

@@ -35,8 +35,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
 
 import numpy as np
-from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import OPEN_RATE, TIME, Range, check_field_ranges, param, range_error
 from bionic_reflex.control.base import whole_periods
 from bionic_reflex.model.finger import FloatArray
@@ -277,7 +277,7 @@ class SensorModel:
         return np.zeros(len(CHANNELS)), np.zeros((len(CHANNELS), depth))
 
 
-@njit(cache=True)
+@step_jit
 def sense(
     params: FloatArray, noise: FloatArray, k: int, filt: FloatArray, line: FloatArray,
     true_values: FloatArray, measured: FloatArray,

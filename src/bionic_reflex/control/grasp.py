@@ -35,6 +35,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import Range, check_field_ranges, param
 from bionic_reflex.control.grasp_reflex import contact_reflex
 from bionic_reflex.control.grip import GripController, grip_law
@@ -87,7 +88,7 @@ class GraspBalance:
         )
 
 
-@njit(cache=True)
+@step_jit
 def gravity_torque_1(
     model: tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, FloatArray],
     gravity_local: FloatArray,

@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import positive
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.grip_state import (
@@ -126,7 +126,7 @@ GripKernelArgs = tuple[
 ]  # fmt: skip
 
 
-@njit(cache=True)
+@step_jit
 def measurement_ok(
     limits: FloatArray, t: float, theta: float, dtheta: float, force: float, velocity: float,
     shear: float,
@@ -148,7 +148,7 @@ def measurement_ok(
     return ok
 
 
-@njit(cache=True)
+@step_jit
 def grip_step(
     imp: FloatArray, reflex: FloatArray, use_reflex: bool, lengths: FloatArray,
     masses: FloatArray, coms: FloatArray, inertias: FloatArray, basis: FloatArray,
@@ -172,7 +172,7 @@ def grip_step(
     return tau_a, f_d, setpoint
 
 
-@njit(cache=True)
+@step_jit
 def grip_law(
     imp: FloatArray, reflex: FloatArray, use_reflex: bool, sp_times: FloatArray,
     sp_values: FloatArray, fd_times: FloatArray, fd_values: FloatArray, limits: FloatArray,

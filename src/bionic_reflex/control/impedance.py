@@ -48,8 +48,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
-from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import Range, check_field_ranges, non_negative, param, positive
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.layout import LAW_ID, Layout, Slot
@@ -167,7 +167,7 @@ class ImpedanceGains:
         )
 
 
-@njit(cache=True)
+@step_jit
 def impedance_step(
     params: FloatArray, lengths: FloatArray, masses: FloatArray, coms: FloatArray,
     inertias: FloatArray, basis: FloatArray, offset: FloatArray, direction: FloatArray,
@@ -188,7 +188,7 @@ def impedance_step(
     return tau_a, in_contact
 
 
-@njit(cache=True)
+@step_jit
 def impedance_law(
     params: FloatArray, dp: float, slope: float, h: float, theta: float, dtheta: float,
     force: float, setpoint: float, desired_force: float, in_contact: bool,

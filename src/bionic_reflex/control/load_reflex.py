@@ -52,8 +52,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import positive
 from bionic_reflex.control.base import whole_periods
 from bionic_reflex.control.layout import Slot
@@ -125,7 +125,7 @@ BAND_SIGMAS = 1.0
  _IMPULSE, _V0, _MOTION) = LOAD_REFLEX_STATE.offsets(*LOAD_REFLEX_STATE.names)  # fmt: skip
 
 
-@njit(cache=True)
+@step_jit
 def _filter_step(
     params: FloatArray, pa: int, pk: int, state: FloatArray, x: int, y: float
 ) -> float:
@@ -147,7 +147,7 @@ def _filter_step(
     return estimate
 
 
-@njit(cache=True)
+@step_jit
 def load_reflex_step(
     params: FloatArray, state: FloatArray, base: int, velocity: float, force: float,
     shear: float,

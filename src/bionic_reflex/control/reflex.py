@@ -42,8 +42,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import TIME, Range, check_field_ranges, non_negative, param, positive
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.layout import LAW_ID, Layout, Slot
@@ -172,7 +172,7 @@ class ReflexParams:
         return np.array(REFLEX_PARAMS.pack(values))
 
 
-@njit(cache=True)
+@step_jit
 def reflex_step(
     params: FloatArray, a_hat: float, v_prev: float, u_filt: float, f_filt: float, primed: bool,
     velocity: float, force: float,

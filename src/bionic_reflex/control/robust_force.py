@@ -62,8 +62,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
-from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex.control.base import Measurement
 from bionic_reflex.control.impedance import ForceTrackingImpedance, ModelArrays, impedance_law
 from bionic_reflex.control.robust_force_gains import (
@@ -111,7 +111,7 @@ _M_J, _B_J, _K_J, _F_ON, _ACT_GAIN, _TAU_MAX, _THETA_E = ROBUST_FORCE_PARAMS.off
 APPROACHING = -1.0
 
 
-@njit(cache=True)
+@step_jit
 def dead_zone(error: float, width: float) -> float:
     """``error`` with the band ``[-width, width]`` taken out: 0 inside, shifted toward 0 outside.
 
@@ -124,7 +124,7 @@ def dead_zone(error: float, width: float) -> float:
     return 0.0
 
 
-@njit(cache=True)
+@step_jit
 def robust_force_step(
     params: FloatArray, lengths: FloatArray, masses: FloatArray, coms: FloatArray,
     inertias: FloatArray, basis: FloatArray, offset: FloatArray, direction: FloatArray,
@@ -151,7 +151,7 @@ def robust_force_step(
     return tau_a, in_contact, r, r_dot, z, f_f, r_m, primed
 
 
-@njit(cache=True)
+@step_jit
 def _position_torque(
     params: FloatArray, dp: float, slope: float, theta: float, dtheta: float, position: float,
     position_rate: float, position_integral: float,
@@ -172,7 +172,7 @@ def _position_torque(
     return tau_a
 
 
-@njit(cache=True)
+@step_jit
 def robust_force_law(
     params: FloatArray, dp: float, slope: float, h: float, theta: float, dtheta: float,
     force: float, setpoint: float, desired_force: float, in_contact: bool, reference: float,

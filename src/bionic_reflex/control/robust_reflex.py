@@ -46,8 +46,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
-from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import Range, check_field_ranges, non_negative, param, positive
 from bionic_reflex.control.base import Measurement, whole_periods
 from bionic_reflex.control.layout import Layout, Slot
@@ -155,7 +155,7 @@ class RobustReflexParams:
         return np.array(ROBUST_REFLEX_PARAMS.pack(values)[LAW_INDEX + 1 :])
 
 
-@njit(cache=True)
+@step_jit
 def robust_reflex_step(
     params: FloatArray, history: FloatArray, history_start: int, m_used: float,
     m_committed: float, confirmed: bool, in_window: bool, force_integral: float,

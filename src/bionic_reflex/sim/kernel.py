@@ -98,9 +98,8 @@ def _plant_terms(
 # controller step cost an atomic increment and decrement every control period, which took half
 # the loop's time (numba issues #2345 and #2350; benchmarks/bench_slip.py). The loop therefore
 # allocates nothing: its scratch arrays are arguments. The laws and the sensors are called, not
-# inlined (numba's IR-level inlining of them made the loop's compilation take 3.5 times as
-# long: about 85 s of CPU against 25 s, for the same machine code speed within the noise); the
-# plant's small per-substep terms are inlined.
+# inlined, and compiled without the runtime too (``bionic_reflex._jit.step_jit``: a quarter of
+# the compilation time, the same speed); the plant's small per-substep terms are inlined.
 # Typed loosely: ``_nrt`` is a private option numba's stubs do not list; the decorator it makes
 # is then typed by hand.
 _LOOP_OPTIONS: dict[str, Any] = {"nogil": True, "_nrt": False}
