@@ -16,7 +16,7 @@ import functools
 import inspect
 import types
 import typing
-from collections.abc import Iterable
+from collections.abc import Collection, Iterable, Mapping
 from dataclasses import dataclass, fields, replace
 from typing import TYPE_CHECKING, Any, ClassVar, Protocol, TypeVar
 
@@ -267,6 +267,25 @@ def field_types(cls: type) -> dict[str, Any]:
 
 
 _D = TypeVar("_D", bound="DataclassInstance")
+
+
+def nest_overrides(overrides: Mapping[str, Any], sections: Collection[str]) -> dict[str, Any]:
+    """``{"section.key": value}`` and ``{"section": {key: value}}`` overrides as nested data.
+
+    Keys without a dot stay top-level; a section given both ways is merged (the dotted keys
+    after the table), ready for :func:`apply_data`.
+    """
+    nested: dict[str, dict[str, Any]] = {}
+    top: dict[str, Any] = {}
+    for key, value in overrides.items():
+        if key in sections and isinstance(value, dict):
+            nested.setdefault(key, {}).update(value)
+        elif "." in key:
+            section, sub = key.split(".", 1)
+            nested.setdefault(section, {})[sub] = value
+        else:
+            top[key] = value
+    return {**top, **nested}
 
 
 def apply_data(obj: _D, data: dict[str, Any], prefix: str) -> _D:

@@ -17,7 +17,7 @@ from bionic_reflex._validation import Range, range_error
 from bionic_reflex.control.load_reflex import ALL_REFLEX_LAWS
 from bionic_reflex.control.robust_force import IMPEDANCE_LAWS
 from bionic_reflex.model.pinch_shapes import SHAPES
-from bionic_reflex.scenario.fields import ConfigError, apply_data
+from bionic_reflex.scenario.fields import ConfigError, apply_data, nest_overrides
 from bionic_reflex.scenario.pinch_sections import (
     PINCH_SECTIONS,
     PinchContactSection,
@@ -80,17 +80,7 @@ class PinchConfig:
         ConfigError
             Naming the key: unknown, or of the wrong type (ranges: :meth:`check`).
         """
-        nested: dict[str, dict[str, Any]] = {}
-        top: dict[str, Any] = {}
-        for key, value in overrides.items():
-            if key in PINCH_SECTIONS and isinstance(value, dict):
-                nested.setdefault(key, {}).update(value)
-            elif "." in key:
-                section, sub = key.split(".", 1)
-                nested.setdefault(section, {})[sub] = value
-            else:
-                top[key] = value
-        return apply_data(self, {**top, **nested}, "")
+        return apply_data(self, nest_overrides(overrides, PINCH_SECTIONS), "")
 
     def with_conditions(self, conditions: str) -> PinchConfig:
         """A copy run under ``conditions`` (one of :data:`PINCH_CONDITIONS`)."""

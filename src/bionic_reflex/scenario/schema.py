@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from bionic_reflex.scenario.fields import ConfigError, apply_data
+from bionic_reflex.scenario.fields import ConfigError, apply_data, nest_overrides
 from bionic_reflex.scenario.presets import preset_overrides
 from bionic_reflex.scenario.sections import (
     JOINT_FRICTION_KEYS,
@@ -69,17 +69,7 @@ class ScenarioConfig:
 
     def with_overrides(self, overrides: dict[str, Any]) -> ScenarioConfig:
         """A copy with ``{"section.key": value}`` or ``{"section": {key: value}}`` applied."""
-        nested: dict[str, dict[str, Any]] = {}
-        top: dict[str, Any] = {}
-        for key, value in overrides.items():
-            if key in SECTIONS and isinstance(value, dict):
-                nested.setdefault(key, {}).update(value)
-            elif "." in key:
-                section, sub = key.split(".", 1)
-                nested.setdefault(section, {})[sub] = value
-            else:
-                top[key] = value
-        return apply_data(self, {**top, **nested}, "")
+        return apply_data(self, nest_overrides(overrides, SECTIONS), "")
 
     def with_conditions(self, preset: str) -> ScenarioConfig:
         """A copy with the conditions preset ``preset`` applied (:mod:`.scenario.presets`).
