@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex.control.grip_state import GRIP_STATE
 from bionic_reflex.control.load_reflex import LOAD_REFLEX_STATE, load_reflex_step
 from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, reflex_step
@@ -58,8 +59,15 @@ def paper_contact_reflex(
     return f_d
 
 
-@njit(cache=True)
-def _robust(reflex: FloatArray, x: FloatArray, velocity: float, force: float) -> float:
+@step_jit
+def robust_reflex_on_state(
+    reflex: FloatArray, x: FloatArray, velocity: float, force: float
+) -> float:
+    """The robust reflex's step on a grip-state vector ``x``: its demand (N).
+
+    On the measured slip (m/s) and normal force (N); ``x``'s robust-reflex slots and ``a_hat``
+    are updated in place. The single finger's compiled step and the pinch's contacts share it.
+    """
     f_d, m_used, m_c, confirmed, window, s_f, s_t, v_s, v_p, f_p, pos, h_sum, primed = (
         robust_reflex_step(
             reflex, x, _X_HISTORY, -1.0 / x[_A_HAT], x[_X_COMMIT], x[_X_CONFIRMED] > 0.5,
@@ -97,7 +105,7 @@ def contact_reflex(
         rstate[0] = -1.0 / m_load
         return float(f_d)
     if reflex[_LAW] > 0.5:
-        f_d = _robust(reflex, xstate, velocity, force)
+        f_d = robust_reflex_on_state(reflex, xstate, velocity, force)
         rstate[0] = xstate[_A_HAT]
         return f_d
     return paper_contact_reflex(reflex, rstate, velocity, force)

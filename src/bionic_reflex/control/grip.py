@@ -36,6 +36,7 @@ import numpy as np
 from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import positive
 from bionic_reflex.control.base import Measurement
+from bionic_reflex.control.grasp_reflex import robust_reflex_on_state
 from bionic_reflex.control.grip_state import (
     GRIP_STATE,
     LIMITS,
@@ -75,7 +76,6 @@ from bionic_reflex.control.robust_reflex import (
     ROBUST_REFLEX_PARAMS,
     ROBUST_REFLEX_STATE,
     RobustReflex,
-    robust_reflex_step,
 )
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
@@ -204,26 +204,7 @@ def grip_law(
         f_d, m_load = load_reflex_step(reflex, state, _L_BASE, velocity, force, shear)
         state[_A_HAT] = -1.0 / m_load
     elif use_reflex and reflex[REFLEX_LAW_INDEX] > 0.5:
-        f_d, m_used, m_c, confirmed, window, s_f, s_t, v_s, v_p, f_p, pos, h_sum, primed_x = (
-            robust_reflex_step(
-                reflex, state, _X_HISTORY, -1.0 / state[_A_HAT], state[_X_COMMIT],
-                state[_X_CONFIRMED] > 0.5, state[_X_WINDOW] > 0.5, state[_X_SF], state[_X_ST],
-                state[_X_VS], state[_X_VP], state[_X_FP], state[_X_POS], state[_X_SUM],
-                state[_X_PRIMED] > 0.5, velocity, force,
-            )
-        )  # fmt: skip
-        state[_A_HAT] = -1.0 / m_used
-        state[_X_COMMIT] = m_c
-        state[_X_CONFIRMED] = 1.0 if confirmed else 0.0
-        state[_X_WINDOW] = 1.0 if window else 0.0
-        state[_X_SF] = s_f
-        state[_X_ST] = s_t
-        state[_X_VS] = v_s
-        state[_X_VP] = v_p
-        state[_X_FP] = f_p
-        state[_X_POS] = pos
-        state[_X_SUM] = h_sum
-        state[_X_PRIMED] = 1.0 if primed_x else 0.0
+        f_d = robust_reflex_on_state(reflex, state, velocity, force)
     elif use_reflex:
         f_d, a_hat, v_prev, u_f, f_f, primed = reflex_step(
             reflex, state[_A_HAT], state[_V_PREV], state[_U_FILT], state[_F_FILT],
