@@ -1,4 +1,4 @@
-"""The MuJoCo commands of the CLI: run --backend mujoco, compare and export-mjcf (issue 4)."""
+"""The MuJoCo commands of the CLI: run --backend mujoco, compare and export-mjcf."""
 
 from __future__ import annotations
 
@@ -80,59 +80,86 @@ def test_export_mjcf_of_unknown_scenario_is_a_user_error(tmp_path, capsys):
 
 
 # --------------------------------------------------------------------------------------------
-# The registered paper scenarios, unchanged, on MuJoCo (issue 4: "meet the claims of the
-# closed-loop issue"). Tolerances are those of tests/test_paper_figures.py; the MuJoCo-specific
-# differences (soft coupling, soft contact) are within them, see test_mujoco_backend.py.
+# The registered paper scenarios on MuJoCo, through the CLI and at the contact stiffnesses the
+# controller does not know. Tolerances are those of tests/test_paper_figures.py; the MuJoCo-
+# specific differences (soft coupling, soft contact) are within them, see
+# test_mujoco_backend.py, whose module runs Figs. 3-7 on MuJoCo over the paper's full schedules.
+# Here the steps come closer together than the paper's 5 s: the loop is at rest within 0.3 s of
+# a step (the claims below), so each window sees the same response and rest as in the paper's
+# run, in a third of the simulated time.
 # --------------------------------------------------------------------------------------------
+
+# Force steps of Figs. 4-5 (2 N at 1 s, 5 N) 1.5 s apart rather than 5 s.
+FORCE_STEPS = {"force_times_s": [0.0, 1.0, 2.5]}
+FORCE_END_S = 4.0
+# The load steps of Figs. 6-7 (70 g, 80 g) at 1 s and 3 s rather than 5 s and 10 s.
+LOAD_STEPS_S = (1.0, 3.0)
+LOAD_END_S = 5.0
 
 
 def _window(t: np.ndarray, start: float, stop: float) -> np.ndarray:
     return (t >= start) & (t < stop)
 
 
-# The four runs below are among the slowest tests: queued first (tests/conftest.py), and spread
-# over the workers (pyproject: --dist loadgroup; this module has no module fixture).
+# Among the slowest tests: queued first (tests/conftest.py), and spread over the workers
+# (pyproject: --dist loadgroup; this module has no module fixture).
 @pytest.mark.slow
 @pytest.mark.parametrize("stiffness", [3_000.0, 10_000.0, 30_000.0], ids=lambda k: f"k={k:g}")
-def test_registered_force_tracking_on_mujoco_meets_figs_4_5(stiffness):
-    """Figs. 4-5 on MuJoCo with the registered scenario, at 3, 10 and 30 kN/m, same gains:
-    within 1 % of 2 N and 5 N over the last 0.5 s before each next step, 2 % settling within
-    300 ms of each step, and the fingertip never leaves the object once pressing.
+def test_force_tracking_on_mujoco_meets_figs_4_5(stiffness):
+    """Figs. 4-5 on MuJoCo at 3, 10 and 30 kN/m, same gains: within 1 % of 2 N and 5 N over
+    the last 0.5 s before each next step, 2 % settling within 300 ms of each step, and the
+    fingertip never leaves the object once pressing.
 
     Fails if the MuJoCo contact calibration or the coupling makes the force loop miss the
     paper's claims for the stiffness the controller does not know.
     """
-    run = run_scenario("force-tracking", backend="mujoco", contact={"stiffness_n_per_m": stiffness})
+    run = run_scenario(
+        "force-tracking",
+        backend="mujoco",
+        contact={"stiffness_n_per_m": stiffness},
+        command=FORCE_STEPS,
+        simulation={"duration_s": FORCE_END_S},
+    )
     res = run.result
     t = res.time_s
-    for stop, target in ((6.0, 2.0), (10.0, 5.0)):
+    steps = run.metrics["force"]["force_steps"]
+    assert len(steps) == 2
+    for stop, target in ((FORCE_STEPS["force_times_s"][2], 2.0), (FORCE_END_S, 5.0)):
         tail = _window(t, stop - 0.5, stop)
         assert np.mean(res.contact_force_n[tail]) == pytest.approx(target, rel=0.01)
-    for step in run.metrics["force"]["force_steps"]:
+    for step in steps:
         assert step["settling_time_2pct_s"] <= 0.3
     assert np.all(res.contact_force_n[t >= 1.01] > 0.0)
 
 
 @pytest.mark.slow
 def test_cli_run_slip_reflex_on_mujoco_meets_figs_6_7(tmp_path):
-    """`bionic-reflex run slip-reflex --backend mujoco` (the command of issue 4's "done when"):
-    held before 5 s, slip below 1 mm/s within 300 ms of each load step and until the next,
-    m_hat within 3 % of m/mu before each next step.
+    """`bionic-reflex run slip-reflex --backend mujoco`: held before the first load step, slip
+    below 1 mm/s within 300 ms of each load step and until the next, m_hat within 3 % of m/mu
+    before each next step, and the run's three files written under the tagged name.
 
     Fails if the reflex does not hold the object on MuJoCo's friction, or the files are not
     written.
     """
-    assert main(["run", "slip-reflex", "--backend", "mujoco", "--out", str(tmp_path)]) == 0
-    record = json.loads((tmp_path / "slip-reflex--mujoco.json").read_text())
-    reflex = record["metrics"]["reflex"]
+    first, second = LOAD_STEPS_S
+    argv = ["run", "slip-reflex", "--backend", "mujoco", "--out", str(tmp_path)]
+    argv += ["--set", f"object.mass_over_mu_times_s=[0.0, {first}, {second}]"]
+    argv += ["--set", f"simulation.duration_s={LOAD_END_S}"]
+    assert main(argv) == 0
+    (json_path,) = tmp_path.glob("slip-reflex--mujoco*.json")
+    for suffix in (".csv", ".png"):
+        assert json_path.with_suffix(suffix).stat().st_size > 0
+    reflex = json.loads(json_path.read_text())["metrics"]["reflex"]
     assert reflex["initial_interval"]["peak_slip_velocity_m_s"] < 1e-3
+    assert len(reflex["load_steps"]) == 2
     for event in reflex["load_steps"]:
         assert event["slip_arrest_time_s"] <= 0.3
         assert event["held"]
         assert abs(event["estimate_error_pct"]) < 3.0
-    with open(tmp_path / "slip-reflex--mujoco.csv", newline="") as handle:
+    with open(json_path.with_suffix(".csv"), newline="") as handle:
         rows = list(csv.DictReader(handle))
     t = np.array([float(r["time_s"]) for r in rows])
     v = np.array([float(r["slip_velocity_m_s"]) for r in rows])
-    for start, stop in ((5.0, 10.0), (10.0, 15.0)):
+    assert v[_window(t, first, first + 0.05)].max() > 1e-2  # it did slip
+    for start, stop in ((first, second), (second, LOAD_END_S)):
         assert np.all(v[_window(t, start + 0.3, stop)] < 1e-3)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from bionic_reflex import cli
+from bionic_reflex import cli, cli_parser
 from bionic_reflex.runner import result_stem
 from bionic_reflex.scenario.registry import REGISTRY
 
@@ -185,7 +185,7 @@ def _options(parser: argparse.ArgumentParser, path: str = "bionic-reflex"):
 
 
 def test_every_option_of_every_subcommand_has_help_and_says_its_default() -> None:
-    options = list(_options(cli._parser()))
+    options = list(_options(cli_parser.parser()))
     commands = {path for path, _ in options}
     assert {"bionic-reflex run", "bionic-reflex tune", "bionic-reflex sweep"} <= commands
     assert len(options) > 40

@@ -28,13 +28,13 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
 
 import numpy as np
 
-from bionic_reflex import __version__, cli_pinch
+from bionic_reflex import cli_pinch
 from bionic_reflex._extras import MissingExtraError
-from bionic_reflex.cli_study import EXIT_INTERRUPTED, add_parsers, cmd_export_c, cmd_sweep, cmd_tune
+from bionic_reflex.cli_parser import EXIT_USAGE, parser
+from bionic_reflex.cli_study import EXIT_INTERRUPTED, cmd_export_c, cmd_sweep, cmd_tune
 from bionic_reflex.progress import PINCH_KERNELS, Progress, compile_notice
 from bionic_reflex.report import detail_rows, headline_table, headlines
 from bionic_reflex.runner import (
@@ -62,98 +62,9 @@ from bionic_reflex.sim.result import OutputError
 from bionic_reflex.sim.simulate import SimulationError, SimulationInterrupted
 from bionic_reflex.study.executors import ClusterError
 
-EXIT_USAGE = 2
 EXIT_FAILED = 1
 EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, as a shell reports a process ended by a closed pipe
 __all__ = ["EXIT_BROKEN_PIPE", "EXIT_FAILED", "EXIT_INTERRUPTED", "EXIT_USAGE", "main"]
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:  # one line, status 2, like every other user error
-        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = _Parser(
-        prog="bionic-reflex",
-        description=(
-            "Slip-reflex grip control of kinematically constrained fingers (Narkhede and "
-            "Hazarika): simulate the paper's scenarios and write CSV, PNG and JSON results."
-        ),
-    )
-    p.add_argument("--version", action="version", version=f"bionic-reflex {__version__}")
-    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-
-    sub.add_parser("list", help="list the registered scenarios and conditions presets")
-
-    show = sub.add_parser("show-config", help="print a scenario's full config as TOML")
-    show.add_argument("name", metavar="NAME", nargs="?", help="a registered scenario")
-    _add_config_options(show)
-
-    model = sub.add_parser("model", help="print the reduced model of a scenario's finger")
-    model.add_argument(
-        "name", metavar="NAME", nargs="?", help="a registered scenario (default: slip-reflex)"
-    )
-    _add_config_options(model)
-
-    run = sub.add_parser(
-        "run", help="run scenarios; write NAME.csv, .png, .json and print headline figures"
-    )
-    run.add_argument(
-        "names", metavar="NAME", nargs="*", help="scenarios to run (default: the paper's)"
-    )
-    run.add_argument(
-        "--out", default="results", metavar="DIR", help="output directory (default: %(default)s)"
-    )
-    run.add_argument(
-        "--backend",
-        default="builtin",
-        choices=("builtin", "mujoco"),
-        help="the built-in reduced model, or MuJoCo's full finger (needs the mujoco extra) "
-        "(default: %(default)s)",
-    )
-    run.add_argument(
-        "--verbose", action="store_true", help="print every metric, not only the headline ones"
-    )
-    _add_config_options(run)
-
-    compare = sub.add_parser("compare", help="run both backends; write a table and an overlay")
-    compare.add_argument("name", metavar="NAME", nargs="?", help="a registered scenario")
-    compare.add_argument(
-        "--out", default="results", metavar="DIR", help="output directory (default: %(default)s)"
-    )
-    _add_config_options(compare)
-
-    export = sub.add_parser("export-mjcf", help="write a scenario's MuJoCo model (MJCF)")
-    export.add_argument("name", metavar="SCENARIO", nargs="?", help="a registered scenario")
-    export.add_argument("file", metavar="FILE", help="the MJCF file to write")
-    _add_config_options(export)
-
-    add_parsers(sub)
-    return p
-
-
-def _add_config_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument(
-        "--config",
-        metavar="FILE",
-        help="TOML scenario file; keys it omits come from its base scenario (default: none)",
-    )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="SECTION.KEY=VALUE",
-        help="override one key, e.g. --set contact.stiffness_n_per_m=3000 (repeatable; "
-        "default: none)",
-    )
-    p.add_argument(
-        "--conditions",
-        metavar="PRESET",
-        help=f"apply a conditions preset before --set ({', '.join(preset_names())}; "
-        "default: the scenario's own)",
-    )
 
 
 def _configs(names: Sequence[str], args: argparse.Namespace) -> list[ScenarioConfig]:
@@ -324,7 +235,7 @@ def _cmd_export(args: argparse.Namespace) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``bionic-reflex`` command; returns the exit status."""
     try:
-        args = _parser().parse_args(argv)
+        args = parser().parse_args(argv)
     except SystemExit as exc:  # --help, --version and usage errors (already printed)
         try:
             sys.stdout.flush()  # argparse ignores a closed pipe; the flush says so
@@ -335,7 +246,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     status = 0
     try:
         if args.command is None:
-            _parser().print_help()
+            parser().print_help()
             status = EXIT_USAGE
         elif args.command == "list":
             _cmd_list()

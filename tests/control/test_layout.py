@@ -12,7 +12,8 @@ from bionic_reflex.control.layout import Layout, Slot
 from bionic_reflex.control.load_reflex import LOAD_REFLEX_PARAMS, LOAD_REFLEX_STATE
 from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, REFLEX_PARAMS
 from bionic_reflex.control.robust_force import ROBUST_FORCE_PARAMS
-from bionic_reflex.control.robust_reflex import HISTORY_LENGTH, ROBUST_REFLEX_PARAMS
+from bionic_reflex.control.robust_reflex import ROBUST_REFLEX_PARAMS
+from bionic_reflex.control.robust_reflex_state import HISTORY_LENGTH
 
 
 def test_offsets_and_size_follow_the_slots_end_to_end() -> None:

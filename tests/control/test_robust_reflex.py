@@ -13,12 +13,8 @@ import numpy as np
 import pytest
 
 from bionic_reflex.control import GripController, Measurement, ReflexParams
-from bionic_reflex.control.robust_reflex import (
-    MAX_ALIGNMENT_PERIODS,
-    RobustReflex,
-    RobustReflexParams,
-    RobustReflexState,
-)
+from bionic_reflex.control.robust_reflex import RobustReflex, RobustReflexParams
+from bionic_reflex.control.robust_reflex_state import MAX_ALIGNMENT_PERIODS, RobustReflexState
 from bionic_reflex.scenario.build import build
 from bionic_reflex.scenario.registry import REGISTRY
 

@@ -36,15 +36,17 @@ def _points(a: float, b: float) -> list[tuple[float, float]]:
 def _brute(a: float, b: float, p: tuple[float, float]) -> tuple[float, float]:
     """Distance to the outline by sampling it, and the parameter t of the nearest sample.
 
-    2e4 samples, then 2e4 more within two samples of each local minimum (the nearest point
-    may be near any of them): the error is below (arc step)^2 / (2 d), about 1e-15 m here.
+    2e4 samples, then 2e4 more within two samples of each of the eight nearest local minima
+    (the nearest point may be near any of them): the error is below (arc step)^2 / (2 d),
+    about 1e-15 m here.
     """
     t = np.linspace(0.0, 2 * math.pi, 20_001)
     dist = np.hypot(a * np.cos(t) - p[0], b * np.sin(t) - p[1])
     step = t[1] - t[0]
     best = (math.inf, 0.0)
     minima = np.flatnonzero((dist <= np.roll(dist, 1)) & (dist <= np.roll(dist, -1)))
-    for i in minima:
+    # On a circle about its centre every sample is a minimum: refine the eight nearest only.
+    for i in minima[np.argsort(dist[minima], kind="stable")[:8]]:
         fine = np.linspace(t[i] - 2 * step, t[i] + 2 * step, 20_001)
         fd = np.hypot(a * np.cos(fine) - p[0], b * np.sin(fine) - p[1])
         j = int(np.argmin(fd))

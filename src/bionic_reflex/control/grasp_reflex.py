@@ -27,7 +27,8 @@ from bionic_reflex._jit import step_jit
 from bionic_reflex.control.grip_state import GRIP_STATE
 from bionic_reflex.control.load_reflex import LOAD_REFLEX_STATE, load_reflex_step
 from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, reflex_step
-from bionic_reflex.control.robust_reflex import ROBUST_REFLEX_STATE, robust_reflex_step
+from bionic_reflex.control.robust_reflex import robust_reflex_step
+from bionic_reflex.control.robust_reflex_state import ROBUST_REFLEX_STATE
 from bionic_reflex.model.finger import FloatArray
 
 # Where the packed reflex parameters carry the law's id (0 paper, 1 robust, 2 load).

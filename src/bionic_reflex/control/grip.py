@@ -72,11 +72,8 @@ from bionic_reflex.control.robust_force import (
     RobustForceControl,
     robust_force_law,
 )
-from bionic_reflex.control.robust_reflex import (
-    ROBUST_REFLEX_PARAMS,
-    ROBUST_REFLEX_STATE,
-    RobustReflex,
-)
+from bionic_reflex.control.robust_reflex import ROBUST_REFLEX_PARAMS, RobustReflex
+from bionic_reflex.control.robust_reflex_state import ROBUST_REFLEX_STATE
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 from bionic_reflex.model.schedule import Schedule, schedule_value

@@ -30,7 +30,7 @@ from bionic_reflex.control.robust_force import (
     ROBUST_FORCE_STATE_FIELDS,
     RobustForceState,
 )
-from bionic_reflex.control.robust_reflex import (
+from bionic_reflex.control.robust_reflex_state import (
     ROBUST_REFLEX_STATE,
     ROBUST_REFLEX_STATE_FIELDS,
     RobustReflexState,

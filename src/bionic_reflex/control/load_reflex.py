@@ -71,7 +71,8 @@ from bionic_reflex.control.load_state import (
     LoadReflexState,
 )
 from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, ReflexParams
-from bionic_reflex.control.robust_reflex import HISTORY_LENGTH, MAX_ALIGNMENT_PERIODS, REFLEX_LAWS
+from bionic_reflex.control.robust_reflex import REFLEX_LAWS
+from bionic_reflex.control.robust_reflex_state import HISTORY_LENGTH, MAX_ALIGNMENT_PERIODS
 from bionic_reflex.model.finger import FloatArray
 
 LOAD_LAW = "load"

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from bionic_reflex.control.layout import Layout, Slot
-from bionic_reflex.control.robust_reflex import HISTORY_LENGTH
+from bionic_reflex.control.robust_reflex_state import HISTORY_LENGTH
 
 # The law's part of the grip controller's packed state (the estimate in use is a_hat).
 LOAD_REFLEX_STATE = Layout(
