@@ -5,7 +5,10 @@ and ``-halve`` (-50 % at 2 s) on the built-in model over sensor seeds 1000-1019 
 designed on seeds 0-2; no seed from 1000 on was looked at before these runs) and prints the
 worst value of each target with the seeds that were worst::
 
-    .venv/bin/python benchmarks/load_following_targets.py [first_seed] [n_seeds]
+    .venv/bin/python benchmarks/load_following_targets.py [first_seed] [n_seeds] [--backend mujoco]
+
+``--backend mujoco`` runs the same configs on MuJoCo's full finger, whose tangential channel is
+the contact's own friction force (a 15 s run takes about a minute there).
 
 Targets: slip per +40 % / +14 % step at most 0.3 mm, +40 % arrested within 30 ms; +100 % at
 most 1.0 mm within 40 ms; after -50 % the grip (its median over 1-1.5 s after the step) within
@@ -15,7 +18,9 @@ most 30 % above ``(1 + margin) m g`` of the new load (analysis/real_hand_claims.
 
 from __future__ import annotations
 
+import argparse
 import sys
+from collections.abc import Callable
 
 import numpy as np
 
@@ -35,16 +40,30 @@ def release_error(config, result) -> float:
     return float(abs(np.median(result.contact_force_n[w]) / need - 1.0))
 
 
-def measure(seeds: range) -> dict[str, list[tuple[float, int]]]:
+def _simulator(backend: str) -> Callable:
+    """``run(config) -> result`` on ``backend``."""
+    if backend == "builtin":
+        return lambda c: build(c).simulate()
+    from bionic_reflex.backends.mujoco import simulate_mujoco
+
+    def run(c):
+        b = build(c)
+        return simulate_mujoco(b.plant, b.controller, b.options, sensors=b.sensors)
+
+    return run
+
+
+def measure(seeds: range, backend: str = "builtin") -> dict[str, list[tuple[float, int]]]:
     """Target -> [(value, seed)] over ``seeds``."""
     out: dict[str, list[tuple[float, int]]] = {}
+    simulate = _simulator(backend)
 
     def add(key: str, value: float, seed: int) -> None:
         out.setdefault(key, []).append((value, seed))
 
     for seed in seeds:
         c = resolve("slip-reflex-real-hand-load", **{"sensors.seed": seed})
-        r = build(c).simulate()
+        r = simulate(c)
         d = claims.slip_distance_claim(c, r).measured
         a = claims.slip_arrest_claim(c, r).measured
         o = claims.grip_overshoot_claim(c, r).measured
@@ -53,12 +72,12 @@ def measure(seeds: range) -> dict[str, list[tuple[float, int]]]:
         add("+14 % slip (mm)", d[1] * 1e3, seed)
         add("+40 % / +14 % overshoot (%)", max(o) * 100.0, seed)
         c = resolve("slip-reflex-real-hand-load-double", **{"sensors.seed": seed})
-        r = build(c).simulate()
+        r = simulate(c)
         add("+100 % slip (mm)", claims.slip_distance_claim(c, r).measured[0] * 1e3, seed)
         add("+100 % arrest (ms)", claims.slip_arrest_claim(c, r).measured[0] * 1e3, seed)
         add("+100 % overshoot (%)", claims.grip_overshoot_claim(c, r).measured[0] * 100.0, seed)
         c = resolve("slip-reflex-real-hand-load-halve", **{"sensors.seed": seed})
-        r = build(c).simulate()
+        r = simulate(c)
         add("-50 % grip error after 1 s (%)", release_error(c, r) * 100.0, seed)
         add("-50 % slip (mm)", claims.slip_distance_claim(c, r).measured[0] * 1e3, seed)
         print(f"seed {seed} done", file=sys.stderr, flush=True)
@@ -79,10 +98,15 @@ LIMITS = {
 
 
 def main() -> None:
-    first = int(sys.argv[1]) if len(sys.argv) > 1 else FIRST_SEED
-    n = int(sys.argv[2]) if len(sys.argv) > 2 else N_SEEDS
-    results = measure(range(first, first + n))
-    print(f"seeds {first}-{first + n - 1}\n| target | limit | median | worst (seed) | met |")
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("first_seed", nargs="?", type=int, default=FIRST_SEED)
+    parser.add_argument("n_seeds", nargs="?", type=int, default=N_SEEDS)
+    parser.add_argument("--backend", choices=("builtin", "mujoco"), default="builtin")
+    args = parser.parse_args()
+    first, n = args.first_seed, args.n_seeds
+    results = measure(range(first, first + n), args.backend)
+    print(f"{args.backend}, seeds {first}-{first + n - 1}")
+    print("| target | limit | median | worst (seed) | met |")
     print("| --- | --- | --- | --- | --- |")
     for key, values in results.items():
         worst, seed = max(values)
