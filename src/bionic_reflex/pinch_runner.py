@@ -121,15 +121,19 @@ def export_pinch_mjcf(config: str | PinchConfig, target: Path) -> None:
 def compare_pinch(
     name: str | PinchConfig, out: Path, overrides: dict[str, Any], conditions: str | None = None
 ) -> tuple[list[tuple[str, str, str]], list[Path]]:
-    """Run a pinch scenario on both backends; write ``STEM-compare.csv`` and ``.json`` (or none).
+    """Run a pinch scenario on both backends; write ``STEM-compare.csv``, ``.json`` and ``.png``.
 
-    The table has one row per metric (metric, builtin, mujoco).
+    All three or none. The table has one row per metric (metric, builtin, mujoco); the figure
+    is both runs overlaid (:func:`~bionic_reflex.plots.pinch.pinch_overlay_figure`).
     """
+    from bionic_reflex.plots.pinch import pinch_overlay_figure
+    from bionic_reflex.plots.style import save_figure
     from bionic_reflex.sim.result import atomic_writer, write_json
 
     config = name if isinstance(name, PinchConfig) else pinch_config(name)
     built = build_pinch(configured(config, overrides, conditions))
-    metrics = {b: pinch_metrics(simulate_on(built, b), _lift(built)) for b in ("builtin", "mujoco")}
+    runs = {b: simulate_on(built, b) for b in ("builtin", "mujoco")}
+    metrics = {b: pinch_metrics(r, _lift(built)) for b, r in runs.items()}
     rows = [
         (k, _cell(metrics["builtin"].get(k)), _cell(metrics["mujoco"].get(k)))
         for k in dict.fromkeys([*metrics["builtin"], *metrics["mujoco"]])
@@ -143,8 +147,22 @@ def compare_pinch(
                 handle.write(",".join(row) + "\n")
 
     payload = {"scenario": built.config.name, **metrics}
+    marks = [(built.config.grasp.grasp_time_s, "grasp"), (_lift(built), "lift")]
+    times, masses = built.plant.grasped.mass_kg.arrays()
+    marks += [(float(t), f"{1e3 * m:g} g") for t, m in zip(times[1:], masses[1:], strict=True)]
+    title = f"{pinch_stem(built)}: builtin and mujoco"
+
+    def write_figure(path: Path) -> None:
+        figure = pinch_overlay_figure([runs["builtin"], runs["mujoco"]], title, marks)
+        save_figure(figure, str(path))
+
     paths = write_file_set(
-        out, {f"{stem}.csv": write_table, f"{stem}.json": lambda p: write_json(p, payload)}
+        out,
+        {
+            f"{stem}.csv": write_table,
+            f"{stem}.json": lambda p: write_json(p, payload),
+            f"{stem}.png": write_figure,
+        },
     )
     return rows, paths
 

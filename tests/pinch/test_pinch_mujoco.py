@@ -103,3 +103,98 @@ def test_mujoco_contact_on_the_ellipse_matches_its_grown_hull_and_the_built_in_d
                 assert excess == pytest.approx(0.0, abs=1e-9)
             else:
                 assert excess > 1e-6  # off the axes: the hull's error, not round-off
+
+
+def _four_link_plant():  # type: ignore[no-untyped-def]
+    """The pinch plant with two independent coordinates per finger: the second passive."""
+    from bionic_reflex.model.pinch_plant import PinchContact
+
+    from .test_pinch_plant import _plant
+
+    return _plant(PinchContact(), links=4)
+
+
+def test_passive_joints_have_the_built_in_spring_and_damper() -> None:
+    from dataclasses import replace
+
+    plant = _four_link_plant()
+    plant = replace(plant, finger=replace(plant.finger, passive_damping_n_m_s_per_rad=0.003))
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant))
+    data = mujoco.MjData(model)
+    # The passive coordinate theta_2 is joint 3 (independent = (0, 2)); joint 4 is tied to it.
+    theta, rate = np.array([0.4, 0.3]), np.array([0.0, -0.7])
+    cc = plant.finger.coupling
+    for j, (q, dq) in enumerate(
+        zip(cc.basis @ theta + cc.particular, cc.basis @ rate, strict=True)
+    ):
+        data.qpos[model.joint(f"finger_j{j + 1}").qposadr[0]] = q
+        data.qvel[model.joint(f"finger_j{j + 1}").dofadr[0]] = dq
+    mujoco.mj_forward(model, data)
+    # The couplings hold in MuJoCo's model (joint 2 on joint 1, joint 4 on joint 3).
+    assert np.all(np.abs(data.efc_pos[data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY])
+                  < 1e-12)  # fmt: skip
+    dof = [model.joint(f"finger_j{j + 1}").dofadr[0] for j in range(4)]
+    passive = data.qfrc_spring[dof] + data.qfrc_damper[dof]
+    # The built-in model's generalised passive force on theta: -K_p theta - C_p theta_d on the
+    # passive coordinate, nothing on the actuated one; MuJoCo's, on theta = L^T (joint forces).
+    k, c = plant.finger.passive_stiffness_n_m_per_rad, plant.finger.passive_damping_n_m_s_per_rad
+    assert cc.basis.T @ passive == pytest.approx([0.0, -k * theta[1] - c * rate[1]], abs=1e-15)
+    # The built-in rates read the same law from the finger's record.
+    fr = plant.finger.record()
+    assert list(fr.passive_k) == [0.0, k] and list(fr.passive_c) == [0.0, c]
+
+
+def test_a_dependent_joint_on_a_passive_coordinate_is_held_by_a_tendon() -> None:
+    from dataclasses import replace
+
+    from bionic_reflex.model.constraints import CouplingConstraints
+
+    plant = _four_link_plant()
+    cc = CouplingConstraints(
+        np.array([[1.0, -0.8, 0.0, 0.0], [0.0, 0.5, 1.0, -1.0]]), independent=(0, 2)
+    )
+    plant = replace(plant, finger=replace(plant.finger, coupling=cc))
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant))
+    data = mujoco.MjData(model)
+    theta = np.array([0.4, 0.3])
+    for j, q in enumerate(cc.basis @ theta + cc.particular):
+        data.qpos[model.joint(f"finger_j{j + 1}").qposadr[0]] = q
+    mujoco.mj_forward(model, data)
+    residual = data.efc_pos[data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]
+    assert model.ntendon == 1 and np.all(np.abs(residual) < 1e-12)
+    data.qpos[model.joint("finger_j4").qposadr[0]] += 1e-3  # off the coupling: seen
+    mujoco.mj_forward(model, data)
+    residual = data.efc_pos[data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]
+    assert np.max(np.abs(residual)) == pytest.approx(1e-3, rel=1e-9)
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.4, -1.1])
+def test_the_object_starts_at_its_initial_angle(angle: float) -> None:
+    from dataclasses import replace
+
+    from bionic_reflex.model.pinch_shapes import shape_distance
+
+    config = PINCH_REGISTRY["pinch-box-load-steps"]
+    built = build_pinch(config).plant
+    plant = replace(built, grasped=replace(built.grasped, angle_rad=angle))
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant))
+    data = mujoco.MjData(model)  # MuJoCo's initial state, qpos0: nothing set by hand
+    mujoco.mj_forward(model, data)
+    phi = model.joint("object_phi").qposadr[0]
+    assert data.qpos[phi] == pytest.approx(angle, abs=1e-15)
+    rot = data.geom("object").xmat.reshape(3, 3)
+    assert np.arctan2(rot[1, 0], rot[0, 0]) == pytest.approx(angle, abs=1e-12)
+    # The box's corner where the built-in model puts it: the world point at the corner's
+    # body coordinates is on the outline (distance 0) for both.
+    hw, hh = plant.grasped.shape.half_width_m, plant.grasped.shape.half_height_m
+    corner = rot[:2, :2] @ np.array([hw, hh]) + data.geom("object").xpos[:2]
+    c, s = np.cos(angle), np.sin(angle)
+    rx, ry = corner[0] - plant.grasped.x_m, corner[1] - plant.grasped.y_m
+    d = shape_distance(plant.object_record(), c * rx + s * ry, -s * rx + c * ry)[0]
+    assert d == pytest.approx(0.0, abs=1e-12)
+    # The slides stay along the world's axes: moving object_x moves the object along X.
+    data.qpos[model.joint("object_x").qposadr[0]] = 0.01
+    mujoco.mj_forward(model, data)
+    assert data.geom("object").xpos[:2] - np.array([plant.grasped.x_m, plant.grasped.y_m]) == (
+        pytest.approx([0.01, 0.0], abs=1e-12)
+    )

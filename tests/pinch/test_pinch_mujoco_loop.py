@@ -49,8 +49,9 @@ def test_compare_writes_the_table_of_both_backends(tmp_path, capsys) -> None:
     args = ["compare", "pinch-lift", "--out", str(tmp_path), "--set", "simulation.duration_s=0.25"]
     assert cli.main(args) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "pinch-lift-compare.csv", "pinch-lift-compare.json",
+        "pinch-lift-compare.csv", "pinch-lift-compare.json", "pinch-lift-compare.png",
     ]  # fmt: skip
+    assert (tmp_path / "pinch-lift-compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     lines = (tmp_path / "pinch-lift-compare.csv").read_text().splitlines()
     assert lines[0] == "metric,builtin,mujoco"
     assert "outcome,held,held" in lines
@@ -102,3 +103,27 @@ def test_mujoco_holds_past_the_first_load_step_like_the_built_in_model() -> None
     # Past the 5 s step (the paper's law lost the object at 3.4 s when the pads' friction acted
     # on their surfaces): 9 % below the built-in squeeze and estimates at 6 s.
     _agree(*_both(6.0), rel=0.2)
+
+
+def test_the_overlay_figure_draws_both_backends_on_every_panel() -> None:
+    from bionic_reflex.plots.pinch import OVERLAY_PANELS, pinch_overlay_figure
+    from bionic_reflex.plots.style import plt
+
+    _, builtin, mj = _both(0.3)
+    fig = pinch_overlay_figure([builtin, mj], "pinch-lift", [(0.2, "grasp")])
+    try:
+        axes = fig.axes
+        assert [ax.get_ylabel() for ax in axes] == [label for label, _ in OVERLAY_PANELS]
+        for ax, (_, lines) in zip(axes, OVERLAY_PANELS, strict=True):
+            drawn = {line.get_gid(): line for line in ax.get_lines() if line.get_gid()}
+            for column, _, scale in lines:
+                for run in (builtin, mj):
+                    line = drawn[f"{column}:{run.info['backend']}"]
+                    assert np.array_equal(line.get_ydata(), scale * run[column])
+        # The two backends' lines differ in style: the built-in solid, MuJoCo dashed.
+        first = {line.get_gid(): line for line in axes[0].get_lines()}
+        assert first["finger_normal_force_n:builtin"].get_linestyle() == "-"
+        assert first["finger_normal_force_n:mujoco"].get_linestyle() == "--"
+        assert "finger_desired_force_n" in first
+    finally:
+        plt.close(fig)

@@ -22,8 +22,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from bionic_reflex.model.pinch_plant import PinchFinger, PinchPlant
 from bionic_reflex.model.pinch_shapes import Cylinder, Ellipse
 
@@ -46,6 +44,7 @@ def _finger(name: str, pf: PinchFinger, lines: list[str]) -> None:
         f'    <body name="{name}_base" pos="{_f(pf.base_x_m)} {_f(pf.base_y_m)} 0" quat="{quat}">'
     )
     lengths, masses, coms, inertias = pf.finger.arrays()
+    independent = tuple(pf.coupling.independent or (0,))
     indent = "      "
     for i in range(pf.finger.n_links):
         izz = max(float(inertias[i]), 1e-12)
@@ -56,8 +55,19 @@ def _finger(name: str, pf: PinchFinger, lines: list[str]) -> None:
             f'{indent}  <inertial pos="{_f(coms[i])} 0 0" mass="{_f(mass)}" '
             f'diaginertia="{_f(1e-3 * izz)} {_f(izz)} {_f(izz)}"/>'
         )
+        # A passive joint (an independent coordinate after the first, q_i = theta_k exactly:
+        # L[independent] = I, q0[independent] = 0) has the built-in model's spring-damper
+        # -K_p theta_k - C_p theta_k_d about 0 (MuJoCo's springref 0, ref 0).
+        passive = i in independent[1:]
+        passive_spring = (
+            f'stiffness="{_f(pf.passive_stiffness_n_m_per_rad)}" springref="0" '
+            f'damping="{_f(pf.passive_damping_n_m_s_per_rad)}" '
+            if passive
+            else ""
+        )
         lines.append(
-            f'{indent}  <joint name="{name}_j{i + 1}" type="hinge" axis="0 0 1" limited="false"/>'
+            f'{indent}  <joint name="{name}_j{i + 1}" type="hinge" axis="0 0 1" {passive_spring}'
+            'limited="false"/>'
         )
         lines.append(
             f'{indent}  <geom type="capsule" fromto="0 0 0 {_f(lengths[i])} 0 0" size="0.003" '
@@ -110,13 +120,18 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
     add(f'      <inertial pos="0 0 0" mass="{_f(mass)}" diaginertia="{inertia}"/>')
     add('      <joint name="object_x" type="slide" axis="1 0 0" limited="false"/>')
     add('      <joint name="object_y" type="slide" axis="0 1 0" limited="false"/>')
-    add(f'      <joint name="object_phi" type="hinge" axis="0 0 1" ref="{_f(obj.angle_rad)}"/>')
+    # The object's initial angle is its hinge's qpos0 (``ref``) and its geoms are turned by it
+    # in the body, whose frame stays the world's (the slides move along the world's X and Y):
+    # at ``mj_resetData`` the object stands at its initial pose, and its hinge's qpos is its
+    # angle in the world, as the built-in model's phi.
+    phi0 = _f(obj.angle_rad)
+    add(f'      <joint name="object_phi" type="hinge" axis="0 0 1" ref="{phi0}"/>')
     for name, grow, rgba in (
         ("object", 0.0, ""),
         ("object_hull_finger", _grown(plant.finger), ' rgba="0 0 0 0"'),
         ("object_hull_thumb", _grown(plant.thumb), ' rgba="0 0 0 0"'),
     ):
-        end = f'contype="0" conaffinity="0"{rgba}/>'
+        end = f'euler="0 0 {phi0}" contype="0" conaffinity="0"{rgba}/>'
         if isinstance(obj.shape, Cylinder):
             # A capsule along Z: its side is the cylinder, and MuJoCo's sphere-capsule and
             # box-capsule collisions are analytic (its sphere-cylinder one is a general convex
@@ -144,19 +159,41 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
             f'size="0.1 0.005 {_f(DEPTH_M)}" contype="0" conaffinity="0"/>'
         )
     add("  </worldbody>")
-    add("  <equality>")
+    # A dependent joint on one independent coordinate is a joint equality on that one's joint
+    # (q_i = theta_k: L[independent] = I); one on several, ``q_j = sum_k L_jk theta_k + q0_j``,
+    # is a fixed tendon ``q_j - sum_k L_jk q_(independent k)`` held at ``q0_j`` (its length at
+    # qpos0 is 0). Entries of L within round-off of 0 are none.
+    joint_eqs: list[str] = []
+    tendons: list[tuple[str, str, float]] = []
     for name, pf in (("finger", plant.finger), ("thumb", plant.thumb)):
         cc = pf.coupling
-        lead = cc.independent[0] if cc.independent else 0
+        independent = tuple(cc.independent or (0,))
         for j in range(pf.finger.n_links):
-            if cc.independent is not None and j in cc.independent:
+            if j in independent:
                 continue
-            if np.count_nonzero(cc.basis[j, 1:]) > 0:
-                continue  # depends on a passive coordinate too: not a two-joint equality
-            add(
-                f'    <joint joint1="{name}_j{j + 1}" joint2="{name}_j{lead + 1}" '
-                f'polycoef="{_f(cc.particular[j])} {_f(cc.basis[j, 0])} 0 0 0"/>'
-            )
+            row = cc.basis[j]
+            uses = [k for k in range(row.size) if abs(row[k]) > 1e-12 * max(1.0, abs(row).max())]
+            if len(uses) == 1:
+                k = uses[0]
+                joint_eqs.append(
+                    f'    <joint joint1="{name}_j{j + 1}" joint2="{name}_j{independent[k] + 1}" '
+                    f'polycoef="{_f(cc.particular[j])} {_f(row[k])} 0 0 0"/>'
+                )
+                continue
+            terms = [f'<joint joint="{name}_j{j + 1}" coef="1"/>'] + [
+                f'<joint joint="{name}_j{independent[k] + 1}" coef="{_f(-row[k])}"/>' for k in uses
+            ]
+            tendons.append((f"{name}_coupling{j + 1}", " ".join(terms), float(cc.particular[j])))
+    if tendons:
+        add("  <tendon>")
+        for tname, parts, _ in tendons:
+            add(f'    <fixed name="{tname}">{parts}</fixed>')
+        add("  </tendon>")
+    add("  <equality>")
+    for line in joint_eqs:
+        add(line)
+    for tname, _, offset in tendons:
+        add(f'    <tendon tendon1="{tname}" polycoef="{_f(offset)} 0 0 0 0"/>')
     add("  </equality>")
     add("  <actuator>")
     for name, pf in (("finger", plant.finger), ("thumb", plant.thumb)):

@@ -1,10 +1,19 @@
-"""The pinch run's figure: normal and tangential forces per contact, slip, object pose."""
+"""The pinch run's figure (forces per contact, slip, object pose) and the backends' overlay."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
-from bionic_reflex.plots.style import plt
+from bionic_reflex.plots.style import (
+    DEMAND,
+    Figure,
+    finish,
+    panels,
+    plt,
+    put_title,
+    signal,
+)
 from bionic_reflex.sim.pinch_simulate import PinchResult
 
 
@@ -48,3 +57,46 @@ def save_pinch_figure(result: PinchResult, title: str, path: str) -> None:
     fig = pinch_figure(result, title)
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+# The overlay's panels, top to bottom: (y label, [(column, contact label, scale)]).
+OVERLAY_PANELS: tuple[tuple[str, tuple[tuple[str, str, float], ...]], ...] = (
+    ("normal force (N)", (("finger_normal_force_n", "finger", 1.0),
+                          ("thumb_normal_force_n", "thumb", 1.0))),
+    ("tangential force (N)", (("finger_tangential_force_n", "finger", 1.0),
+                              ("thumb_tangential_force_n", "thumb", 1.0))),
+    ("slip down (mm)", (("finger_slip_distance_m", "finger", 1e3),
+                        ("thumb_slip_distance_m", "thumb", 1e3))),
+    ("object height (mm)", (("object_y_m", "", 1e3),)),
+    ("object rotation (mrad)", (("object_angle_rad", "", 1e3),)),
+)  # fmt: skip
+
+
+def pinch_overlay_figure(
+    results: Sequence[PinchResult], title: str, marks: Sequence[tuple[float, str]] = ()
+) -> Figure:
+    """The pinch's runs overlaid (``compare``: the built-in model's and MuJoCo's).
+
+    One panel per row of :data:`OVERLAY_PANELS` over time; each run in the style of
+    :func:`~bionic_reflex.plots.style.signal` (the first solid, the others dashed on top), the
+    thumb's curves thinner than the finger's; the first run's demands on the normal force
+    panel; ``marks`` (time s, label) on every panel.
+    """
+    fig, axes = panels(len(OVERLAY_PANELS), 11.0, None)
+    for i, result in enumerate(results):
+        lab, t = str(result.info.get("backend", "sim")), result["time_s"]
+        for ax, (_, lines) in zip(axes, OVERLAY_PANELS, strict=True):
+            for j, (column, contact, scale) in enumerate(lines):
+                style = signal(i)
+                if j:
+                    style = {**style, "linewidth": 0.9, "color": f"C{i + 2}"}
+                name = f"{contact} ({lab})" if contact else lab
+                ax.plot(t, scale * result[column], label=name, gid=f"{column}:{lab}", **style)
+    ref = results[0]
+    axes[0].plot(ref["time_s"], ref["finger_desired_force_n"], label="finger demand",
+                 gid="finger_desired_force_n", **DEMAND)  # fmt: skip
+    for ax, (ylabel, _) in zip(axes, OVERLAY_PANELS, strict=True):
+        ax.set_ylabel(ylabel)
+    put_title(fig, axes[0], True, title)
+    finish(axes, [[] for _ in axes], list(marks))
+    return fig
