@@ -78,7 +78,7 @@ def cmd_run_pinch(
 
 
 def cmd_compare_pinch(args: argparse.Namespace, config: PinchConfig) -> None:
-    """``compare`` of a pinch scenario: its metrics on both backends, side by side."""
+    """``compare`` of a pinch: its metrics on both backends side by side, and their overlay."""
     from bionic_reflex.pinch_runner import compare_pinch
 
     out = check_output_dir(args.out)

@@ -198,3 +198,47 @@ def test_the_object_starts_at_its_initial_angle(angle: float) -> None:
     assert data.geom("object").xpos[:2] - np.array([plant.grasped.x_m, plant.grasped.y_m]) == (
         pytest.approx([0.01, 0.0], abs=1e-12)
     )
+
+
+def _pad_force_sliding(tau_f: float, speed_m_s: float) -> float:
+    """MuJoCo's finger-pad normal force (N) with the object sliding down past both pads."""
+    from bionic_reflex.backends import mujoco_pinch_sim as sim
+
+    built = build_pinch(PINCH_REGISTRY["pinch-lift"])
+    plant = built.plant
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant, timestep_s=sim.TIMESTEP_S))
+    model.pair_solref[:] = sim.CONTACT_SOLREF
+    model.pair_solimp[:] = sim.CONTACT_SOLIMP
+    model.pair_solreffriction[:] = (tau_f, 1.0)
+    model.eq_solref[:] = (sim.COUPLING_TIMECONST_S, 1.0)
+    model.geom_pos[model.geom("support").id, 1] -= 1.0
+    data = mujoco.MjData(model)
+    for label, pf, touch in zip(
+        ("finger", "thumb"), (plant.finger, plant.thumb), built.contact_angles_rad, strict=True
+    ):
+        q = pf.coupling.basis[:, 0] * (touch + 1.4e-3) + pf.coupling.particular
+        for j, value in enumerate(q):
+            data.qpos[model.joint(f"{label}_j{j + 1}").qposadr[0]] = value
+    data.qvel[model.joint("object_y").dofadr[0]] = -speed_m_s
+    mujoco.mj_forward(model, data)
+    pad = model.geom("finger_pad_core").id
+    force = np.zeros(6)
+    for i in range(data.ncon):
+        if pad in (data.contact[i].geom1, data.contact[i].geom2):
+            mujoco.mj_contactForce(model, data, i, force)
+            return float(force[0])
+    raise AssertionError("no pad contact")
+
+
+def test_mujocos_sliding_pad_presses_harder_in_proportion_to_the_friction_reference() -> None:
+    # The mechanism the pinch guide gives for the real-hand drop on MuJoCo: in the soft
+    # elliptic cone the normal force of a sliding contact grows with the sliding speed through
+    # the friction rows' reference -v / tau_f, so the slope scales with 1 / tau_f.
+    from bionic_reflex.backends.mujoco_pinch_sim import FRICTION_TIMECONST_S
+
+    slopes = []
+    for tau_f in (FRICTION_TIMECONST_S, 100 * FRICTION_TIMECONST_S):
+        rest = _pad_force_sliding(tau_f, 0.0)
+        slopes.append((_pad_force_sliding(tau_f, 0.01) - rest) / 0.01)
+    assert 5.0 < slopes[0] < 20.0  # N per m/s: 0.05 to 0.2 N more at 10 mm/s
+    assert slopes[0] / slopes[1] == pytest.approx(100.0, rel=0.2)
