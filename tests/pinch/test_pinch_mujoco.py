@@ -117,6 +117,8 @@ def _four_link_plant():  # type: ignore[no-untyped-def]
 def test_passive_joints_have_the_built_in_spring_and_damper() -> None:
     from dataclasses import replace
 
+    from bionic_reflex.model.pinch_kernels import N_CONTACT_OUT, pinch_rates
+
     plant = _four_link_plant()
     plant = replace(plant, finger=replace(plant.finger, passive_damping_n_m_s_per_rad=0.003))
     model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant))
@@ -139,9 +141,35 @@ def test_passive_joints_have_the_built_in_spring_and_damper() -> None:
     # passive coordinate, nothing on the actuated one; MuJoCo's, on theta = L^T (joint forces).
     k, c = plant.finger.passive_stiffness_n_m_per_rad, plant.finger.passive_damping_n_m_s_per_rad
     assert cc.basis.T @ passive == pytest.approx([0.0, -k * theta[1] - c * rate[1]], abs=1e-15)
-    # The built-in rates read the same law from the finger's record.
-    fr = plant.finger.record()
-    assert list(fr.passive_k) == [0.0, k] and list(fr.passive_c) == [0.0, c]
+    # The whole finger against the built-in rates at this state (the fingers open, off the
+    # object; gravity in the plane): MuJoCo's joint accelerations, on the couplings made
+    # nearly hard, are the built-in L theta_dd, the passive spring and damper included.
+    model.eq_solref[:] = (1e-4, 1.0)
+    model.eq_solimp[:] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+    model.opt.timestep = 1e-5
+    mujoco.mj_forward(model, data)
+    r = 2
+    y = np.zeros(4 * r + 8)
+    y[0:2], y[2:4] = theta, rate
+    y[4:6] = [0.2, 0.0]  # the thumb open too
+    for j, q in enumerate(plant.thumb.coupling.basis @ y[4:6] + plant.thumb.coupling.particular):
+        data.qpos[model.joint(f"thumb_j{j + 1}").qposadr[0]] = q
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 0
+    dy = np.zeros_like(y)
+    sup, _ = plant.support_record()
+    pinch_rates(plant.finger.record(), plant.thumb.record(), plant.object_record(),
+                plant.contact.packed(), sup, False, plant.gravity_m_s2,
+                float(plant.grasped.mass_kg.values[0]), 0.0, 0.0, y, dy,
+                np.zeros((2, N_CONTACT_OUT)))  # fmt: skip
+    expected = cc.basis @ dy[2:4]
+    assert data.qacc[dof] == pytest.approx(expected, rel=1e-3, abs=1e-3 * np.abs(expected).max())
+    # Without its spring and damper MuJoCo's passive joint accelerates otherwise: they matter.
+    passive_joint = model.joint("finger_j3")
+    model.jnt_stiffness[passive_joint.id] = 0.0
+    model.dof_damping[passive_joint.dofadr[0]] = 0.0
+    mujoco.mj_forward(model, data)
+    assert abs(data.qacc[dof[2]] - expected[2]) > 0.1 * abs(expected[2])
 
 
 def test_a_dependent_joint_on_a_passive_coordinate_is_held_by_a_tendon() -> None:
