@@ -259,9 +259,10 @@ def _pad_force_sliding(tau_f: float, speed_m_s: float) -> float:
 
 
 def test_mujocos_sliding_pad_presses_harder_in_proportion_to_the_friction_reference() -> None:
-    # The mechanism the pinch guide gives for the real-hand drop on MuJoCo: in the soft
-    # elliptic cone the normal force of a sliding contact grows with the sliding speed through
-    # the friction rows' reference -v / tau_f, so the slope scales with 1 / tau_f.
+    # With MuJoCo's own pad friction (the exported model's; the closed loop applies the
+    # built-in law instead) the real-hand pinch was dropped: in the soft elliptic cone the
+    # normal force of a sliding contact grows with the sliding speed through the friction rows'
+    # reference -v / tau_f, so the slope scales with 1 / tau_f (the pinch guide).
     from bionic_reflex.backends.mujoco_pinch_sim import FRICTION_TIMECONST_S
 
     slopes = []

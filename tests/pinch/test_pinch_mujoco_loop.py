@@ -127,3 +127,26 @@ def test_the_overlay_figure_draws_both_backends_on_every_panel() -> None:
         assert "finger_desired_force_n" in first
     finally:
         plt.close(fig)
+
+
+@pytest.mark.slow
+def test_mujoco_holds_the_real_hand_pinch_through_the_first_load_step_like_the_built_in_model():
+    # On MuJoCo's own pad friction this run (seed 0) was dropped 87 ms after the 70 g step at
+    # 5 s: its pads never slipped at the lift, so the robust reflex met the step unprimed, and
+    # sliding pressed them harder until the fingers opened off the object (the pinch guide).
+    name = "pinch-lift-real-hand-robust"
+    built = build_pinch(pinch_config(name, {"simulation.duration_s": 5.3}))
+    builtin = built.simulate()
+    mj = simulate_pinch_mujoco(built.plant, built.controller, built.options, built.sensors)
+    mb, mm = pinch_metrics(builtin, 1.0), pinch_metrics(mj, 1.0)
+    assert mb["outcome"] == mm["outcome"] == "held"
+    # The lift primes both reflexes alike (built in 58.6 g from 50 g): the estimate before the step.
+    for run in (builtin, mj):
+        k = int(np.argmin(np.abs(run["time_s"] - 4.9)))
+        assert run["finger_estimate_kg"][k] > 0.055 and run["thumb_estimate_kg"][k] > 0.055
+    # The ideal runs' tolerances (the pinch guide), under the sensors' noise.
+    assert mm["object_drop_m"] == pytest.approx(mb["object_drop_m"], abs=1.5e-4)
+    for key in ("finger_slip_m", "thumb_slip_m"):
+        assert mm[key] == pytest.approx(mb[key], abs=1.5e-4)
+    for key in ("internal_force_final_n", "finger_estimate_final_kg", "thumb_estimate_final_kg"):
+        assert mm[key] == pytest.approx(mb[key], rel=0.2)

@@ -95,8 +95,12 @@ def _grown(pf: PinchFinger) -> float:
     return max(pf.pad_radius_m - PAD_CORE_M, 0.0)
 
 
-def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
-    """The MJCF text of ``plant``."""
+def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4, pad_friction: bool = True) -> str:
+    """The MJCF text of ``plant``.
+
+    ``pad_friction`` False makes the pads' contacts frictionless (``condim`` 1): the closed loop
+    applies the built-in model's friction law on them itself (:mod:`.mujoco_pinch_sim`).
+    """
     g = plant.gravity_m_s2
     obj = plant.grasped
     mass = float(obj.mass_kg.values[0])
@@ -203,9 +207,10 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4) -> str:
     add("  </actuator>")
     mu = plant.contact.friction_coefficient
     add("  <contact>")
+    pad_dim = 3 if pad_friction else 1
     for name in ("finger", "thumb"):
         add(
-            f'    <pair geom1="{name}_pad_core" geom2="object_hull_{name}" condim="3" '
+            f'    <pair geom1="{name}_pad_core" geom2="object_hull_{name}" condim="{pad_dim}" '
             f'friction="{_f(mu)} {_f(mu)}"/>'
         )
     if plant.support is not None:

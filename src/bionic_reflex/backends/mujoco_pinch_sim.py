@@ -3,13 +3,19 @@
 Every control period ``T`` the same compiled steps as the built-in pinch loop
 (:mod:`bionic_reflex.control.grasp`: each finger's reflex, the grasp layer, each finger's force
 loop) read MuJoCo's state: each finger's actuated joint angle and rate, each pad contact's normal
-force (``mj_contactForce``) and the object's slip along it (the object's velocity at the contact
-point relative to the pad's centre, along the in-plane tangent, positive downwards), then
-``integration_substeps`` MuJoCo steps of ``T / integration_substeps`` follow with the torques
-held. The load steps set the object's mass (and inertia ``m k^2``); at the lift the support is
-moved away. MuJoCo's contacts are its own soft constraints (``solref`` below), not the built-in
-model's springs: the two backends agree on what the controllers achieve (held or dropped, slip,
-squeeze), not sample by sample.
+force (``mj_contactForce``), its tangential force and the object's slip along it (positive
+downwards), then MuJoCo steps of ``timestep_s`` follow over the period with the torques held.
+The load steps set the object's mass (and inertia ``m k^2``); at the lift the support is moved
+away. The normal contacts are MuJoCo's own soft constraints (``solref`` below), not the built-in
+model's springs. The pads' friction is not MuJoCo's: their contacts are frictionless and the loop
+applies the built-in model's friction law on them (a stick spring clipped at the Coulomb cone,
+:class:`_Contact`), every :data:`FRICTION_UPDATE_STEPS` MuJoCo steps, from MuJoCo's normal force
+and velocities. MuJoCo's own friction sticks without compliance (so the lift never made the pads
+slip, and the reflexes started the first load step unprimed) and, sliding, pressed the pad
+harder in proportion to the sliding speed (11 N per m/s at its time constant of 2e-4 s), which
+opened the fingers and lost the object (the pinch guide). The support's friction is MuJoCo's.
+The two backends agree on what the controllers achieve (held or dropped, slip, squeeze), not
+sample by sample.
 """
 
 from __future__ import annotations
@@ -56,38 +62,53 @@ TIMESTEP_S = 2.5e-5
 # settles on the built-in model's force.
 CONTACT_SOLREF = (0.02, 1.0)
 CONTACT_SOLIMP = (0.99, 0.99, 0.001, 0.5, 2.0)
-# The friction rows' time constant (s): two MuJoCo steps at the default 1e-4 s (the least
-# MuJoCo keeps stable; at a longer step it raises it to two steps).
+# The friction rows' time constant (s) of MuJoCo's own friction (the support's here; the pads'
+# in the exported model): two MuJoCo steps at the default 1e-4 s (the least MuJoCo keeps stable;
+# at a longer step it raises it to two steps).
 FRICTION_TIMECONST_S = 2e-4
 # The couplings' time constant (s) and impedance: fixed, not tied to the step (tied to two steps,
 # the lift's outcome flipped between held and dropped from one step to the next).
 COUPLING_TIMECONST_S = 2e-4
 COUPLING_D = 0.99
-# A contact slides (its slip is reported, as the built-in model's sliding state) when the object
-# moves along it faster than this (m/s): MuJoCo's sticking contact creeps far slower, and its
-# friction force can sit at the cone while sticking, so the force ratio cannot tell.
-SLIDING_SPEED_M_S = 1e-4
+# MuJoCo steps between two updates of the pads' friction forces (held in between): 1e-4 s at
+# the default step, against the stick spring's mode on the pad (about 1200 rad/s).
+FRICTION_UPDATE_STEPS = 4
 
 
 class _Contact:
-    """One pad's contact with the object, read from MuJoCo's contact list."""
+    """One pad's frictionless MuJoCo contact and the built-in model's friction law on it.
 
-    def __init__(self, model: mujoco.MjModel, name: str, pad_radius_m: float) -> None:
+    MuJoCo gives the normal force, the contact's normal and the bodies' velocities; the
+    tangential force is the plant's: a stick spring ``F_t = k_t s + c_t v_t`` (``s_d = v_t``
+    while sticking) clipped at ``mu f_n``, where the contact slides
+    (:func:`bionic_reflex.model.pinch_scalar.contact_terms`), applied at the pad's centre and,
+    opposite, at the object's surface point.
+    """
+
+    def __init__(
+        self, model: mujoco.MjModel, name: str, pad_radius_m: float, law: tuple[float, ...]
+    ) -> None:
         self.pad = model.geom(f"{name}_pad_core").id
         self.obj = model.geom(f"object_hull_{name}").id
+        self.pad_body = int(model.geom_bodyid[self.pad])
         self.radius = pad_radius_m
+        self.k_t, self.c_t, self.mu = law
+        self.stick = 0.0
+        self.out = (0.0, 0.0, 0.0, False, 0.0)  # f_n, F_t, slip down, sliding, load up
         self._wrench = np.zeros(6)
         self._vel = np.zeros(6)
+        self._force = np.zeros(3)
+        self._point = np.zeros(3)
+        self._zero = np.zeros(3)
+        self._pad_point = np.zeros(3)
 
-    def read(
+    def update(
         self, model: mujoco.MjModel, data: mujoco.MjData, obj_xy: np.ndarray, w: float,
-        v_obj: np.ndarray, mu: float,
-    ) -> tuple[float, float, float, bool, float]:  # fmt: skip
-        """``(f_n, F_t, slip downwards, sliding, load upwards)`` of this pad's contact.
-
-        In N, N, m/s, -, N: the load is the friction force on the object, upwards.
-        """
-        f_n = f_t = v_down = load = 0.0
+        v_obj: np.ndarray, h: float, qfrc: np.ndarray, body: int,
+    ) -> None:  # fmt: skip
+        """The friction force from MuJoCo's state, added to ``qfrc``; the stick state ``h`` on."""
+        f_n = dist = 0.0
+        n = t = None
         for i in range(data.ncon):
             c = data.contact[i]
             if {c.geom1, c.geom2} != {self.pad, self.obj}:
@@ -95,23 +116,45 @@ class _Contact:
             mujoco.mj_contactForce(model, data, i, self._wrench)
             frame = c.frame.reshape(3, 3)
             sign = 1.0 if c.geom1 == self.pad else -1.0  # normal from the pad to the object
-            n = -sign * frame[0, :2]  # outward from the object, towards the pad
-            norm = math.hypot(n[0], n[1])
+            nn = -sign * frame[0, :2]  # outward from the object, towards the pad
+            norm = math.hypot(nn[0], nn[1])
             if norm == 0.0:
                 continue
-            n = n / norm
+            n = nn / norm
             t = np.array([-n[1], n[0]])
-            force_on_obj = sign * (frame.T @ self._wrench[:3])[:2]
-            mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_GEOM, self.pad, self._vel, 0)
-            r = c.pos[:2] - self.radius * n - obj_xy  # the object's surface point
-            v_point = v_obj + w * np.array([-r[1], r[0]])
-            v_t = float(t @ (self._vel[3:5] - v_point))
-            f_n += float(self._wrench[0])
-            f_t = float(force_on_obj @ t)
-            v_down = v_t * float(n[0])
-            load = f_t * float(n[0])
-        sliding = f_n > 0.0 and abs(v_down) > SLIDING_SPEED_M_S
-        return f_n, f_t, (v_down if sliding else 0.0), sliding, load
+            f_n = float(self._wrench[0])
+            dist = float(c.dist)
+        if n is None or t is None or f_n <= 0.0:
+            self.out = (0.0, 0.0, 0.0, False, 0.0)
+            self.stick = 0.0  # projected onto a cone of 0
+            return
+        pad = data.geom_xpos[self.pad]
+        surface = pad[:2] - (dist + self.radius) * n  # the object's point under the pad
+        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_GEOM, self.pad, self._vel, 0)
+        r = surface - obj_xy
+        v_point = v_obj + w * np.array([-r[1], r[0]])
+        v_t = float(t @ (self._vel[3:5] - v_point))
+        cap = self.mu * f_n
+        f_t = self.k_t * self.stick + self.c_t * v_t
+        sliding = abs(f_t) > cap
+        if sliding:
+            f_t = math.copysign(cap, f_t)
+        else:
+            self.stick += h * v_t
+        limit = cap / self.k_t
+        self.stick = min(max(self.stick, -limit), limit)
+        # The pad gets -F_t t at its centre, the object +F_t t at the surface point.
+        self._force[:2] = -f_t * t
+        self._pad_point[:2] = pad[:2]
+        self._pad_point[2] = pad[2]
+        mujoco.mj_applyFT(model, data, self._force, self._zero, self._pad_point,
+                          self.pad_body, qfrc)  # fmt: skip
+        self._force[:2] = f_t * t
+        self._point[:2] = surface
+        self._point[2] = pad[2]
+        mujoco.mj_applyFT(model, data, self._force, self._zero, self._point, body, qfrc)
+        slip = v_t * float(n[0]) if sliding else 0.0
+        self.out = (f_n, f_t, slip, sliding, f_t * float(n[0]))
 
 
 def simulate_pinch_mujoco(
@@ -124,7 +167,9 @@ def simulate_pinch_mujoco(
     """Run the pinch closed loop on MuJoCo; same columns as the built-in run.
 
     The MuJoCo step is ``timestep_s`` (s), rounded to a whole fraction of the control period
-    (``options.integration_substeps`` is the built-in RK4's and is not used); raises
+    (``options.integration_substeps`` is the built-in RK4's and is not used); the pads'
+    friction forces are updated every :data:`FRICTION_UPDATE_STEPS` steps (or the largest
+    divisor of the period's steps below it); raises
     :class:`SimulationError` if the state becomes non-finite or MuJoCo reports instability.
     """
     period = controller.control_period_s
@@ -137,7 +182,7 @@ def simulate_pinch_mujoco(
     n_records = (n_periods + record_every - 1) // record_every
     if n_records > MAX_RECORDED_SAMPLES:
         raise ValueError("record_period_s: the run would record too many samples")
-    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant, timestep_s=dt))
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant, timestep_s=dt, pad_friction=False))
     data = mujoco.MjData(model)
     model.pair_solref[:] = CONTACT_SOLREF
     model.pair_solimp[:] = CONTACT_SOLIMP
@@ -183,10 +228,16 @@ def simulate_pinch_mujoco(
     lift = plant.support.lift_time_s if plant.support is not None else 0.0
     support = model.geom("support").id if plant.support is not None else -1
     mu = plant.contact.friction_coefficient
+    law = (plant.contact.tangential_stiffness_n_per_m,
+           plant.contact.tangential_damping_n_s_per_m, mu)  # fmt: skip
     contacts = [
-        _Contact(model, "finger", plant.finger.pad_radius_m),
-        _Contact(model, "thumb", plant.thumb.pad_radius_m),
+        _Contact(model, "finger", plant.finger.pad_radius_m, law),
+        _Contact(model, "thumb", plant.thumb.pad_radius_m, law),
     ]
+    chunk = max(1, min(FRICTION_UPDATE_STEPS, substeps))
+    while substeps % chunk:
+        chunk -= 1
+    h = chunk * dt
     x0, y0 = plant.grasped.x_m, plant.grasped.y_m
     out = np.full((len(PINCH_ROWS), n_records), np.nan)
     slip_dist = [0.0, 0.0]
@@ -206,9 +257,8 @@ def simulate_pinch_mujoco(
             lifted = True
             mujoco.mj_forward(model, data)
         obj_xy = np.array([x0 + data.qpos[oxq], y0 + data.qpos[oyq]])
-        v_obj = np.array([data.qvel[oxv], data.qvel[oyv]])
         w = float(data.qvel[ophv])
-        read = [c.read(model, data, obj_xy, w, v_obj, mu) for c in contacts]
+        read = [c.out for c in contacts]
         th = [float(data.qpos[q]) for q, _ in joints]
         dth = [float(data.qvel[v]) for _, v in joints]
         measured = [(th[i], dth[i], read[i][0], read[i][2], read[i][4]) for i in range(2)]
@@ -235,7 +285,13 @@ def simulate_pinch_mujoco(
         for i in range(2):
             data.ctrl[motors[i]] = tau[i]
             slip_dist[i] += period * read[i][2]
-        mujoco.mj_step(model, data, nstep=substeps)
+        for _ in range(substeps // chunk):
+            xy = np.array([x0 + data.qpos[oxq], y0 + data.qpos[oyq]])
+            vo = np.array([data.qvel[oxv], data.qvel[oyv]])
+            data.qfrc_applied[:] = 0.0
+            for c in contacts:
+                c.update(model, data, xy, float(data.qvel[ophv]), vo, h, data.qfrc_applied, body)
+            mujoco.mj_step(model, data, nstep=chunk)
         if data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise SimulationError(f"MuJoCo reported the pinch unstable at t = {t:.6g} s")
     columns = {name: out[i] for i, name in enumerate(PINCH_ROWS)}
@@ -245,5 +301,7 @@ def simulate_pinch_mujoco(
         "integration_step_s": dt,
         "duration_s": options.duration_s,
         "contact_solref": " ".join(f"{v:g}" for v in CONTACT_SOLREF),
+        "pad_friction": "built-in stick spring",
+        "friction_update_step_s": h,
     }
     return PinchResult(columns, info)
