@@ -15,7 +15,10 @@ built-in model's hull is round); the gap, the normal and the friction are the bu
 and the friction force acts at the pad's centre. (On the pad's own sphere it would act on its
 surface, ``r_p`` off the centre, and turn the finger by ``F_t r_p`` per unit of the pad's
 rotation, a torque the force law's model lacks: the pinch guide.) The closed loop on this model
-(``--backend mujoco``) is :mod:`bionic_reflex.backends.mujoco_pinch_sim`.
+(``--backend mujoco``) is :mod:`bionic_reflex.backends.mujoco_pinch_sim`, which makes the pads'
+contacts frictionless and applies the built-in model's friction law itself
+(``pad_friction=False``); the exported model keeps MuJoCo's friction on them. Passive joints carry
+the built-in spring-damper, and the object starts at its initial angle (its hinge's ``qpos0``).
 """
 
 from __future__ import annotations
