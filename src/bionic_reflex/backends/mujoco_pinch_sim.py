@@ -106,7 +106,7 @@ class _Contact:
         self, model: mujoco.MjModel, data: mujoco.MjData, obj_xy: np.ndarray, w: float,
         v_obj: np.ndarray, h: float, qfrc: np.ndarray, body: int,
     ) -> None:  # fmt: skip
-        """The friction force from MuJoCo's state, added to ``qfrc``; the stick state ``h`` on."""
+        """Add the friction on MuJoCo's state to ``qfrc``; advance the stick state by ``h`` s."""
         f_n = dist = 0.0
         n = t = None
         for i in range(data.ncon):
