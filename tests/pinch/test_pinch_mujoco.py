@@ -103,3 +103,171 @@ def test_mujoco_contact_on_the_ellipse_matches_its_grown_hull_and_the_built_in_d
                 assert excess == pytest.approx(0.0, abs=1e-9)
             else:
                 assert excess > 1e-6  # off the axes: the hull's error, not round-off
+
+
+def _four_link_plant():  # type: ignore[no-untyped-def]
+    """The pinch plant with two independent coordinates per finger: the second passive."""
+    from bionic_reflex.model.pinch_plant import PinchContact
+
+    from .test_pinch_plant import _plant
+
+    return _plant(PinchContact(), links=4)
+
+
+def test_passive_joints_have_the_built_in_spring_and_damper() -> None:
+    from dataclasses import replace
+
+    from bionic_reflex.model.pinch_kernels import N_CONTACT_OUT, pinch_rates
+
+    plant = _four_link_plant()
+    plant = replace(plant, finger=replace(plant.finger, passive_damping_n_m_s_per_rad=0.003))
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant))
+    data = mujoco.MjData(model)
+    # The passive coordinate theta_2 is joint 3 (independent = (0, 2)); joint 4 is tied to it.
+    theta, rate = np.array([0.4, 0.3]), np.array([0.0, -0.7])
+    cc = plant.finger.coupling
+    for j, (q, dq) in enumerate(
+        zip(cc.basis @ theta + cc.particular, cc.basis @ rate, strict=True)
+    ):
+        data.qpos[model.joint(f"finger_j{j + 1}").qposadr[0]] = q
+        data.qvel[model.joint(f"finger_j{j + 1}").dofadr[0]] = dq
+    mujoco.mj_forward(model, data)
+    # The couplings hold in MuJoCo's model (joint 2 on joint 1, joint 4 on joint 3).
+    assert np.all(np.abs(data.efc_pos[data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY])
+                  < 1e-12)  # fmt: skip
+    dof = [model.joint(f"finger_j{j + 1}").dofadr[0] for j in range(4)]
+    passive = data.qfrc_spring[dof] + data.qfrc_damper[dof]
+    # The built-in model's generalised passive force on theta: -K_p theta - C_p theta_d on the
+    # passive coordinate, nothing on the actuated one; MuJoCo's, on theta = L^T (joint forces).
+    k, c = plant.finger.passive_stiffness_n_m_per_rad, plant.finger.passive_damping_n_m_s_per_rad
+    assert cc.basis.T @ passive == pytest.approx([0.0, -k * theta[1] - c * rate[1]], abs=1e-15)
+    # The whole finger against the built-in rates at this state (the fingers open, off the
+    # object; gravity in the plane): MuJoCo's joint accelerations, on the couplings made
+    # nearly hard, are the built-in L theta_dd, the passive spring and damper included.
+    model.eq_solref[:] = (1e-4, 1.0)
+    model.eq_solimp[:] = (0.9999, 0.9999, 0.001, 0.5, 2.0)
+    model.opt.timestep = 1e-5
+    mujoco.mj_forward(model, data)
+    r = 2
+    y = np.zeros(4 * r + 8)
+    y[0:2], y[2:4] = theta, rate
+    y[4:6] = [0.2, 0.0]  # the thumb open too
+    for j, q in enumerate(plant.thumb.coupling.basis @ y[4:6] + plant.thumb.coupling.particular):
+        data.qpos[model.joint(f"thumb_j{j + 1}").qposadr[0]] = q
+    mujoco.mj_forward(model, data)
+    assert data.ncon == 0
+    dy = np.zeros_like(y)
+    sup, _ = plant.support_record()
+    pinch_rates(plant.finger.record(), plant.thumb.record(), plant.object_record(),
+                plant.contact.packed(), sup, False, plant.gravity_m_s2,
+                float(plant.grasped.mass_kg.values[0]), 0.0, 0.0, y, dy,
+                np.zeros((2, N_CONTACT_OUT)))  # fmt: skip
+    expected = cc.basis @ dy[2:4]
+    assert data.qacc[dof] == pytest.approx(expected, rel=1e-3, abs=1e-3 * np.abs(expected).max())
+    # Without its spring and damper MuJoCo's passive joint accelerates otherwise: they matter.
+    passive_joint = model.joint("finger_j3")
+    model.jnt_stiffness[passive_joint.id] = 0.0
+    model.dof_damping[passive_joint.dofadr[0]] = 0.0
+    mujoco.mj_forward(model, data)
+    assert abs(data.qacc[dof[2]] - expected[2]) > 0.1 * abs(expected[2])
+
+
+def test_a_dependent_joint_on_a_passive_coordinate_is_held_by_a_tendon() -> None:
+    from dataclasses import replace
+
+    from bionic_reflex.model.constraints import CouplingConstraints
+
+    plant = _four_link_plant()
+    cc = CouplingConstraints(
+        np.array([[1.0, -0.8, 0.0, 0.0], [0.0, 0.5, 1.0, -1.0]]), independent=(0, 2)
+    )
+    plant = replace(plant, finger=replace(plant.finger, coupling=cc))
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant))
+    data = mujoco.MjData(model)
+    theta = np.array([0.4, 0.3])
+    for j, q in enumerate(cc.basis @ theta + cc.particular):
+        data.qpos[model.joint(f"finger_j{j + 1}").qposadr[0]] = q
+    mujoco.mj_forward(model, data)
+    residual = data.efc_pos[data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]
+    assert model.ntendon == 1 and np.all(np.abs(residual) < 1e-12)
+    data.qpos[model.joint("finger_j4").qposadr[0]] += 1e-3  # off the coupling: seen
+    mujoco.mj_forward(model, data)
+    residual = data.efc_pos[data.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY]
+    assert np.max(np.abs(residual)) == pytest.approx(1e-3, rel=1e-9)
+
+
+@pytest.mark.parametrize("angle", [0.0, 0.4, -1.1])
+def test_the_object_starts_at_its_initial_angle(angle: float) -> None:
+    from dataclasses import replace
+
+    from bionic_reflex.model.pinch_shapes import shape_distance
+
+    config = PINCH_REGISTRY["pinch-box-load-steps"]
+    built = build_pinch(config).plant
+    plant = replace(built, grasped=replace(built.grasped, angle_rad=angle))
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant))
+    data = mujoco.MjData(model)  # MuJoCo's initial state, qpos0: nothing set by hand
+    mujoco.mj_forward(model, data)
+    phi = model.joint("object_phi").qposadr[0]
+    assert data.qpos[phi] == pytest.approx(angle, abs=1e-15)
+    rot = data.geom("object").xmat.reshape(3, 3)
+    assert np.arctan2(rot[1, 0], rot[0, 0]) == pytest.approx(angle, abs=1e-12)
+    # The box's corner where the built-in model puts it: the world point at the corner's
+    # body coordinates is on the outline (distance 0) for both.
+    hw, hh = plant.grasped.shape.half_width_m, plant.grasped.shape.half_height_m
+    corner = rot[:2, :2] @ np.array([hw, hh]) + data.geom("object").xpos[:2]
+    c, s = np.cos(angle), np.sin(angle)
+    rx, ry = corner[0] - plant.grasped.x_m, corner[1] - plant.grasped.y_m
+    d = shape_distance(plant.object_record(), c * rx + s * ry, -s * rx + c * ry)[0]
+    assert d == pytest.approx(0.0, abs=1e-12)
+    # The slides stay along the world's axes: moving object_x moves the object along X.
+    data.qpos[model.joint("object_x").qposadr[0]] = 0.01
+    mujoco.mj_forward(model, data)
+    assert data.geom("object").xpos[:2] - np.array([plant.grasped.x_m, plant.grasped.y_m]) == (
+        pytest.approx([0.01, 0.0], abs=1e-12)
+    )
+
+
+def _pad_force_sliding(tau_f: float, speed_m_s: float) -> float:
+    """MuJoCo's finger-pad normal force (N) with the object sliding down past both pads."""
+    from bionic_reflex.backends import mujoco_pinch_sim as sim
+
+    built = build_pinch(PINCH_REGISTRY["pinch-lift"])
+    plant = built.plant
+    model = mujoco.MjModel.from_xml_string(pinch_mjcf(plant, timestep_s=sim.TIMESTEP_S))
+    model.pair_solref[:] = sim.CONTACT_SOLREF
+    model.pair_solimp[:] = sim.CONTACT_SOLIMP
+    model.pair_solreffriction[:] = (tau_f, 1.0)
+    model.eq_solref[:] = (sim.COUPLING_TIMECONST_S, 1.0)
+    model.geom_pos[model.geom("support").id, 1] -= 1.0
+    data = mujoco.MjData(model)
+    for label, pf, touch in zip(
+        ("finger", "thumb"), (plant.finger, plant.thumb), built.contact_angles_rad, strict=True
+    ):
+        q = pf.coupling.basis[:, 0] * (touch + 1.4e-3) + pf.coupling.particular
+        for j, value in enumerate(q):
+            data.qpos[model.joint(f"{label}_j{j + 1}").qposadr[0]] = value
+    data.qvel[model.joint("object_y").dofadr[0]] = -speed_m_s
+    mujoco.mj_forward(model, data)
+    pad = model.geom("finger_pad_core").id
+    force = np.zeros(6)
+    for i in range(data.ncon):
+        if pad in (data.contact[i].geom1, data.contact[i].geom2):
+            mujoco.mj_contactForce(model, data, i, force)
+            return float(force[0])
+    raise AssertionError("no pad contact")
+
+
+def test_mujocos_sliding_pad_presses_harder_in_proportion_to_the_friction_reference() -> None:
+    # With MuJoCo's own pad friction (the exported model's; the closed loop applies the
+    # built-in law instead) the real-hand pinch was dropped: in the soft elliptic cone the
+    # normal force of a sliding contact grows with the sliding speed through the friction rows'
+    # reference -v / tau_f, so the slope scales with 1 / tau_f (the pinch guide).
+    from bionic_reflex.backends.mujoco_pinch_sim import FRICTION_TIMECONST_S
+
+    slopes = []
+    for tau_f in (FRICTION_TIMECONST_S, 100 * FRICTION_TIMECONST_S):
+        rest = _pad_force_sliding(tau_f, 0.0)
+        slopes.append((_pad_force_sliding(tau_f, 0.01) - rest) / 0.01)
+    assert 5.0 < slopes[0] < 20.0  # N per m/s: 0.05 to 0.2 N more at 10 mm/s
+    assert slopes[0] / slopes[1] == pytest.approx(100.0, rel=0.2)

@@ -49,8 +49,9 @@ def test_compare_writes_the_table_of_both_backends(tmp_path, capsys) -> None:
     args = ["compare", "pinch-lift", "--out", str(tmp_path), "--set", "simulation.duration_s=0.25"]
     assert cli.main(args) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == [
-        "pinch-lift-compare.csv", "pinch-lift-compare.json",
+        "pinch-lift-compare.csv", "pinch-lift-compare.json", "pinch-lift-compare.png",
     ]  # fmt: skip
+    assert (tmp_path / "pinch-lift-compare.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     lines = (tmp_path / "pinch-lift-compare.csv").read_text().splitlines()
     assert lines[0] == "metric,builtin,mujoco"
     assert "outcome,held,held" in lines
@@ -102,3 +103,50 @@ def test_mujoco_holds_past_the_first_load_step_like_the_built_in_model() -> None
     # Past the 5 s step (the paper's law lost the object at 3.4 s when the pads' friction acted
     # on their surfaces): 9 % below the built-in squeeze and estimates at 6 s.
     _agree(*_both(6.0), rel=0.2)
+
+
+def test_the_overlay_figure_draws_both_backends_on_every_panel() -> None:
+    from bionic_reflex.plots.pinch import OVERLAY_PANELS, pinch_overlay_figure
+    from bionic_reflex.plots.style import plt
+
+    _, builtin, mj = _both(0.3)
+    fig = pinch_overlay_figure([builtin, mj], "pinch-lift", [(0.2, "grasp")])
+    try:
+        axes = fig.axes
+        assert [ax.get_ylabel() for ax in axes] == [label for label, _ in OVERLAY_PANELS]
+        for ax, (_, lines) in zip(axes, OVERLAY_PANELS, strict=True):
+            drawn = {line.get_gid(): line for line in ax.get_lines() if line.get_gid()}
+            for column, _, scale in lines:
+                for run in (builtin, mj):
+                    line = drawn[f"{column}:{run.info['backend']}"]
+                    assert np.array_equal(line.get_ydata(), scale * run[column])
+        # The two backends' lines differ in style: the built-in solid, MuJoCo dashed.
+        first = {line.get_gid(): line for line in axes[0].get_lines()}
+        assert first["finger_normal_force_n:builtin"].get_linestyle() == "-"
+        assert first["finger_normal_force_n:mujoco"].get_linestyle() == "--"
+        assert "finger_desired_force_n" in first
+    finally:
+        plt.close(fig)
+
+
+@pytest.mark.slow
+def test_mujoco_holds_the_real_hand_pinch_through_the_first_load_step_like_the_built_in_model():
+    # On MuJoCo's own pad friction this run (seed 0) was dropped 87 ms after the 70 g step at
+    # 5 s: its pads never slipped at the lift, so the robust reflex met the step unprimed, and
+    # sliding pressed them harder until the fingers opened off the object (the pinch guide).
+    name = "pinch-lift-real-hand-robust"
+    built = build_pinch(pinch_config(name, {"simulation.duration_s": 5.3}))
+    builtin = built.simulate()
+    mj = simulate_pinch_mujoco(built.plant, built.controller, built.options, built.sensors)
+    mb, mm = pinch_metrics(builtin, 1.0), pinch_metrics(mj, 1.0)
+    assert mb["outcome"] == mm["outcome"] == "held"
+    # The lift primes both reflexes alike (built in 58.6 g from 50 g): the estimate before the step.
+    for run in (builtin, mj):
+        k = int(np.argmin(np.abs(run["time_s"] - 4.9)))
+        assert run["finger_estimate_kg"][k] > 0.055 and run["thumb_estimate_kg"][k] > 0.055
+    # The ideal runs' tolerances (the pinch guide), under the sensors' noise.
+    assert mm["object_drop_m"] == pytest.approx(mb["object_drop_m"], abs=1.5e-4)
+    for key in ("finger_slip_m", "thumb_slip_m"):
+        assert mm[key] == pytest.approx(mb[key], abs=1.5e-4)
+    for key in ("internal_force_final_n", "finger_estimate_final_kg", "thumb_estimate_final_kg"):
+        assert mm[key] == pytest.approx(mb[key], rel=0.2)
