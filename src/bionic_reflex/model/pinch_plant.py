@@ -109,8 +109,10 @@ class PinchFinger:
                 -1.0 if self.mirrored else 1.0,
             ]
         )
+        # basis[:, 0] is a read-only view of a one-column basis and a copy otherwise; numba
+        # types the two apart, so always copy (one compilation of the plant for every finger).
         return FingerRecord(
-            lengths, masses, coms, inertias, basis, np.ascontiguousarray(basis[:, 0]),
+            lengths, masses, coms, inertias, basis, np.array(basis[:, 0], dtype=float),
             np.ascontiguousarray(self.coupling.particular), act, passive,
             passive_c,
             frame, float(self.pad_radius_m),
