@@ -97,7 +97,8 @@ def simulate_mujoco(
     ------
     ValueError
         If the time step is too long, or the plant's object rests on a support
-        (``lift_time_s > 0``), which this backend does not model.
+        (``lift_time_s > 0``) or has a loading phase (``lift_duration_s > 0``), which this
+        backend does not model.
     SimulationInterrupted
         If Ctrl-C (KeyboardInterrupt) arrives during the loop; it holds the time reached.
     SimulationError
@@ -110,6 +111,11 @@ def simulate_mujoco(
         raise ValueError(
             f"lift_time_s = {plant.grasped.lift_time_s!r}: the object's support is not modelled "
             "in MuJoCo; simulate it with the built-in backend"
+        )
+    if plant.grasped.lift_duration_s > 0.0:
+        raise ValueError(
+            f"object.lift_duration_s = {plant.grasped.lift_duration_s!r}: the loading phase is "
+            "not modelled in MuJoCo; simulate it with the built-in backend"
         )
     reached = [0.0]  # the simulated time (s), for the message of an interrupt
     try:  # Ctrl-C stops the run between two MuJoCo calls, at most one control period late

@@ -46,6 +46,11 @@ class SlippingObject:
     friction_coefficient : float
         ``mu`` of the fingertip against the object (> 0). Only the tangential force the fingertip
         feels depends on it (:func:`fingertip_friction_n`); the slip dynamics are in ``m``.
+    lift_duration_s : float
+        The loading phase (s, >= 0): from ``lift_time_s`` the share of the weight the grasp
+        carries rises linearly from 0 to 1 over this time, the support carrying the rest
+        (:func:`carried_share`; people take 0.1-0.3 s, Johansson and Westling 1984). 0: the
+        support vanishes at once at ``lift_time_s``.
     """
 
     mass_over_mu_kg: Schedule
@@ -53,15 +58,35 @@ class SlippingObject:
     can_slip: bool = True
     lift_time_s: float = param(0.0, range=TIME)
     friction_coefficient: float = param(1.0, range=Range(0.0, 10.0, low_open=True))
+    lift_duration_s: float = param(0.0, range=Range(0.0, 1e3))
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gravity_m_s2", positive("gravity_m_s2", self.gravity_m_s2))
         object.__setattr__(self, "lift_time_s", non_negative("lift_time_s", self.lift_time_s))
+        non_negative("lift_duration_s", self.lift_duration_s)
         positive("friction_coefficient", self.friction_coefficient)
         for t, v in zip(self.mass_over_mu_kg.times_s, self.mass_over_mu_kg.values, strict=True):
             if v <= 0.0:
                 raise ValueError(f"object.mass_over_mu_kg must be > 0, got {v!r} at {t} s")
         check_field_ranges(self)
+
+
+@njit(cache=True, inline="always")
+def carried_share(time: float, lift_time: float, lift_duration: float) -> float:
+    """Share of the object's weight the grasp carries at ``time`` (s), once it hangs on it.
+
+    1 without a loading phase (``lift_duration <= 0``); else ``(time - lift_time) /
+    lift_duration`` clipped to [0, 1]: the support carries the rest (an upward force ``(1 - r)
+    m' g``), so the object's weight on the grasp is ``r m' g``.
+    """
+    if lift_duration <= 0.0:
+        return 1.0
+    share = (time - lift_time) / lift_duration
+    if share <= 0.0:
+        return 0.0
+    if share >= 1.0:
+        return 1.0
+    return share
 
 
 @njit(cache=True, inline="always")
@@ -98,12 +123,14 @@ def fingertip_friction_n(
     gravity: float,
     friction_coefficient: float,
     hanging: bool,
+    share: float = 1.0,
 ) -> float:
     """Friction force (N) the object exerts on the fingertip along -Z (the load's direction).
 
     A slipping object (``v > 0``) drags with the kinetic friction ``mu f_e``; a sticking one
-    with the load the fingertip carries, ``mu m g`` (``m = m'/mu`` lumps the contacts, so
-    ``mu m g`` is the fingertip's share of the weight), at most the friction capacity
+    with the load the fingertip carries, ``mu r m g`` (``m = m'/mu`` lumps the contacts, so
+    ``mu m g`` is the fingertip's share of the weight; ``r`` the share of the weight the grasp
+    carries in a loading phase, :func:`carried_share`), at most the friction capacity
     ``mu f_e``. An object that does not hang on the grasp (on its support, or fixed) pulls
     on nothing: 0.
     """
@@ -112,5 +139,5 @@ def fingertip_friction_n(
     capacity = normal_force if normal_force > 0.0 else 0.0
     if velocity > 0.0:
         return friction_coefficient * capacity
-    load = mass_over_mu * gravity
+    load = mass_over_mu * (gravity * share)
     return friction_coefficient * (load if load < capacity else capacity)

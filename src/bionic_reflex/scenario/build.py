@@ -184,7 +184,7 @@ def _build(c: ScenarioConfig) -> BuiltScenario:
         )
         grasped = SlippingObject(
             schedule, c.object.gravity_m_s2, c.object.can_slip, c.object.lift_time_s,
-            c.object.friction_coefficient,
+            c.object.friction_coefficient, c.object.lift_duration_s,
         )  # fmt: skip
     act = c.actuation
     with _section("actuation"):

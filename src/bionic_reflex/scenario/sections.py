@@ -119,7 +119,7 @@ ObjectSection = make_section(
             "mass_over_mu_kg", _FLOATS, (0.05, 0.07, 0.08), range=Range(1e-4, 1e3),
             doc="m = m'/mu (kg) from each switching time on; the paper: 50, 70, 80 g.",
         ),
-        *taken(SlippingObject, ["lift_time_s", "friction_coefficient"]),
+        *taken(SlippingObject, ["lift_time_s", "lift_duration_s", "friction_coefficient"]),
         own(
             "crush_limit_n", float, 0.0, range=Range(0.0, 1e4),
             doc=(

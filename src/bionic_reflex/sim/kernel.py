@@ -19,7 +19,7 @@ from bionic_reflex.control.grip import STATE_A_HAT, STATE_IN_CONTACT, grip_law, 
 from bionic_reflex.model.contact import spring_normal_force
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
-from bionic_reflex.model.friction import fingertip_friction_n, object_step
+from bionic_reflex.model.friction import carried_share, fingertip_friction_n, object_step
 from bionic_reflex.model.schedule import schedule_value
 from bionic_reflex.sim.records import (
     ActuationRecord,
@@ -132,6 +132,7 @@ def simulate_kernel(
     lengths, masses, coms, inertias = plant.lengths, plant.masses, plant.coms, plant.inertias
     basis, offset, face, contact = plant.basis, plant.offset, plant.face, plant.contact
     can_slip, lift_time, gravity = plant.can_slip, plant.lift_time, plant.gravity
+    lift_duration = plant.lift_duration
     friction_mu = plant.friction_coefficient
     mass_times, mass_values = plant.mass_times, plant.mass_values
     theta0, dtheta0 = plant.theta0, plant.dtheta0
@@ -177,10 +178,13 @@ def simulate_kernel(
         t = k * control_period
         m_true = schedule_value(mass_times, mass_values, t)
         # The support holds the object until the lift; then it hangs on the grasp.
+        # In a loading phase the support carries a falling share of the weight (the grasp the
+        # rest), so the object moves under the carried weight only.
         slipping_allowed = can_slip and t >= lift_time
         shear = fingertip_friction_n(
-            velocity, force, m_true, gravity, friction_mu, slipping_allowed
-        )
+            velocity, force, m_true, gravity, friction_mu, slipping_allowed,
+            carried_share(t, lift_time, lift_duration),
+        )  # fmt: skip
         m_theta, m_rate, m_force, m_velocity, m_shear = theta, dtheta, force, velocity, shear
         if sensing:
             true_values[0] = theta
@@ -235,7 +239,7 @@ def simulate_kernel(
         tau_reduced = actuation_gain * tau_a
         if k == 0:
             motor = tau_reduced  # a lagging motor starts at rest at the first command
-        for _ in range(substeps):
+        for i in range(substeps):
             # Applied torque at the start, middle and end of the step (exact first-order lag).
             tau1 = tau_reduced
             tau2 = tau_reduced
@@ -289,7 +293,9 @@ def simulate_kernel(
                     lengths, masses, coms, inertias, basis, offset, face, contact, theta, dtheta
                 )
             if slipping_allowed:
+                # The carried weight at the step's middle: exact for the ramp's mean.
+                share = carried_share(t + (i + 0.5) * h, lift_time, lift_duration)
                 velocity, distance = object_step(
-                    velocity, distance, f_start, force, m_true, gravity, h
+                    velocity, distance, f_start, force, m_true, gravity * share, h
                 )
     return 0, n_periods, -1, 0.0

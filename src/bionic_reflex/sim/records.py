@@ -32,6 +32,9 @@ class PlantRecord(NamedTuple):
         Whether the object may slip (False: a fixed object).
     lift_time : float
         Time the support releases the object (s).
+    lift_duration : float
+        The loading phase from ``lift_time`` (s; 0: none), over which the share of the weight
+        the grasp carries rises from 0 to 1 (:func:`~bionic_reflex.model.friction.carried_share`).
     gravity : float
         Gravity on the object (m/s^2).
     friction_coefficient : float
@@ -52,6 +55,7 @@ class PlantRecord(NamedTuple):
     contact: np.ndarray
     can_slip: bool
     lift_time: float
+    lift_duration: float
     gravity: float
     friction_coefficient: float
     mass_times: np.ndarray

@@ -316,6 +316,7 @@ def simulate(
             contact,
             bool(plant.grasped.can_slip),
             float(plant.grasped.lift_time_s),
+            float(plant.grasped.lift_duration_s),
             float(plant.grasped.gravity_m_s2),
             float(plant.grasped.friction_coefficient),
             mass_t,
