@@ -40,6 +40,10 @@ class LoadReflexParams:
     load_release_time_s : float
         Time constant (s, > 0) with which the holding force follows a falling load; a rising
         load is followed at once.
+    load_preload_n : float
+        Grip force (N, >= 0) demanded until the load is measured, whatever the initial
+        estimate (a light preload for a lift with a loading phase, ``object.lift_duration_s``);
+        0: the initial estimate's holding force ``(1 + margin) m_0 g``.
     """
 
     load_friction_estimate: float = param(1.0, range=Range(MU_MIN, MU_MAX))
@@ -48,6 +52,7 @@ class LoadReflexParams:
     load_slip_gain_n_s_per_m: float = param(60.0, range=Range(0.0, 1e6))
     load_slip_boost_limit: float = param(0.1, range=Range(0.0, 100.0))
     load_release_time_s: float = param(0.2, range=Range(0.0, 100.0, low_open=True))
+    load_preload_n: float = param(0.0, range=Range(0.0, 1e3))
 
     def __post_init__(self) -> None:
         check_field_ranges(self)

@@ -31,8 +31,12 @@ triggers a fast grip increase. This law does the same with the tangential (shear
 * **Release**: the holding force follows a rising load at once and a falling one with the
   time constant ``load_release_time_s`` (a grip released gently, as people do, and a demand
   the force loop can follow without undershooting into a slip).
-* **Preload**: until the estimated load has reached half the initial estimate's, the grip holds
-  the initial estimate's force (an object on its support loads the fingertip only at the lift).
+* **Preload**: until the load is measured, the grip holds the preload, ``load_preload_n`` or
+  (0) the initial estimate's force (an object on its support loads the fingertip only at the
+  lift). The load is measured once the estimate reaches half the preload's load, or once the
+  filtered load (not predicted) passes ``load_detection_sigmas`` of its steady-state error RMS:
+  a load far below the preload's ends the preload too, so from then on the grip follows the
+  measured load whatever the initial estimate.
 * **Sliding** (the ratio at ``SLIDE_RATIO mu_hat`` or more): the shear is the grip's own
   friction ``mu f_n``, not the load, so it is not predicted over the delay; once the slip
   channel has seen the slip for ``MOTION_TIME_S``, the load is measured from the motion (the
@@ -92,7 +96,7 @@ LOAD_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
     *_filter_slots("lt", "tangential"),
     *_filter_slots("ln", "normal"),
     Slot("l_mu0", doc="initial friction estimate"),
-    Slot("l_m0", unit="kg", doc="initial estimate of m/mu, for the preload"),
+    Slot("l_m0", unit="kg", doc="m/mu of the preload (the initial estimate's, or load_preload_n)"),
     Slot("l_vth", unit="m/s", doc="slip detection threshold"),
     Slot("l_kv", unit="N s/m", doc="slip boost gain"),
     Slot("l_boost", doc="slip boost bound per holding force"),
@@ -102,6 +106,7 @@ LOAD_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
     Slot("l_slide", doc="ratio over mu_hat above which the contact is taken to slide"),
     Slot("l_tmotion", unit="s", doc="least slip time that measures the load from the motion"),
     Slot("l_band", unit="N", doc="noise band of the load estimate"),
+    Slot("l_detect", unit="N", doc="filtered load that ends the preload, whatever its level"),
 )
 _DT, _G, _M_MIN, _M_MAX, _MARGIN = LOAD_REFLEX_PARAMS.offsets("dt", "g", "m_min", "m_max", "margin")
 _LAW = LOAD_REFLEX_PARAMS.offset("law")
@@ -111,7 +116,9 @@ _LT_A, _LT_K, _LT_LEAD, _LN_A, _LN_K, _LN_LEAD = LOAD_REFLEX_PARAMS.offsets(
 _MU0, _M0, _VTH, _KV, _BOOST, _ALIGN, _TMIN, _RELEASE = LOAD_REFLEX_PARAMS.offsets(
     "l_mu0", "l_m0", "l_vth", "l_kv", "l_boost", "l_align", "l_tmin", "l_release"
 )
-_SLIDE, _TMOTION, _BAND = LOAD_REFLEX_PARAMS.offsets("l_slide", "l_tmotion", "l_band")
+_SLIDE, _TMOTION, _BAND, _DETECT = LOAD_REFLEX_PARAMS.offsets(
+    "l_slide", "l_tmotion", "l_band", "l_detect"
+)
 # A slip's measurement moves the friction estimate by at most this factor either way.
 MU_STEP = 1.5
 # The contact slides when the ratio reaches this fraction of mu_hat (it holds at 1/(1 + margin)).
@@ -258,7 +265,9 @@ def load_reflex_step(
         lr_load = state[base + _MOTION]
     lr_preload = params[_MU0] * params[_M0] * g
     if state[base + _LOADED] < 0.5:
-        if lr_load >= 0.5 * lr_preload:
+        # Half the preload's load, or a load clear of the filter's noise (a light object
+        # under a heavy preload): the load is measured, and followed from now on.
+        if lr_load >= 0.5 * lr_preload or state[xt] >= params[_DETECT]:
             state[base + _LOADED] = 1.0
         else:
             lr_load = lr_preload * lr_mu_hat / params[_MU0]
@@ -304,7 +313,8 @@ class LoadReflex:
     Parameters
     ----------
     params : ReflexParams
-        Shared: initial estimate (the preload), bounds, the threshold floor, gravity, margin.
+        Shared: initial estimate (the preload, unless ``load.load_preload_n``), bounds, the
+        threshold floor, gravity, margin.
     load : LoadReflexParams
     sensing : LoadSensing
         The run's sensor figures (:func:`load_sensing`).
@@ -323,9 +333,10 @@ class LoadReflex:
         s, lp = self.sensing, self.load
         v_th = max(self.params.slip_threshold_m_s, lp.load_detection_sigmas * s.slip_noise_rms_m_s)
         align = min(whole_periods(s.slip_lag_s, period), MAX_ALIGNMENT_PERIODS)
+        rms = estimate_rms(s.tangential, lp.load_tracking_hz, period)
         values: dict[str, float | list[float]] = {
             "l_mu0": lp.load_friction_estimate,
-            "l_m0": self.params.initial_estimate_kg,
+            "l_m0": self.preload_kg,
             "l_vth": v_th,
             "l_kv": lp.load_slip_gain_n_s_per_m,
             "l_boost": lp.load_slip_boost_limit,
@@ -335,7 +346,8 @@ class LoadReflex:
             "l_release": -math.expm1(-period / lp.load_release_time_s),
             "l_slide": SLIDE_RATIO,
             "l_tmotion": MOTION_TIME_S,
-            "l_band": BAND_SIGMAS * estimate_rms(s.tangential, lp.load_tracking_hz, period),
+            "l_band": BAND_SIGMAS * rms,
+            "l_detect": lp.load_detection_sigmas * rms,
         }
         for prefix, lag in (("lt", s.tangential), ("ln", s.normal)):
             design = kalman_design(lag, lp.load_tracking_hz, period)
@@ -350,10 +362,22 @@ class LoadReflex:
         """Parameters for compiled code (a copy): the paper's, the law's id (2), the law's own."""
         return self._packed.copy()
 
+    @property
+    def preload_kg(self) -> float:
+        """``m/mu`` (kg) whose holding force is the preload.
+
+        The initial estimate, or that of ``load_preload_n``, ``f / ((1 + margin) g)``, if set.
+        """
+        preload_n = self.load.load_preload_n
+        if preload_n <= 0.0:
+            return self.params.initial_estimate_kg
+        p = self.params
+        m = preload_n / ((1.0 + p.safety_margin) * p.gravity_m_s2)
+        return min(max(m, p.estimate_min_kg), p.estimate_max_kg)
+
     def init(self) -> LoadReflexState:
-        """Initial state: the initial estimate, nothing measured yet."""
-        m0 = self.params.initial_estimate_kg
-        return LoadReflexState(a_hat_per_kg=-1.0 / m0)
+        """Initial state: the preload's estimate, nothing measured yet."""
+        return LoadReflexState(a_hat_per_kg=-1.0 / self.preload_kg)
 
 
 __all__ = [
