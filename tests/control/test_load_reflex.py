@@ -19,7 +19,9 @@ from bionic_reflex.analysis import real_hand_claims as claims
 from bionic_reflex.analysis.metrics import HELD_SLIDE_M
 from bionic_reflex.conditions.sensors import SensorChannel
 from bionic_reflex.control.load_design import ChannelLag, kalman_design, load_sensing
+from bionic_reflex.runner import run_scenario
 from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.presets import preset_overrides
 from bionic_reflex.scenario.registry import resolve
 
 HELD_OUT = (1000, 1001)
@@ -116,6 +118,8 @@ def test_friction_is_learnt_at_a_slip():
         ("reflex.load_release_time_s", "0"),
         ("sensors.tangential_force_noise_rms_n", "-0.1"),
         ("object.friction_coefficient", "0"),
+        ("reflex.load_preload_n", "-0.5"),
+        ("reflex.load_preload_n", "nan"),
     ],
 )
 def test_bad_input_exits_2_naming_the_key_and_writes_nothing(tmp_path, capsys, key, value):
@@ -126,3 +130,59 @@ def test_bad_input_exits_2_naming_the_key_and_writes_nothing(tmp_path, capsys, k
     assert len(err.strip().splitlines()) == 1, err
     assert key.split(".")[1] in err
     assert not out.exists()
+
+
+# --- after the lift, whatever the initial estimate --------------------------------------------
+
+LIFT_S = 1.0
+
+
+def _lift(seed: int, estimate_kg: float, **extra: object):
+    """grasp-and-lift under real-hand with the load law on the robust loop, 50 g throughout."""
+    overrides = {
+        **preset_overrides("real-hand"),
+        "impedance.law": "robust", "reflex.law": "load", "reflex.safety_margin": 0.4,
+        "object.mass_over_mu_times_s": [0.0], "object.mass_over_mu_kg": [0.05],
+        "simulation.duration_s": 2.5, "sensors.seed": seed,
+        "reflex.initial_estimate_kg": estimate_kg, **extra,
+    }  # fmt: skip
+    config = resolve("grasp-and-lift", **overrides)
+    return config, run_scenario(config)
+
+
+def _grip_over_need(config, result, t0: float, t1: float) -> float:
+    """Median grip in [t0, t1) over (1 + margin) L / mu, minus 1 (mu = 1 is the true one)."""
+    need = (1.0 + config.reflex.safety_margin) * 0.05 * G / config.object.friction_coefficient
+    w = (result.time_s >= t0) & (result.time_s < t1)
+    return float(np.median(result.contact_force_n[w]) / need - 1.0)
+
+
+@pytest.mark.parametrize("seed", HELD_OUT)
+@pytest.mark.parametrize("estimate_kg", [0.01, 0.5])
+def test_with_a_loading_phase_the_grip_follows_the_load_whatever_the_estimate(seed, estimate_kg):
+    """A light preload (0.5 N) and a 0.1 s loading phase: the grip rises with the measured load,
+    the object is held (no slip, no crush) and the grip settles within 15 % of (1 + margin) L
+    / mu, from an estimate of a fifth or ten times the 50 g."""
+    config, run = _lift(
+        seed, estimate_kg, **{"reflex.load_preload_n": 0.5, "object.lift_duration_s": 0.1}
+    )
+    r = run.result
+    assert run.metrics["grasp"]["outcome"] == "held"
+    assert r.slip_distance_m[-1] <= 0.3e-3
+    assert abs(_grip_over_need(config, r, LIFT_S + 0.5, 2.5)) <= 0.15
+    # Before the lift the grip is the preload's, not the estimate's.
+    before = (r.time_s > 0.8) & (r.time_s < LIFT_S)
+    assert np.median(r.contact_force_n[before]) == pytest.approx(0.5, rel=0.15)
+
+
+@pytest.mark.parametrize("seed", HELD_OUT)
+def test_a_heavy_estimate_is_released_to_the_measured_load_after_a_step_lift(seed):
+    """The estimate's preload (500 g: 6.9 N) ends once the measured load clears its noise, so
+    the grip comes down to the 50 g load's within about a second of the lift (it stayed at the
+    estimate's before: the load never reached half of it)."""
+    config, run = _lift(seed, 0.5)
+    r = run.result
+    before = (r.time_s > 0.8) & (r.time_s < LIFT_S)
+    assert np.median(r.contact_force_n[before]) == pytest.approx(1.4 * 0.5 * G, rel=0.1)
+    assert abs(_grip_over_need(config, r, LIFT_S + 1.0, 2.5)) <= 0.15
+    assert r.slip_distance_m[-1] <= 0.3e-3
