@@ -406,6 +406,16 @@ def test_a_supported_object_is_refused():
         simulate_mujoco(plant, ctrl, SimulationOptions(duration_s=0.01))
 
 
+def test_a_loading_phase_is_refused():
+    """A loading phase (``lift_duration_s > 0``, here from t = 0 without a support) is not
+    modelled in MuJoCo either: refused naming the key, rather than lifting in one step."""
+    plant = _plant(0.5, can_slip=True)
+    plant = replace(plant, grasped=replace(plant.grasped, lift_duration_s=0.1))
+    ctrl = _controller(0.5, 0.5, Schedule.constant(0.0), reflex=True)
+    with pytest.raises(ValueError, match="lift_duration_s"):
+        simulate_mujoco(plant, ctrl, SimulationOptions(duration_s=0.01))
+
+
 def test_slip_reflex_when_z_is_the_first_contact_tangent():
     """Figs. 6-7's first load step with the object at 1.2 rad, where MuJoCo's contact frame puts
     Z first: the object is held before the step and slip is arrested within 300 ms.
