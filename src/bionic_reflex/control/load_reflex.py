@@ -23,8 +23,9 @@ triggers a fast grip increase. This law does the same with the tangential (shear
   estimates held at its peak for the slip channel's lag (a peak detector with a hold time).
   The ratio never exceeds ``mu`` (Coulomb) and equals it while the object slips, so when the
   slip channel reports a slip, ``mu_hat`` takes the ratio of that time (aligned in a ring by
-  the slip channel's lag, the largest over the slip), once the slip has lasted three of the
-  filter's time constants; one slip moves it by at most a factor ``MU_STEP``.
+  the slip channel's lag, its mean over the slip from the time the slip has lasted three of
+  the filter's time constants on: the largest would be the noise's largest where the forces
+  are a few times the noise); one slip moves it by at most a factor ``MU_STEP``.
 * **Slip backup**: above ``v_th = max(slip_threshold_m_s, load_detection_sigmas sigma_v)`` the
   boost ``load_slip_gain_n_s_per_m (v - v_th)`` (at most ``load_slip_boost_limit`` of the
   holding force) raises the grip as the other reflexes do.
@@ -129,7 +130,7 @@ MOTION_TIME_S = 0.003
 BAND_SIGMAS = 1.0
 
 (_XT, _XN, _MU, _HOLDF, _EP, _MU_START, _LEN, _POS, _RING, _LOADED, _PRIMED, _SETTLE, _FRING,
- _IMPULSE, _V0, _MOTION) = LOAD_REFLEX_STATE.offsets(*LOAD_REFLEX_STATE.names)  # fmt: skip
+ _IMPULSE, _V0, _MOTION, _COUNT) = LOAD_REFLEX_STATE.offsets(*LOAD_REFLEX_STATE.names)  # fmt: skip
 
 
 @step_jit
@@ -216,17 +217,20 @@ def load_reflex_step(
     state[base + _POS] = lr_position
     lr_excess = velocity - params[_VTH]
     if lr_excess > 0.0:
-        # A slip, seen a lag late: the ratio of that time is the friction limit, mu. The
-        # largest over the slip stands once the slip has lasted long enough to measure it
-        # (and goes on standing while the slip lasts: a grip too weak to arrest it learns).
+        # A slip, seen a lag late: the ratio of that time is the friction limit, mu. Its mean
+        # over the slip, from the time the filters have settled on, stands (and goes on
+        # standing while the slip lasts: a grip too weak to arrest it learns); the largest
+        # ratio would be the noise's largest where the forces are a few times the noise.
         if state[base + _LEN] <= 0.0:
-            state[base + _EP] = lr_aligned
+            state[base + _COUNT] = 0.0
+            state[base + _EP] = 0.0
             state[base + _MU_START] = state[base + _MU]
             state[base + _IMPULSE] = 0.0
             state[base + _V0] = velocity
-        elif lr_aligned > state[base + _EP]:
-            state[base + _EP] = lr_aligned
         state[base + _LEN] += params[_DT]
+        if state[base + _LEN] >= params[_TMIN]:
+            state[base + _COUNT] += 1.0
+            state[base + _EP] += (lr_aligned - state[base + _EP]) / state[base + _COUNT]
         # The load from the motion (the object's weight is the load, L = m g): over the slip,
         # m (v - v0) = L T - J with J the friction impulse, so L = J / (T - (v - v0) / g).
         state[base + _IMPULSE] += lr_shear * params[_DT]

@@ -13,7 +13,7 @@ LOAD_REFLEX_STATE = Layout(
     Slot("l_xn", size=3, unit="N, N/s, N", doc="normal force, its rate, the filter's state"),
     Slot("l_mu", doc="friction estimate"),
     Slot("l_hold", unit="N", doc="holding force demanded at the last period"),
-    Slot("l_ep", doc="largest aligned ratio of the slip being seen"),
+    Slot("l_ep", doc="mean aligned ratio of the slip being seen, once the filters settled"),
     Slot("l_mu_start", doc="friction estimate when the slip was first seen"),
     Slot("l_len", unit="s", doc="how long the slip has been seen"),
     Slot("l_pos", doc="the ratio ring's next slot (whole number)"),
@@ -25,6 +25,7 @@ LOAD_REFLEX_STATE = Layout(
     Slot("l_impulse", unit="N s", doc="friction impulse since the slip channel saw the slip"),
     Slot("l_v0", unit="m/s", doc="slip velocity when the slip channel first saw the slip"),
     Slot("l_motion", unit="N", doc="load measured from the slip's motion (0: none)"),
+    Slot("l_count", doc="how many ratios of the slip the mean holds"),
 )
 LOAD_REFLEX_STATE_FIELDS = {
     "l_xt": "load_filter",
@@ -43,6 +44,7 @@ LOAD_REFLEX_STATE_FIELDS = {
     "l_impulse": "slip_impulse_n_s",
     "l_v0": "slip_start_velocity_m_s",
     "l_motion": "motion_load_n",
+    "l_count": "slip_ratio_count",
 }
 
 
@@ -66,6 +68,7 @@ class LoadReflexState(NamedTuple):
     slip_impulse_n_s: float = 0.0
     slip_start_velocity_m_s: float = 0.0
     motion_load_n: float = 0.0
+    slip_ratio_count: float = 0.0
 
     @property
     def mass_over_mu_estimate_kg(self) -> float:
