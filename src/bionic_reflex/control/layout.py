@@ -60,6 +60,9 @@ class Layout:
     if TYPE_CHECKING:  # derived in __init__; not dataclass fields (no repr, eq or hash)
         _offsets: dict[str, int]
         _size: int
+        _names: tuple[str, ...]
+        _by_name: dict[str, Slot]
+        _entries: tuple[tuple[int, Slot], ...]
 
     def __init__(self, *slots: Slot) -> None:
         offsets: dict[str, int] = {}
@@ -74,6 +77,10 @@ class Layout:
         object.__setattr__(self, "slots", tuple(slots))
         object.__setattr__(self, "_offsets", offsets)
         object.__setattr__(self, "_size", position)
+        # Looked up every control period by the Python views (pack, unpack): computed once.
+        object.__setattr__(self, "_names", tuple(slot.name for slot in slots))
+        object.__setattr__(self, "_by_name", {slot.name: slot for slot in slots})
+        object.__setattr__(self, "_entries", tuple((offsets[s.name], s) for s in slots))
 
     @property
     def size(self) -> int:
@@ -83,7 +90,7 @@ class Layout:
     @property
     def names(self) -> tuple[str, ...]:
         """The slots' names, in order."""
-        return tuple(slot.name for slot in self.slots)
+        return self._names
 
     def offset(self, name: str) -> int:
         """Index of the first float of slot ``name``; KeyError naming the known slots."""
@@ -100,12 +107,11 @@ class Layout:
     def slot(self, name: str) -> Slot:
         """The slot called ``name``."""
         self.offset(name)  # a KeyError naming the known slots
-        return self.slots[self.names.index(name)]
+        return self._by_name[name]
 
     def entries(self) -> Iterator[tuple[int, Slot]]:
         """``(offset, slot)`` of each slot, in order."""
-        for slot in self.slots:
-            yield self._offsets[slot.name], slot
+        yield from self._entries
 
     def extend(self, *slots: Slot | Layout) -> Layout:
         """The layout followed by ``slots`` (and the slots of any layout given)."""
@@ -127,7 +133,7 @@ class Layout:
         out = [0.0] * self._size
         for name, value in values.items():
             start = self.offset(name)
-            size = self.slot(name).size
+            size = self._by_name[name].size
             if size == 1:  # the slot's size says which of the two types the value has
                 out[start] = float(cast(float, value))
                 continue
@@ -141,12 +147,15 @@ class Layout:
         """Each slot's value(s) read from ``vector`` (of :attr:`size` floats), by name."""
         if len(vector) != self._size:
             raise ValueError(f"the layout holds {self._size} values, got {len(vector)}")
+        # One conversion of the whole vector to Python floats (an array's own tolist, in C).
+        tolist = getattr(vector, "tolist", None)
+        floats = tolist() if callable(tolist) else [float(v) for v in vector]
         out: dict[str, float | tuple[float, ...]] = {}
-        for start, slot in self.entries():
+        for start, slot in self._entries:
             if slot.size == 1:
-                out[slot.name] = float(vector[start])
+                out[slot.name] = float(floats[start])
             else:
-                out[slot.name] = tuple(float(v) for v in vector[start : start + slot.size])
+                out[slot.name] = tuple(map(float, floats[start : start + slot.size]))
         return out
 
     def describe(self, offset: int, slot: Slot) -> str:
