@@ -14,7 +14,8 @@ The stick-slip is a hybrid (event) model, not a smooth stand-in: a sticking join
 still while the other torques on it, ``|tau' - C' dtheta - H f_e|``, stay within ``s'``; it breaks
 away in the direction of that torque when they exceed ``s'``; a sliding joint whose velocity
 changes sign within an integration step sticks at the end of that step
-(:func:`bionic_reflex.sim.simulate.simulate` integrates it).
+(:func:`bionic_reflex.sim.simulate.simulate` integrates it; the pinch's loop,
+:func:`bionic_reflex.sim.pinch_kernel.pinch_kernel`, decides it per finger with :func:`breakaway`).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from bionic_reflex._validation import Range, as_float_tuple, check_field_ranges, param
 
@@ -110,3 +112,21 @@ class JointFriction:
             any(v > 0.0 for v in getattr(self, name))
             for name in ("coulomb_n_m", "static_n_m", "viscous_n_m_s_per_rad")
         )
+
+
+@njit(cache=True)
+def breakaway(
+    stuck: bool, direction: float, net_n_m: float, static_n_m: float
+) -> tuple[bool, bool, float]:
+    """The stick-slip event at the start of an integration step: ``(frozen, stuck, direction)``.
+
+    A sticking joint (``stuck``) stays exactly still while the net torque of everything else on
+    it, ``|net_n_m|``, is within the breakaway torque ``static_n_m`` (reflected, N m); beyond it
+    the joint breaks away and slides in the direction of ``net_n_m``. A sliding joint keeps its
+    ``direction`` (+1 or -1); it sticks again when its velocity changes sign within a step.
+    """
+    if not stuck:
+        return False, False, direction
+    if abs(net_n_m) <= static_n_m:
+        return True, True, direction
+    return False, False, 1.0 if net_n_m > 0.0 else -1.0

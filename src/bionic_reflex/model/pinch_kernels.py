@@ -21,6 +21,10 @@ while ``|F_t| <= mu f_n`` (stick); beyond it
 ``F_t = mu f_n sign`` and the contact slides, and after each step ``s`` is projected back
 on ``|k_t s| <= mu f_n`` (:func:`project_stick`). The pad gets ``f_n n - F_t t``; the object
 the opposite at ``x_s``.
+
+**Joint friction** (a one-coordinate finger, :mod:`bionic_reflex.model.joint_friction`): the
+reflected Coulomb torque of the sliding direction the loop set and ``b' theta_d`` oppose the
+motion; while the loop holds the joints stuck the finger's acceleration is 0.
 """
 
 from __future__ import annotations
@@ -32,7 +36,15 @@ from numba import njit
 
 from bionic_reflex.model import finger_kernels as fk
 from bionic_reflex.model.finger import FloatArray
-from bionic_reflex.model.pinch_plant import FingerRecord
+from bionic_reflex.model.pinch_plant import (
+    JOINT_COULOMB,
+    JOINT_FROZEN,
+    JOINT_OTHER,
+    JOINT_SLIDING,
+    JOINT_STATIC,
+    JOINT_VISCOUS,
+    FingerRecord,
+)
 from bionic_reflex.model.pinch_scalar import (
     ContactTerms,
     contact_terms,
@@ -191,6 +203,25 @@ def support_force(
 
 
 @njit(cache=True, inline="always")
+def joint_acceleration(
+    fr: FingerRecord, tau: float, drive: float, rate: float, inertia: float
+) -> float:
+    """A one-coordinate finger's ``theta_dd`` (rad/s^2) under its joints' friction.
+
+    ``drive`` is every torque on ``theta1`` but the friction's (N m), ``inertia`` ``D'``. Stores
+    the torque other than the actuator's for the loop's breakaway check; frictionless, the
+    acceleration is ``drive / D'`` as without the friction's terms.
+    """
+    joint = fr.joint
+    if joint[JOINT_COULOMB] == 0.0 and joint[JOINT_STATIC] == 0.0 and joint[JOINT_VISCOUS] == 0.0:
+        return drive / inertia
+    joint[JOINT_OTHER] = drive - fr.act[0] * tau
+    if joint[JOINT_FROZEN] > 0.5:
+        return 0.0
+    return float((drive - (joint[JOINT_SLIDING] + joint[JOINT_VISCOUS] * rate)) / inertia)
+
+
+@njit(cache=True, inline="always")
 def _finger_1dof(
     fr: FingerRecord, shape: FloatArray, contact: FloatArray, gravity: float, tau: float,
     theta: float, rate: float, y: FloatArray, o: int, stick: float,
@@ -201,8 +232,8 @@ def _finger_1dof(
         shape, contact, fr.pad, px, py, jx * rate, jy * rate, y[o], y[o + 1], y[o + 2],
         y[o + 3], y[o + 4], y[o + 5], stick,
     )  # fmt: skip
-    acc = (fr.act[0] * tau - 0.5 * slope * rate * rate - g1 + jx * terms[0] + jy * terms[1]) / dp1
-    return acc, terms
+    drive = fr.act[0] * tau - 0.5 * slope * rate * rate - g1 + jx * terms[0] + jy * terms[1]
+    return joint_acceleration(fr, tau, drive, rate, dp1), terms
 
 
 @njit(cache=True, inline="always")
@@ -283,9 +314,8 @@ def pinch_rates(
                 shape, contact, fr.pad, px, py, jx * rate, jy * rate, pose, stick, contacts[k]
             )
             dy[base] = rate
-            dy[base + 1] = (
-                fr.act[0] * tau - 0.5 * slope * rate * rate - g1 + jx * fx + jy * fy
-            ) / dp1
+            drive = fr.act[0] * tau - 0.5 * slope * rate * rate - g1 + jx * fx + jy * fy
+            dy[base + 1] = joint_acceleration(fr, tau, drive, rate, dp1)
         else:
             theta = y[base : base + r]
             dtheta = y[base + r : base + 2 * r]

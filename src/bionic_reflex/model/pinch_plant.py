@@ -7,8 +7,10 @@ linear coupling ``q = L theta + q0`` (any number of independent coordinates), mo
 pose ``(x, y, beta)``, optionally mirrored (``y -> -y`` in its base frame, so a thumb curls the
 other way). Its tip carries a round pad of radius ``r_p``. The first independent coordinate is
 driven by the actuator (``tau' = L^T r tau_a``); any further ones are passive, held by a joint
-spring-damper about 0. The object has pose ``(x, y, phi)`` and the contacts of
-:mod:`bionic_reflex.model.pinch_kernels`.
+spring-damper about 0. A one-coordinate finger may have joint friction
+(:mod:`bionic_reflex.model.joint_friction`, reflected onto ``theta1`` through ``L``) and any
+finger a first-order motor (``motor_bandwidth_hz``). The object has pose ``(x, y, phi)`` and
+the contacts of :mod:`bionic_reflex.model.pinch_kernels`.
 """
 
 from __future__ import annotations
@@ -23,11 +25,16 @@ from bionic_reflex._validation import OPEN_RATE, Range, as_float_tuple, check_fi
 from bionic_reflex.model.constraints import CouplingConstraints
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.friction import GRAVITY_RANGE, STANDARD_GRAVITY_M_S2
+from bionic_reflex.model.joint_friction import JointFriction
 from bionic_reflex.model.params import FingerParams
 from bionic_reflex.model.pinch_shapes import Shape
 from bionic_reflex.model.schedule import Schedule
 
 POSITION = Range(-1.0, 1.0)  # a base or support position within a metre of the object (m)
+# FingerRecord.joint: the reflected friction (c', s', b'), then the loop's stick-slip state (the
+# Coulomb torque now, signed; 1 while the joints are stuck) and, written by the rates, the
+# torque of everything but the actuator and the friction on theta1 (N m).
+JOINT_COULOMB, JOINT_STATIC, JOINT_VISCOUS, JOINT_SLIDING, JOINT_FROZEN, JOINT_OTHER = range(6)
 
 
 @dataclass(frozen=True)
@@ -53,6 +60,13 @@ class PinchFinger:
         Joint spring and damper on the independent coordinates after the first (unused with one).
     torque_limit_n_m : float
         Saturation of ``|tau_a|`` (N m).
+    joint_friction : JointFriction
+        Friction at the finger's joints (default: frictionless); only with one independent
+        coordinate.
+    motor_bandwidth_hz : float
+        First-order bandwidth of the motor (Hz), as
+        :attr:`bionic_reflex.model.plant.GraspPlant.motor_bandwidth_hz`; ``inf`` (default) applies
+        ``tau_a`` at once.
     """
 
     finger: FingerParams
@@ -66,6 +80,8 @@ class PinchFinger:
     passive_stiffness_n_m_per_rad: float = param(0.05, range=Range(0.0, 1e3))
     passive_damping_n_m_s_per_rad: float = param(1e-4, range=Range(0.0, 1e3))
     torque_limit_n_m: float = param(math.inf, range=OPEN_RATE)
+    joint_friction: JointFriction = field(default_factory=JointFriction)
+    motor_bandwidth_hz: float = param(math.inf, range=OPEN_RATE)
 
     def __post_init__(self) -> None:
         r = as_float_tuple("actuation_vector", self.actuation_vector)
@@ -78,6 +94,14 @@ class PinchFinger:
         if len(r) != n:
             raise ValueError(f"actuation_vector must have {n} entries (one per joint), got {r!r}")
         object.__setattr__(self, "actuation_vector", r)
+        self.joint_friction.per_joint(n)  # one entry per joint
+        if not self.joint_friction.is_frictionless and self.coupling.n_independent != 1:
+            raise ValueError(
+                "joint friction needs a coupling with one independent joint, got "
+                f"{self.coupling.n_independent}"
+            )
+        if not self.motor_bandwidth_hz > 0.0:
+            raise ValueError(f"motor_bandwidth_hz must be > 0, got {self.motor_bandwidth_hz!r}")
         gain = self.coupling.basis.T @ np.array(r)
         if abs(gain[0]) < 1e-12:
             raise ValueError(
@@ -109,11 +133,13 @@ class PinchFinger:
                 -1.0 if self.mirrored else 1.0,
             ]
         )
+        joint = np.zeros(6)
+        joint[:3] = self.joint_friction.reduced(basis[:, 0])
         return FingerRecord(
             lengths, masses, coms, inertias, basis, np.ascontiguousarray(basis[:, 0]),
             np.ascontiguousarray(self.coupling.particular), act, passive,
             passive_c,
-            frame, float(self.pad_radius_m),
+            frame, float(self.pad_radius_m), joint,
         )  # fmt: skip
 
 
@@ -122,7 +148,8 @@ class FingerRecord(NamedTuple):
 
     Links, coupling ``(basis, offset)`` (and the basis's first column), actuation gains per
     independent coordinate, passive joint stiffness/damping, base frame
-    ``(x, y, cos, sin, mirror)`` and pad radius (SI).
+    ``(x, y, cos, sin, mirror)``, pad radius (SI) and the joints' friction and stick-slip
+    state (:data:`JOINT_COULOMB` ...; the loop writes the state, so a record serves one run).
     """
 
     lengths: FloatArray
@@ -137,6 +164,7 @@ class FingerRecord(NamedTuple):
     passive_c: FloatArray
     frame: FloatArray
     pad: float
+    joint: FloatArray
 
 
 @dataclass(frozen=True)

@@ -196,7 +196,7 @@ def _build(c: ScenarioConfig) -> BuiltScenario:
             )
             joint_friction.per_joint(finger.n_links)  # one entry per joint
         except ValueError as exc:
-            raise ValueError(_rename(str(exc), JOINT_FRICTION_KEYS)) from None
+            raise ValueError(rename_keys(str(exc), JOINT_FRICTION_KEYS)) from None
         plant = GraspPlant(
             finger=finger,
             constraints=constraints,
@@ -291,7 +291,7 @@ def sensor_model(config: ScenarioConfig) -> SensorModel:
     return SensorModel.from_channels(channels, seed=section.seed)
 
 
-def _rename(message: str, names: dict[str, str]) -> str:
+def rename_keys(message: str, names: dict[str, str]) -> str:
     """``message`` with the parameter names replaced by their config keys."""
     for old, new in names.items():
         message = re.sub(rf"\b{old}\b", new, message)

@@ -18,6 +18,7 @@ from bionic_reflex.control.impedance import ForceTrackingImpedance
 from bionic_reflex.model.constraints import CouplingConstraints
 from bionic_reflex.model.contact import ContactFace
 from bionic_reflex.model.finger import PlanarFinger
+from bionic_reflex.model.joint_friction import JointFriction
 from bionic_reflex.model.params import FingerParams
 from bionic_reflex.model.pinch_geometry import contact_angle, mount, pad_clearance_m
 from bionic_reflex.model.pinch_plant import (
@@ -29,7 +30,7 @@ from bionic_reflex.model.pinch_plant import (
 )
 from bionic_reflex.model.pinch_shapes import SHAPES, Shape, make_shape
 from bionic_reflex.model.schedule import Schedule
-from bionic_reflex.scenario.build import sensor_model
+from bionic_reflex.scenario.build import rename_keys, sensor_model
 from bionic_reflex.scenario.fields import ConfigError
 from bionic_reflex.scenario.pinch_config import PINCH_CONDITIONS, PinchConfig
 from bionic_reflex.scenario.pinch_laws import (
@@ -48,6 +49,7 @@ from bionic_reflex.scenario.pinch_sections import (
     PinchSimulationSection,
 )
 from bionic_reflex.scenario.registry import REGISTRY
+from bionic_reflex.scenario.sections import JOINT_FRICTION_KEYS
 from bionic_reflex.sim.pinch_simulate import PinchOptions, PinchResult, simulate_pinch
 
 
@@ -118,6 +120,20 @@ def _controller_coupling(coupling: CouplingConstraints) -> CouplingConstraints:
     return CouplingConstraints(np.vstack([coupling.matrix, *extra]), independent=(independent[0],))
 
 
+def _joint_friction(name: str, s: PinchFingerSection, n_joints: int) -> JointFriction:
+    """The finger's joint friction; :class:`ConfigError` names the key."""
+    try:
+        friction = JointFriction(
+            coulomb_n_m=s.joint_coulomb_friction_n_m,
+            static_n_m=s.joint_static_friction_n_m,
+            viscous_n_m_s_per_rad=s.joint_viscous_friction_n_m_s_per_rad,
+        )
+        friction.per_joint(n_joints)  # one entry per joint
+    except ValueError as exc:
+        raise ConfigError(f"{name}.{rename_keys(str(exc), JOINT_FRICTION_KEYS)}") from None
+    return friction
+
+
 def build_pinch(config: PinchConfig) -> BuiltPinch:
     """Build a pinch config; :class:`ConfigError` names the offending key."""
     config.check()
@@ -132,6 +148,12 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
             raise ConfigError(
                 f"{name}.actuation_vector must have {params.n_links} entries, got "
                 f"{len(s.actuation_vector)}"
+            )
+        friction = _joint_friction(name, s, params.n_links)
+        if not friction.is_frictionless and coupling.n_independent != 1:
+            raise ConfigError(
+                f"{name}.joint_coulomb_friction_n_m: joint friction needs a coupling with one "
+                f"independent joint, got {coupling.n_independent}"
             )
         side = -1.0 if which == 0 else 1.0
         try:
@@ -152,6 +174,8 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
                     passive_stiffness_n_m_per_rad=s.passive_stiffness_n_m_per_rad,
                     passive_damping_n_m_s_per_rad=s.passive_damping_n_m_s_per_rad,
                     torque_limit_n_m=s.torque_limit_n_m,
+                    joint_friction=friction,
+                    motor_bandwidth_hz=s.motor_bandwidth_hz,
                 )
             )
         except ValueError as exc:

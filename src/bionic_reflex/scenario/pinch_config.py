@@ -19,6 +19,7 @@ from bionic_reflex.control.robust_force import IMPEDANCE_LAWS
 from bionic_reflex.model.pinch_shapes import SHAPES
 from bionic_reflex.scenario.fields import ConfigError, apply_data, nest_overrides
 from bionic_reflex.scenario.pinch_sections import (
+    FINGER_ACTUATION_KEYS,
     PINCH_SECTIONS,
     PinchContactSection,
     PinchFingerSection,
@@ -32,6 +33,7 @@ from bionic_reflex.scenario.pinch_sections import (
     PinchSimulationSection,
     PinchSupportSection,
 )
+from bionic_reflex.scenario.presets import preset_overrides
 from bionic_reflex.scenario.toml_io import _key_comment, _toml_value
 
 # The top-level key that marks a pinch config in TOML, and its value.
@@ -83,8 +85,13 @@ class PinchConfig:
         return apply_data(self, nest_overrides(overrides, PINCH_SECTIONS), "")
 
     def with_conditions(self, conditions: str) -> PinchConfig:
-        """A copy run under ``conditions`` (one of :data:`PINCH_CONDITIONS`)."""
-        return replace(self, conditions=conditions)._checked_conditions()
+        """A copy run under ``conditions`` (one of :data:`PINCH_CONDITIONS`).
+
+        The sensors are the preset's (built from ``conditions``); its joint friction and motor
+        (``actuation.*``) are set on both fingers' keys, as the preset sets the single finger's.
+        """
+        config = replace(self, conditions=conditions)._checked_conditions()
+        return config.with_overrides(finger_overrides(conditions))
 
     def _checked_conditions(self) -> PinchConfig:
         if self.conditions not in PINCH_CONDITIONS:
@@ -128,6 +135,17 @@ class PinchConfig:
             raise ConfigError(
                 f"object.mass_kg has {len(masses)} entries but object.mass_times_s has {len(times)}"
             )
+
+
+def finger_overrides(conditions: str) -> dict[str, Any]:
+    """The preset's joint friction and motor keys (``actuation.*``) on ``finger`` and ``thumb``."""
+    preset = preset_overrides(conditions)
+    return {
+        f"{name}.{key}": preset[f"actuation.{key}"]
+        for name in ("finger", "thumb")
+        for key in FINGER_ACTUATION_KEYS
+        if f"actuation.{key}" in preset
+    }
 
 
 def configured(

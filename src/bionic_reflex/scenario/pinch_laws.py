@@ -149,7 +149,7 @@ def robust_variants(registry: dict[str, PinchConfig]) -> dict[str, PinchConfig]:
 
 
 def real_hand_variants(registry: dict[str, PinchConfig]) -> dict[str, PinchConfig]:
-    """``NAME-real-hand-LAW`` of each scenario: under real-hand sensing.
+    """``NAME-real-hand-LAW`` of each scenario: under real-hand sensing, joint friction and motor.
 
     With the laws of :data:`REAL_HAND_LAWS` on both fingers and the centring on.
     """
@@ -158,13 +158,13 @@ def real_hand_variants(registry: dict[str, PinchConfig]) -> dict[str, PinchConfi
         for suffix, laws in REAL_HAND_LAWS.items():
             variant = f"{name}-real-hand-{suffix}"
             described = replace(
-                config.with_overrides(laws),
+                config.with_overrides(laws).with_conditions("real-hand"),
                 name=variant,
-                conditions="real-hand",
                 description=(
-                    f"{name} under the real-hand sensors with the robust force loop and the "
-                    f"{suffix} reflex on both fingers and a {REAL_HAND_CENTRING_N_PER_M:g} N/m "
-                    "centring spring on the grasp's sideways mode (docs/guide/pinch.md)."
+                    f"{name} under the real-hand sensors, joint friction and motor with the "
+                    f"robust force loop and the {suffix} reflex on both fingers and a "
+                    f"{REAL_HAND_CENTRING_N_PER_M:g} N/m centring spring on the grasp's sideways "
+                    "mode (docs/guide/pinch.md)."
                 ),
             )
             out[variant] = described

@@ -27,11 +27,18 @@ from bionic_reflex.control.robust_reflex import RobustReflexParams
 from bionic_reflex.model.pinch_plant import PinchContact, PinchFinger, PinchSupport
 from bionic_reflex.model.pinch_shapes import SHAPES
 from bionic_reflex.scenario.fields import Key, Section, make_section, own, taken
-from bionic_reflex.scenario.sections import ActuationSection, CouplingSection, FingerSection
+from bionic_reflex.scenario.sections import (
+    JOINT_FRICTION_KEYS,
+    ActuationSection,
+    CouplingSection,
+    FingerSection,
+)
 from bionic_reflex.sim.pinch_simulate import PinchOptions
 
 _MODULE = "bionic_reflex.scenario.pinch_sections"
 _FLOATS = tuple[float, ...]
+# The single finger's joint friction and motor keys, per pinch finger.
+FINGER_ACTUATION_KEYS = (*JOINT_FRICTION_KEYS.values(), "motor_bandwidth_hz")
 
 
 def _size_keys() -> list[Key]:
@@ -99,6 +106,7 @@ PinchFingerSection = make_section(
             PinchFinger,
             ["passive_stiffness_n_m_per_rad", "passive_damping_n_m_s_per_rad", "torque_limit_n_m"],
         ),
+        *taken(ActuationSection, list(FINGER_ACTUATION_KEYS)),
         own(
             "force_law", str, "paper",
             doc="The finger's force loop: 'paper' or 'robust' (its gains in [robust_force]).",
@@ -114,8 +122,10 @@ PinchFingerSection = make_section(
     ],
     note=(
         "the coupling has one column per joint; the base is placed so that the pad meets the "
-        "design aperture's edge at design_angle_rad; force_law = 'paper' | 'robust'; "
-        "reflex_law = 'paper' | 'robust' | 'load'"
+        "design aperture's edge at design_angle_rad; joint friction per joint (Coulomb, "
+        "breakaway >= Coulomb, viscous; one independent joint only); motor_bandwidth_hz = inf "
+        "for an instant motor; force_law = 'paper' | 'robust'; reflex_law = 'paper' | 'robust' | "
+        "'load'"
     ),
     module=_MODULE,
 )  # fmt: skip

@@ -105,7 +105,10 @@ def render_pinch() -> str:
     return render(
         pinch_sections,
         pinch_sections.PINCH_SECTIONS,
-        {"PINCH_SECTIONS": "dict[str, type[Section]]"},
+        {
+            "FINGER_ACTUATION_KEYS": "tuple[str, ...]",
+            "PINCH_SECTIONS": "dict[str, type[Section]]",
+        },
     )
 
 

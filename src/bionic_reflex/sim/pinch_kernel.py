@@ -8,6 +8,11 @@ the fingers' controllers and the grasp layer (:mod:`bionic_reflex.control.grasp`
 true (ideal) measurements: each finger's actuated angle and rate, its contact's normal force
 and the object's slip along that contact, positive downwards, each through that finger's
 sensors (:mod:`bionic_reflex.conditions.sensors`; ideal by default).
+
+Each finger's motor follows its command as the single finger's does (an exact first-order lag
+over each step, ``motor_lag``), and a finger with dry joint friction is a hybrid system as the
+single finger is (:func:`bionic_reflex.model.joint_friction.breakaway` at the start of each
+step; a sliding finger whose rate changes sign within a step sticks at its end).
 """
 
 from __future__ import annotations
@@ -24,8 +29,16 @@ from bionic_reflex.control.grasp import (
     sideways_offset_m,
 )
 from bionic_reflex.model.finger import FloatArray
+from bionic_reflex.model.joint_friction import breakaway
 from bionic_reflex.model.pinch_kernels import N_CONTACT_OUT, N_OBJECT, pinch_rates, project_stick
-from bionic_reflex.model.pinch_plant import FingerRecord
+from bionic_reflex.model.pinch_plant import (
+    JOINT_COULOMB,
+    JOINT_FROZEN,
+    JOINT_OTHER,
+    JOINT_SLIDING,
+    JOINT_STATIC,
+    FingerRecord,
+)
 from bionic_reflex.model.schedule import schedule_value
 from bionic_reflex.sim.records import SensorRecord
 
@@ -72,17 +85,40 @@ def _measure(
 
 
 @njit(cache=True)
+def _joint_event(
+    fr: FingerRecord, stuck: bool, direction: float, tau: float
+) -> tuple[bool, float, bool]:
+    """A finger's stick-slip at a step's start under actuator torque ``tau`` (N m).
+
+    Sets its record's stuck flag and Coulomb torque; returns ``(stuck, direction, changed)``,
+    ``changed`` if the finger's equations differ from those of the rates last computed.
+    """
+    joint = fr.joint
+    net = fr.act[0] * tau + joint[JOINT_OTHER]
+    frozen, stuck, direction = breakaway(stuck, direction, net, joint[JOINT_STATIC])
+    flag = 1.0 if frozen else 0.0
+    sliding = joint[JOINT_COULOMB] * direction
+    changed = flag != joint[JOINT_FROZEN] or sliding != joint[JOINT_SLIDING]
+    joint[JOINT_FROZEN] = flag
+    joint[JOINT_SLIDING] = sliding
+    return stuck, direction, changed
+
+
+@njit(cache=True)
 def pinch_kernel(
     finger: FingerRecord, thumb: FingerRecord, shape: FloatArray, contact: FloatArray,
     support: FloatArray, lift_time: float, gravity: float, mass_times: FloatArray,
     mass_values: FloatArray, y0: FloatArray, ctrl_f: FingerControl, ctrl_t: FingerControl,
     grasp: FloatArray, sens_f: SensorRecord, sens_t: SensorRecord, control_period: float,
     substeps: int, support_substeps: int, n_periods: int, record_every: int, out: FloatArray,
+    motor_lag: FloatArray,
 ) -> tuple[int, int]:  # fmt: skip
     """Run the loop; fill ``out`` (rows :data:`PINCH_ROWS`).
 
     ``substeps`` RK4 steps per control period, ``support_substeps`` while the object rests on
-    the support (whose regularised friction is the stiffest term).
+    the support (whose regularised friction is the stiffest term). ``motor_lag`` (2, 4): each
+    finger's motor decay over half and a whole step at ``substeps``, then at
+    ``support_substeps`` (all 0: an instant motor).
 
     Returns ``(status, period)``: 0 on success, 1 if the state became non-finite at that control
     period.
@@ -106,6 +142,17 @@ def pinch_kernel(
     for c in range(sens_f.params.shape[0]):
         if sens_f.params[c, 5] > 0.5 or sens_t.params[c, 5] > 0.5:
             sensing = True
+    # Joint friction (one-coordinate fingers): stuck (exactly still) or sliding in `direction`.
+    dry_f = finger.joint[JOINT_COULOMB] > 0.0 or finger.joint[JOINT_STATIC] > 0.0
+    dry_t = thumb.joint[JOINT_COULOMB] > 0.0 or thumb.joint[JOINT_STATIC] > 0.0
+    stuck_f = dry_f and y[r1] == 0.0
+    stuck_t = dry_t and y[2 * r1 + r2] == 0.0
+    dir_f = 1.0 if y[r1] >= 0.0 else -1.0
+    dir_t = 1.0 if y[2 * r1 + r2] >= 0.0 else -1.0
+    lag_f = motor_lag[0, 1] > 0.0
+    lag_t = motor_lag[1, 1] > 0.0
+    motor_f = 0.0
+    motor_t = 0.0
     col = 0
     mass = schedule_value(mass_times, mass_values, 0.0)
     pinch_rates(finger, thumb, shape, contact, support, lift_time > 0.0, gravity,
@@ -148,25 +195,59 @@ def pinch_kernel(
         for i in range(n):
             if not np.isfinite(y[i]):
                 return 1, k
+        if k == 0:
+            motor_f = tau_f  # a lagging motor starts at rest at the first command
+            motor_t = tau_t
+        lag = 2 if support_on else 0
         for _ in range(n_sub):
+            # Applied torques at the start, middle and end of the step (exact first-order lag).
+            a_f, b_f, c_f = tau_f, tau_f, tau_f
+            a_t, b_t, c_t = tau_t, tau_t, tau_t
+            if lag_f:
+                a_f = motor_f
+                b_f = tau_f + (motor_f - tau_f) * motor_lag[0, lag]
+                c_f = tau_f + (motor_f - tau_f) * motor_lag[0, lag + 1]
+                motor_f = c_f
+            if lag_t:
+                a_t = motor_t
+                b_t = tau_t + (motor_t - tau_t) * motor_lag[1, lag]
+                c_t = tau_t + (motor_t - tau_t) * motor_lag[1, lag + 1]
+                motor_t = c_t
+            if dry_f or dry_t:
+                changed = False
+                if dry_f:
+                    stuck_f, dir_f, changed = _joint_event(finger, stuck_f, dir_f, a_f)
+                if dry_t:
+                    stuck_t, dir_t, changed_t = _joint_event(thumb, stuck_t, dir_t, a_t)
+                    changed = changed or changed_t
+                if changed:
+                    pinch_rates(finger, thumb, shape, contact, support, support_on, gravity,
+                                mass, a_f, a_t, y, k1, cs)  # fmt: skip
             for i in range(n):
                 tmp[i] = y[i] + 0.5 * h * k1[i]
             pinch_rates(finger, thumb, shape, contact, support, support_on, gravity,
-                        mass, tau_f, tau_t, tmp, k2, scratch)  # fmt: skip
+                        mass, b_f, b_t, tmp, k2, scratch)  # fmt: skip
             for i in range(n):
                 tmp[i] = y[i] + 0.5 * h * k2[i]
             pinch_rates(finger, thumb, shape, contact, support, support_on, gravity,
-                        mass, tau_f, tau_t, tmp, k3, scratch)  # fmt: skip
+                        mass, b_f, b_t, tmp, k3, scratch)  # fmt: skip
             for i in range(n):
                 tmp[i] = y[i] + h * k3[i]
             pinch_rates(finger, thumb, shape, contact, support, support_on, gravity,
-                        mass, tau_f, tau_t, tmp, k4, scratch)  # fmt: skip
+                        mass, c_f, c_t, tmp, k4, scratch)  # fmt: skip
             for i in range(n):
                 y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+            # A sliding finger whose rate changed sign within the step sticks.
+            if dry_f and finger.joint[JOINT_FROZEN] < 0.5 and y[r1] * dir_f <= 0.0:
+                y[r1] = 0.0
+                stuck_f = True
+            if dry_t and thumb.joint[JOINT_FROZEN] < 0.5 and y[2 * r1 + r2] * dir_t <= 0.0:
+                y[2 * r1 + r2] = 0.0
+                stuck_t = True
             # The terms at the step's end serve as the next step's first stage, unless the
             # stick states must be projected on the cones of the normal forces there.
             pinch_rates(finger, thumb, shape, contact, support, support_on, gravity,
-                        mass, tau_f, tau_t, y, k1, cs)  # fmt: skip
+                        mass, c_f, c_t, y, k1, cs)  # fmt: skip
             projected = False
             for c in range(2):
                 slip_dist[c] += h * _slip_down(cs[c])
@@ -177,5 +258,5 @@ def pinch_kernel(
                     projected = True
             if projected:
                 pinch_rates(finger, thumb, shape, contact, support, support_on,
-                            gravity, mass, tau_f, tau_t, y, k1, cs)  # fmt: skip
+                            gravity, mass, c_f, c_t, y, k1, cs)  # fmt: skip
     return 0, n_periods

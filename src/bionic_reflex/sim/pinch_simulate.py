@@ -18,7 +18,12 @@ from bionic_reflex.model.pinch_plant import PinchFinger, PinchPlant
 from bionic_reflex.model.pinch_shapes import support_point
 from bionic_reflex.sim.pinch_kernel import PINCH_ROWS, pinch_kernel
 from bionic_reflex.sim.records import SensorRecord
-from bionic_reflex.sim.simulate import MAX_INTEGRATION_STEPS, MAX_RECORDED_SAMPLES, SimulationError
+from bionic_reflex.sim.simulate import (
+    MAX_INTEGRATION_STEPS,
+    MAX_RECORDED_SAMPLES,
+    SimulationError,
+    motor_lag_factors,
+)
 
 # RK4 is stable on the negative real axis up to h |lambda| = 2.785; the support's step keeps
 # h |lambda| at 1.5, a margin for a support force up to 1.8 times the object's weight.
@@ -131,6 +136,20 @@ def _sensor_record(model: SensorModel, period: float, n_periods: int) -> SensorR
     )
 
 
+def motor_lag(plant: PinchPlant, period: float, substeps: int, on_support: int) -> FloatArray:
+    """Each finger's motor decay factors over half and a whole step (2, 4).
+
+    At ``period / substeps``, then at ``period / on_support`` (while the object is on its
+    support); the single finger's discretisation (:func:`~bionic_reflex.sim.simulate.simulate`).
+    """
+    out = np.zeros((2, 4))
+    for k, finger in enumerate((plant.finger, plant.thumb)):
+        f = finger.motor_bandwidth_hz
+        out[k, :2] = motor_lag_factors(f, period / substeps)
+        out[k, 2:] = motor_lag_factors(f, period / on_support)
+    return out
+
+
 def simulate_pinch(
     plant: PinchPlant,
     controller: PinchController,
@@ -164,6 +183,7 @@ def simulate_pinch(
         plant.contact.packed(), support, lift, g, mass_t, mass_v, initial_state(plant, options),
         ctrl_f, ctrl_t, controller.balance.packed(), sens[0], sens[1], period,
         options.integration_substeps, on_support, n_periods, record_every, out,
+        motor_lag(plant, period, options.integration_substeps, on_support),
     )  # fmt: skip
     if status != 0:
         raise SimulationError(

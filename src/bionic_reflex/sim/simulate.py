@@ -207,7 +207,7 @@ def _step_source(controller_step: Callable[..., Any]) -> str | None:
         return None
 
 
-def _motor_lag_factors(bandwidth_hz: float, step_s: float) -> tuple[float, float]:
+def motor_lag_factors(bandwidth_hz: float, step_s: float) -> tuple[float, float]:
     """Decay factors of a first-order motor over half and a whole integration step.
 
     The applied torque follows the command as ``tau_dot = 2 pi f_c (tau_cmd - tau)``; with the
@@ -282,7 +282,7 @@ def simulate(
     sensor_filter, sensor_line = sensors.memory(period)
     friction = np.array(plant.joint_friction.reduced(constraints.basis[:, 0]))
     motor_lag = np.array(
-        _motor_lag_factors(plant.motor_bandwidth_hz, period / options.integration_substeps)
+        motor_lag_factors(plant.motor_bandwidth_hz, period / options.integration_substeps)
     )
     step_args = controller.kernel_args()
     if isinstance(controller_step, tuple):  # a shared step bound to its own leading arguments
