@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from bionic_reflex.backends.mujoco_contact import PAD_GEOM, ContactCalibration, independent_joint
-from bionic_reflex.backends.mujoco_settings import MujocoSettings
+from bionic_reflex.backends.mujoco_settings import STIFF_FRICTION, MujocoSettings
 from bionic_reflex.model.plant import GraspPlant
 
 # Names of the generated elements, shared with the simulation loop and the tests.
@@ -27,9 +27,6 @@ ACTUATOR = "tau_a"
 # MuJoCo rejects a moving body whose mass or inertia is below mjMINVAL (1e-15).
 _MIN_MASS_KG = 1e-12
 _MIN_INERTIA_KG_M2 = 1e-14
-# Impedance of the joints' friction-loss constraints: d = 0.9999 (MuJoCo's default 0.9 lets a
-# "sticking" joint creep at a tenth of the unopposed rate).
-_STIFF_FRICTION = "0.9999 0.9999 0.001 0.5 2"
 
 
 def _f(value: float) -> str:
@@ -89,7 +86,7 @@ def model_xml(
             f'diaginertia="{_f(ixx)} {_f(izz)} {_f(izz)}"/>'
         )
         friction = (
-            f'solreffriction="{_f(2.0 * timestep_s)} 1" solimpfriction="{_STIFF_FRICTION}" '
+            f'solreffriction="{_f(2.0 * timestep_s)} 1" solimpfriction="{STIFF_FRICTION}" '
             if coulomb[i] > 0.0
             else ""
         )

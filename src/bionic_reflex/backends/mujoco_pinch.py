@@ -19,12 +19,18 @@ rotation, a torque the force law's model lacks: the pinch guide.) The closed loo
 contacts frictionless and applies the built-in model's friction law itself
 (``pad_friction=False``); the exported model keeps MuJoCo's friction on them. Passive joints carry
 the built-in spring-damper, and the object starts at its initial angle (its hinge's ``qpos0``).
+A finger's joint friction and motor bandwidth are the single finger's MuJoCo model's
+(:mod:`bionic_reflex.backends.mjcf`): each hinge's ``damping`` is its viscous ``b_j`` and its
+``frictionloss`` its Coulomb ``c_j`` (one level: the breakaway torque is ``c_j``) with stiff
+friction solver settings; a lagging motor is a ``<general>`` actuator with
+``dyntype="filterexact"`` and time constant ``1 / (2 pi f_c)``.
 """
 
 from __future__ import annotations
 
 import math
 
+from bionic_reflex.backends.mujoco_settings import STIFF_FRICTION
 from bionic_reflex.model.pinch_plant import PinchFinger, PinchPlant
 from bionic_reflex.model.pinch_shapes import Cylinder, Ellipse
 
@@ -38,7 +44,23 @@ def _f(value: float) -> str:
     return f"{float(value):.12g}"
 
 
-def _finger(name: str, pf: PinchFinger, lines: list[str]) -> None:
+def _joint_friction(pf: PinchFinger, joint: int, timestep_s: float) -> str:
+    """Joint ``joint``'s friction attributes (none on a frictionless finger: its model unchanged).
+
+    A joint with friction has no passive spring-damper: friction needs one independent joint.
+    """
+    if pf.joint_friction.is_frictionless:
+        return ""
+    coulomb, _, viscous = (float(v[joint]) for v in pf.joint_friction.per_joint(pf.finger.n_links))
+    stiff = (
+        f'solreffriction="{_f(2.0 * timestep_s)} 1" solimpfriction="{STIFF_FRICTION}" '
+        if coulomb > 0.0
+        else ""
+    )
+    return f'damping="{_f(viscous)}" frictionloss="{_f(coulomb)}" {stiff}'
+
+
+def _finger(name: str, pf: PinchFinger, lines: list[str], timestep_s: float) -> None:
     """Append one finger's bodies (a base at its mount, then the chain)."""
     beta = pf.base_angle_rad
     c, s = math.cos(beta / 2.0), math.sin(beta / 2.0)
@@ -70,7 +92,7 @@ def _finger(name: str, pf: PinchFinger, lines: list[str]) -> None:
         )
         lines.append(
             f'{indent}  <joint name="{name}_j{i + 1}" type="hinge" axis="0 0 1" {passive_spring}'
-            'limited="false"/>'
+            f'{_joint_friction(pf, i, timestep_s)}limited="false"/>'
         )
         lines.append(
             f'{indent}  <geom type="capsule" fromto="0 0 0 {_f(lengths[i])} 0 0" size="0.003" '
@@ -119,8 +141,8 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4, pad_friction: bool =
         'ccd_iterations="200" ccd_tolerance="1e-12"/>'
     )
     add("  <worldbody>")
-    _finger("finger", plant.finger, lines)
-    _finger("thumb", plant.thumb, lines)
+    _finger("finger", plant.finger, lines, timestep_s)
+    _finger("thumb", plant.thumb, lines, timestep_s)
     izz = mass * obj.shape.unit_inertia_m2()
     add(f'    <body name="object" pos="{_f(obj.x_m)} {_f(obj.y_m)} 0">')
     inertia = f"{_f(izz)} {_f(izz)} {_f(izz)}"
@@ -206,7 +228,15 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4, pad_friction: bool =
     for name, pf in (("finger", plant.finger), ("thumb", plant.thumb)):
         r = pf.actuation_vector
         j = next(i for i, v in enumerate(r) if v != 0.0)
-        add(f'    <motor name="{name}_motor" joint="{name}_j{j + 1}" gear="{_f(r[j])}"/>')
+        target = f'name="{name}_motor" joint="{name}_j{j + 1}" gear="{_f(r[j])}"'
+        if math.isinf(pf.motor_bandwidth_hz):
+            add(f"    <motor {target}/>")
+        else:
+            time_constant = 1.0 / (2.0 * math.pi * pf.motor_bandwidth_hz)
+            add(
+                f'    <general {target} dyntype="filterexact" dynprm="{_f(time_constant)}" '
+                'gainprm="1"/>'
+            )
     add("  </actuator>")
     mu = plant.contact.friction_coefficient
     add("  <contact>")

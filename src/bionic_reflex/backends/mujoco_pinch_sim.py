@@ -14,6 +14,8 @@ and velocities. MuJoCo's own friction sticks without compliance (so the lift nev
 slip, and the reflexes started the first load step unprimed) and, sliding, pressed the pad
 harder in proportion to the sliding speed (11 N per m/s at its time constant of 2e-4 s), which
 opened the fingers and lost the object (the pinch guide). The support's friction is MuJoCo's.
+The fingers' joint friction and motor lag are MuJoCo's own, as on the single finger
+(:mod:`.mujoco_pinch`: friction loss and damping on the hinges, a first-order actuator).
 The two backends agree on what the controllers achieve (held or dropped, slip, squeeze), not
 sample by sample.
 """
@@ -205,6 +207,7 @@ def simulate_pinch_mujoco(
     sens = [_sensor_record(m, period, n_periods) for m in models]
     sensing = any(bool(np.any(s.params[:, 5] > 0.5)) for s in sens)
     joints, motors = [], []
+    lagging: list[bool] = []
     for name, pf, theta0 in (
         ("finger", plant.finger, options.finger_angle_rad),
         ("thumb", plant.thumb, options.thumb_angle_rad),
@@ -217,6 +220,7 @@ def simulate_pinch_mujoco(
         jnt = model.joint(f"{name}_j{lead + 1}")
         joints.append((int(jnt.qposadr[0]), int(jnt.dofadr[0])))
         motors.append(model.actuator(f"{name}_motor").id)
+        lagging.append(not math.isinf(pf.motor_bandwidth_hz))
     ox, oy, ophi = (model.joint(f"object_{a}") for a in ("x", "y", "phi"))
     oxq, oyq, ophq = int(ox.qposadr[0]), int(oy.qposadr[0]), int(ophi.qposadr[0])
     oxv, oyv, ophv = int(ox.dofadr[0]), int(oy.dofadr[0]), int(ophi.dofadr[0])
@@ -284,6 +288,9 @@ def simulate_pinch_mujoco(
             raise SimulationError(f"the MuJoCo pinch diverged at t = {t:.6g} s (non-finite state)")
         for i in range(2):
             data.ctrl[motors[i]] = tau[i]
+            if lagging[i] and k == 0:
+                # The motor starts at rest at the first command.
+                data.act[model.actuator_actadr[motors[i]]] = tau[i]
             slip_dist[i] += period * read[i][2]
         for _ in range(substeps // chunk):
             xy = np.array([x0 + data.qpos[oxq], y0 + data.qpos[oyq]])

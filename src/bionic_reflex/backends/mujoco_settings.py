@@ -12,6 +12,10 @@ import math
 from dataclasses import dataclass
 from typing import Literal
 
+# Impedance of the joints' friction-loss constraints: d = 0.9999 (MuJoCo's default 0.9 lets a
+# "sticking" joint creep at a tenth of the unopposed rate).
+STIFF_FRICTION = "0.9999 0.9999 0.001 0.5 2"
+
 MAX_TIMESTEP_S = 5e-4  # at 1e-3 s the fingertip passed through the object
 
 
