@@ -73,15 +73,19 @@ def test_viscous_joint_friction_dissipates_sum_of_l_squared_b_times_the_rate_squ
         assert abs(drop - lost * wrong / reflected) > 1e-2 * drop
 
 
-def _held_run(static_per_joint: float, bandwidth_hz: float = math.inf, duration_s: float = 0.3):
-    """pinch-lift with the fingers' breakaway torque and motor set, at (nearly) no gravity.
+def _held_run(
+    static_per_joint: float, bandwidth_hz: float = math.inf, initial_angle_rad: float = 0.2
+):
+    """pinch-lift (0.4 s) with the fingers' breakaway torque and motor set, at (nearly) no gravity.
 
     Gravity 1e-9 m/s^2: with the pads clear of the object the torque on a still finger is then
     its actuator's alone.
     """
     config = PINCH_REGISTRY["pinch-lift"].with_overrides(
         {
-            "simulation.duration_s": duration_s,
+            "simulation.duration_s": 0.4,
+            "finger.initial_angle_rad": initial_angle_rad,
+            "thumb.initial_angle_rad": initial_angle_rad,
             **{
                 f"{name}.{key}": value
                 for name in ("finger", "thumb")
@@ -100,8 +104,8 @@ def _held_run(static_per_joint: float, bandwidth_hz: float = math.inf, duration_
 
 # The command on a finger held still at its initial angle (N m): before the grasp command at
 # 0.2 s and after it (read off a held run, below: the controller sees a still finger).
-def _held_commands() -> tuple[float, float]:
-    r = _held_run(1.0)
+def _held_commands(initial_angle_rad: float = 0.2) -> tuple[float, float]:
+    r = _held_run(1.0, initial_angle_rad=initial_angle_rad)
     tau, t = r["finger_torque_n_m"], r["time_s"]
     before, after = np.unique(tau[t < 0.2]), np.unique(tau[t >= 0.2])
     assert len(before) == 1 and len(after) == 1  # a clean step at the grasp command
@@ -147,6 +151,26 @@ def test_the_motor_step_response_reaches_63_percent_at_one_over_two_pi_f(substep
         assert np.interp(0.5 * tau_c, times, values) == pytest.approx(0.3935, abs=2e-3)
         assert np.interp(2.0 * tau_c, times, values) == pytest.approx(0.8647, abs=2e-3)
     assert np.all(motor_lag(build_pinch(PINCH_REGISTRY["pinch-lift"]).plant, period, 10, 40) == 0)
+
+
+@pytest.mark.parametrize("periods", [0.9, 1.0, 1.1])
+def test_a_held_finger_breaks_away_when_the_lagging_torque_crosses_it(periods: float) -> None:
+    """The motor's step response in the loop: 63 % of the step at 1 / (2 pi f).
+
+    Opened 1 mrad short of the object, a held finger's command steps up at the grasp command
+    (0.2 s) from ``m0`` to ``m1``; the applied torque follows ``m1 - (m1 - m0) exp(-t / tau)``,
+    so a breakaway torque at ``1 - exp(-periods)`` of the step lets go at ``0.2 + periods tau``.
+    """
+    m0, m1 = _held_commands(0.499)
+    assert m1 > 10 * m0 > 0.0
+    f_hz = 2.0
+    tau_c = 1.0 / (2.0 * math.pi * f_hz)
+    breakaway = m0 + (1.0 - math.exp(-periods)) * (m1 - m0)
+    r = _held_run(breakaway / sum(L_PAPER), f_hz, 0.499)
+    theta, t = r["finger_theta1_rad"], r["time_s"]
+    moved = t[np.argmax(theta != theta[0])]
+    # Recorded every 1 ms: the first sample after the breakaway (tau = 80 ms).
+    assert 0.2 + periods * tau_c <= moved <= 0.2 + periods * tau_c + 2e-3
 
 
 def test_a_lagging_motor_delays_the_grasp_and_a_fast_one_converges_to_the_instant_one() -> None:
