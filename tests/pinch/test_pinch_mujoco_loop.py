@@ -16,6 +16,18 @@ from bionic_reflex.pinch_runner import pinch_config  # noqa: E402
 from bionic_reflex.scenario.pinch_build import build_pinch  # noqa: E402
 from bionic_reflex.sim.pinch_kernel import PINCH_ROWS  # noqa: E402
 
+# The real-hand variants' joint friction and motor lag off: real-hand's sensors alone.
+SENSORS_ONLY = {
+    f"{name}.{key}": value
+    for name in ("finger", "thumb")
+    for key, value in (
+        ("joint_coulomb_friction_n_m", (0.0,) * 3),
+        ("joint_static_friction_n_m", (0.0,) * 3),
+        ("joint_viscous_friction_n_m_s_per_rad", (0.0,) * 3),
+        ("motor_bandwidth_hz", float("inf")),
+    )
+}
+
 
 def _both(duration_s: float):  # type: ignore[no-untyped-def]
     built = build_pinch(pinch_config("pinch-lift", {"simulation.duration_s": duration_s}))
@@ -134,8 +146,10 @@ def test_mujoco_holds_the_real_hand_pinch_through_the_first_load_step_like_the_b
     # On MuJoCo's own pad friction this run (seed 0) was dropped 87 ms after the 70 g step at
     # 5 s: its pads never slipped at the lift, so the robust reflex met the step unprimed, and
     # sliding pressed them harder until the fingers opened off the object (the pinch guide).
+    # The sensors alone, as when it was measured: the joint friction and motor lag move the two
+    # backends apart by more than these tolerances (tests/pinch/test_pinch_mujoco_actuation.py).
     name = "pinch-lift-real-hand-robust"
-    built = build_pinch(pinch_config(name, {"simulation.duration_s": 5.3}))
+    built = build_pinch(pinch_config(name, {"simulation.duration_s": 5.3, **SENSORS_ONLY}))
     builtin = built.simulate()
     mj = simulate_pinch_mujoco(built.plant, built.controller, built.options, built.sensors)
     mb, mm = pinch_metrics(builtin, 1.0), pinch_metrics(mj, 1.0)
