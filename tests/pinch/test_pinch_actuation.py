@@ -187,6 +187,24 @@ def test_a_lagging_motor_delays_the_grasp_and_a_fast_one_converges_to_the_instan
     assert np.max(np.abs(slow - instant)) > 0.2 * np.max(instant)
 
 
+def test_each_fingers_torque_limit_saturates_its_motor() -> None:
+    """``finger.torque_limit_n_m`` caps that finger's torque, and only its own.
+
+    The grasp's closing torque exceeds 2 mN m within the first 0.3 s of ``pinch-lift``; with the
+    finger limited to 2 mN m its recorded torque reaches the limit and never passes it, while
+    the thumb's still goes beyond. Fails if the plant's limit is not handed to the controller
+    (it was taken from the force law, which has none: the limit had no effect).
+    """
+    limit = 2e-3
+    base = PINCH_REGISTRY["pinch-lift"].with_overrides({"simulation.duration_s": 0.3})
+    free = build_pinch(base).simulate()
+    assert np.max(np.abs(free["finger_torque_n_m"])) > 2 * limit
+    r = build_pinch(base.with_overrides({"finger.torque_limit_n_m": limit})).simulate()
+    finger = np.abs(r["finger_torque_n_m"])
+    assert np.max(finger) <= limit and np.max(finger) == pytest.approx(limit)
+    assert np.max(np.abs(r["thumb_torque_n_m"])) > 2 * limit
+
+
 def test_real_hand_sets_each_fingers_friction_and_motor_as_for_the_single_finger() -> None:
     preset = preset_overrides("real-hand")
     config = PinchConfig().with_conditions("real-hand")

@@ -197,8 +197,8 @@ def simulate_pinch_mujoco(
     model.eq_solimp[:] = (COUPLING_D, COUPLING_D, 0.001, 0.5, 2.0)
     g = plant.gravity_m_s2
     ctrl = [
-        controller.finger_control(0, base_gravity(plant.finger, g)),
-        controller.finger_control(1, base_gravity(plant.thumb, g)),
+        controller.finger_control(0, base_gravity(plant.finger, g), plant.finger.torque_limit_n_m),
+        controller.finger_control(1, base_gravity(plant.thumb, g), plant.thumb.torque_limit_n_m),
     ]
     grasp = controller.balance.packed()
     gravity_on = grasp[1] > 0.5

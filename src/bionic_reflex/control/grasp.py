@@ -29,6 +29,7 @@ Each contact's reflex is the paper's, the robust one or the load-following one
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -266,8 +267,13 @@ class PinchController:
         """The control period (s)."""
         return float(self.finger.control_period_s)
 
-    def finger_control(self, which: int, gravity_local: FloatArray) -> FingerControl:
-        """Fresh compiled-code controller of finger ``which`` (0 finger, 1 thumb)."""
+    def finger_control(
+        self, which: int, gravity_local: FloatArray, torque_limit_n_m: float = math.inf
+    ) -> FingerControl:
+        """Fresh compiled-code controller of finger ``which`` (0 finger, 1 thumb).
+
+        Its torque is saturated at ``torque_limit_n_m`` (N m), the finger's motor's limit.
+        """
         grip = self.finger if which == 0 else self.thumb
         reflex = self.finger_reflex if which == 0 else self.thumb_reflex
         imp, _, _, lengths, masses, coms, inertias, basis, offset, direction, sp_t, sp_v, *_ = (
@@ -287,7 +293,7 @@ class PinchController:
             np.array([init.a_hat_per_kg, 0.0, 0.0, 0.0, 0.0]),
             pack_state(GripState(grip.impedance.init(False), init)),
             np.ascontiguousarray(gravity_local, dtype=float),
-            float(getattr(grip.impedance, "torque_limit_n_m", np.inf)),
+            min(float(getattr(grip.impedance, "torque_limit_n_m", np.inf)), torque_limit_n_m),
             float(imp[_act_gain_index(grip)]),
             float(grip.impedance.lever_arm_m_per_rad),
         )  # fmt: skip

@@ -171,8 +171,12 @@ def simulate_pinch(
     if n_records > MAX_RECORDED_SAMPLES:
         raise ValueError("record_period_s: the run would record too many samples")
     g = plant.gravity_m_s2
-    ctrl_f = controller.finger_control(0, base_gravity(plant.finger, g))
-    ctrl_t = controller.finger_control(1, base_gravity(plant.thumb, g))
+    ctrl_f = controller.finger_control(
+        0, base_gravity(plant.finger, g), plant.finger.torque_limit_n_m
+    )
+    ctrl_t = controller.finger_control(
+        1, base_gravity(plant.thumb, g), plant.thumb.torque_limit_n_m
+    )
     support, lift = plant.support_record()
     mass_t, mass_v = plant.grasped.mass_kg.arrays()
     out = np.full((len(PINCH_ROWS), n_records), np.nan)
