@@ -24,6 +24,8 @@ from pathlib import Path
 
 import pytest
 
+from bionic_reflex.progress import COMPILE_NOTICE
+
 # Long runs: slip-reflex with 2000 integration steps per control period takes about a minute;
 # on MuJoCo, 100 s of simulated time takes about as long.
 LONG_RUNS = {
@@ -128,6 +130,9 @@ def test_sigint_stops_a_running_simulation(backend, tmp_path):
     status, stdout, stderr = _interrupt(backend, out)
     assert status == 130, stderr
     lines = stderr.strip().splitlines()
+    # In a fresh tree the child compiles the kernels first and says so before the run.
+    if lines and lines[0] == f"bionic-reflex: {COMPILE_NOTICE}":
+        lines = lines[1:]
     assert len(lines) == 1, stderr
     match = LINE.match(lines[0])
     assert match, lines[0]

@@ -27,15 +27,14 @@ from bionic_reflex.study.tune_storage import POSTGRES_DRIVER, STUDY_NAME, storag
 # once; among the slowest, so it is queued first (tests/conftest.py).
 pytestmark = [pytest.mark.xdist_group("tune_storage"), pytest.mark.slow]
 
-# The slip scenario, up to its first load step, with many integration steps per control period:
-# trials of seconds (two runs each), so a process starts within one trial of the other.
+# The slip scenario with many integration steps per control period: trials of tens of seconds
+# (two runs each), so a process starts within one trial of the other.
 SPEC = """
 base = "slip-reflex"
 seed = 3
 n_trials = {n}
 [set]
 "simulation.integration_substeps" = {substeps}
-"simulation.duration_s" = 6.0
 [random]
 n_samples = 2
 "contact.stiffness_n_per_m" = {{ loguniform = [2000.0, 6000.0] }}
