@@ -111,8 +111,14 @@ seed = 4
 def _start(spec: Path, out: Path, workers: int) -> subprocess.Popen:
     argv = [sys.executable, "-m", "bionic_reflex.cli", "sweep", str(spec), "--out", str(out)]
     argv += ["--workers", str(workers), "--no-progress", "--no-figures"]
+    # SIGINT at its default in the child: a suite started in the background (a shell's `&`)
+    # ignores it, and a child inheriting that could not be interrupted.
     return subprocess.Popen(
-        argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True
+        argv,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
 

@@ -100,6 +100,9 @@ def _interrupt(backend: str, out: Path) -> tuple[int, str, str]:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # SIGINT at its default in the child: a suite started in the background (a shell's
+        # `&`) ignores it, and a child inheriting that would run on to its end.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     guard = threading.Timer(HANG_GUARD_S, proc.kill)
     guard.start()
