@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from bionic_reflex.backends.mujoco_contact import PAD_GEOM, ContactCalibration, independent_joint
-from bionic_reflex.backends.mujoco_settings import STIFF_FRICTION, MujocoSettings
+from bionic_reflex.backends.mujoco_settings import STIFF_FRICTION, MujocoSettings, motor_actuator
 from bionic_reflex.model.plant import GraspPlant
 
 # Names of the generated elements, shared with the simulation loop and the tests.
@@ -176,14 +176,7 @@ def model_xml(
     target = f'joint="j{nonzero[0] + 1}" gear="{_f(r[nonzero[0]])}"'
     if len(nonzero) > 1:
         target = 'tendon="actuation" gear="1"'
-    if math.isinf(plant.motor_bandwidth_hz):
-        add(f'    <motor name="{ACTUATOR}" {target}{ctrl}/>')
-    else:
-        time_constant = 1.0 / (2.0 * math.pi * plant.motor_bandwidth_hz)
-        add(
-            f'    <general name="{ACTUATOR}" {target} dyntype="filterexact" '
-            f'dynprm="{_f(time_constant)}" gainprm="1"{ctrl}/>'
-        )
+    add("    " + motor_actuator(f'name="{ACTUATOR}" {target}{ctrl}', plant.motor_bandwidth_hz))
     add("  </actuator>")
     if plant.face is not None:
         mu = settings.friction_coefficient

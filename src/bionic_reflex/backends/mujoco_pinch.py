@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 
-from bionic_reflex.backends.mujoco_settings import STIFF_FRICTION
+from bionic_reflex.backends.mujoco_settings import STIFF_FRICTION, motor_actuator
 from bionic_reflex.model.pinch_plant import PinchFinger, PinchPlant
 from bionic_reflex.model.pinch_shapes import Cylinder, Ellipse
 
@@ -229,14 +229,7 @@ def pinch_mjcf(plant: PinchPlant, timestep_s: float = 1e-4, pad_friction: bool =
         r = pf.actuation_vector
         j = next(i for i, v in enumerate(r) if v != 0.0)
         target = f'name="{name}_motor" joint="{name}_j{j + 1}" gear="{_f(r[j])}"'
-        if math.isinf(pf.motor_bandwidth_hz):
-            add(f"    <motor {target}/>")
-        else:
-            time_constant = 1.0 / (2.0 * math.pi * pf.motor_bandwidth_hz)
-            add(
-                f'    <general {target} dyntype="filterexact" dynprm="{_f(time_constant)}" '
-                'gainprm="1"/>'
-            )
+        add("    " + motor_actuator(target, pf.motor_bandwidth_hz))
     add("  </actuator>")
     mu = plant.contact.friction_coefficient
     add("  <contact>")

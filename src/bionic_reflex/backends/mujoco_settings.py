@@ -19,6 +19,19 @@ STIFF_FRICTION = "0.9999 0.9999 0.001 0.5 2"
 MAX_TIMESTEP_S = 5e-4  # at 1e-3 s the fingertip passed through the object
 
 
+def motor_actuator(attributes: str, bandwidth_hz: float) -> str:
+    """The MJCF element of a motor with the given ``attributes`` (name, target, gear, ...).
+
+    An instant motor (``bandwidth_hz`` infinite) is a ``<motor>``; a slow one a ``<general>``
+    whose exact first-order filter (``filterexact``) has the time constant ``1 / (2 pi f)`` (s),
+    the plant's motor lag.
+    """
+    if math.isinf(bandwidth_hz):
+        return f"<motor {attributes}/>"
+    time_constant = 1.0 / (2.0 * math.pi * bandwidth_hz)
+    return f'<general {attributes} dyntype="filterexact" dynprm="{time_constant!r}" gainprm="1"/>'
+
+
 @dataclass(frozen=True)
 class MujocoSettings:
     """Numerical and geometric choices of the MuJoCo model that the plant does not fix.
