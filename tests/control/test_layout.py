@@ -60,7 +60,7 @@ def test_the_laws_extend_the_paper_layouts_after_the_law_id() -> None:
     assert PAPER_REFLEX_PARAMS.offset("law") == REFLEX_PARAMS.size
     assert ROBUST_REFLEX_PARAMS.slots[: PAPER_REFLEX_PARAMS.size] == PAPER_REFLEX_PARAMS.slots
     # The kernels' constants are the layouts' offsets.
-    assert robust_force._H_E == ROBUST_FORCE_PARAMS.size - 1
+    assert robust_force._T_PRESS == ROBUST_FORCE_PARAMS.size - 1
     assert robust_reflex._FF_MAX == ROBUST_REFLEX_PARAMS.size - 1
     assert grip._X_HISTORY + HISTORY_LENGTH == grip._L_BASE
     assert grip._L_BASE + LOAD_REFLEX_STATE.size == GRIP_STATE.size == grip.N_STATE

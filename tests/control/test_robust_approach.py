@@ -95,3 +95,51 @@ def test_on_frictionless_joints_and_an_undamped_contact_the_force_stays_bounded(
     late = r.time_s > 6.5
     assert float(np.max(r.contact_force_n)) < 1.5 * 5.0
     assert abs(float(np.mean(r.contact_force_n[late])) - 5.0) < 0.05
+
+
+def _stiff_hard_case(seed: int, ramp_s: float) -> Any:
+    """A grasp onto a 90 kN/m face under noise x3, delays x0.85 and 0.11 x the joint friction."""
+    base = REGISTRY["grasp-and-lift"].with_conditions("real-hand")
+    s, a = base.sensors, base.actuation
+    overrides: dict[str, Any] = {
+        "impedance.law": "robust",
+        "reflex.law": "load",
+        "reflex.load_preload_n": 0.5,
+        "simulation.duration_s": 1.0,
+        "sensors.seed": seed,
+        "contact.stiffness_n_per_m": 9e4,
+        "impedance.touch_press_ramp_s": ramp_s,
+    }
+    for key in (
+        "theta1_rate_noise_rms_rad_s",
+        "contact_force_noise_rms_n",
+        "slip_velocity_noise_rms_m_s",
+        "tangential_force_noise_rms_n",
+    ):
+        overrides[f"sensors.{key}"] = 2.97 * getattr(s, key)
+    for name in ("theta1", "theta1_rate", "contact_force", "slip_velocity", "tangential_force"):
+        overrides[f"sensors.{name}_delay_s"] = 0.85 * getattr(s, f"{name}_delay_s")
+    for key in (
+        "joint_coulomb_friction_n_m",
+        "joint_static_friction_n_m",
+        "joint_viscous_friction_n_m_s_per_rad",
+    ):
+        overrides[f"actuation.{key}"] = tuple(0.114 * v for v in getattr(a, key))
+    return build(resolved(base.with_overrides(overrides))).simulate()
+
+
+@pytest.mark.parametrize("seed", [2000, 2002, 2005])
+def test_the_settled_touch_presses_without_the_impact_of_the_immediate_one(seed: int) -> None:
+    # Stiff, nearly frictionless and noisy: the immediate touch starts the force law 1-3 ms
+    # after a rebound, across a gap, and the finger hammers the face (1.7-3.2 N against a
+    # 0.5 N preload on these seeds). The settled touch holds the rebound, then ramps the press
+    # on the resting finger: the peak stays within 10 % of the preload.
+    settled = _stiff_hard_case(seed, 0.05)
+    immediate = _stiff_hard_case(seed, 0.0)
+    preload = 0.5
+    assert 0.95 * preload <= float(np.max(settled.contact_force_n)) <= 1.15 * preload
+    assert float(np.max(immediate.contact_force_n)) > 3.0 * preload
+    # Both settle on the preload.
+    late = settled.time_s > 0.8
+    for run in (settled, immediate):
+        assert abs(float(np.mean(run.contact_force_n[late])) - preload) < 0.02

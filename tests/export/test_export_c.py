@@ -487,3 +487,33 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, capsys, ar
 def test_export_error_names_the_precision():
     with pytest.raises(ExportError, match="unknown precision"):
         export_controller(build(REGISTRY["slip-reflex"]).controller, "x", "0", "quad")
+
+
+def test_the_settled_touch_in_c_gives_the_python_steps(tmp_path):
+    """The settled touch (``impedance.touch_press_ramp_s > 0``) runs in C as in Python.
+
+    The registered scenarios leave it off, so their closed loops never take its branch. A
+    grasp from the open finger onto a stiff face, with the hold, the press ramp and the touch
+    in the first second, gives the Python commands to 1e-12 in double.
+    """
+    config = REGISTRY["grasp-and-lift"].with_conditions("real-hand").with_overrides(
+        {
+            "impedance.law": "robust",
+            "reflex.law": "load",
+            "reflex.load_preload_n": 0.5,
+            "contact.stiffness_n_per_m": 9e4,
+            "impedance.touch_press_ramp_s": 0.05,
+            "simulation.duration_s": 1.2,
+        }
+    )
+    built = build(config)
+    exp = export_controller(built.controller, "settled-touch", "test")
+    exp.write(tmp_path)
+    controller = CController(compile_shared(tmp_path, "double"), exp, built.controller, "double")
+    ref = simulate(built.plant, built.controller, built.options)
+    got = simulate(built.plant, built.controller, built.options, controller.compiled_step())
+    for column in ("actuator_torque_n_m", "desired_force_n", "contact_force_n"):
+        a, b = getattr(ref, column), getattr(got, column)
+        assert np.all(np.abs(b - a) <= 1e-12 * np.abs(a)), column
+    # The run took the branch: the grip rose to the preload without an impact.
+    assert 0.45 <= float(np.max(ref.contact_force_n[ref.time_s < 1.0])) <= 0.6

@@ -70,6 +70,7 @@ ROBUST_FORCE_PARAMS = PAPER_IMPEDANCE_PARAMS.extend(
     Slot("k_touch", unit="N/m", doc="hardest contact the approach speed is set for"),
     Slot("w_approach", unit="1/s", doc="rate of the approach to the face"),
     Slot("h_e", unit="m/rad", doc="lever arm H(theta1e) of the contact feed-forward"),
+    Slot("t_press", unit="s", doc="the settled touch's press ramp (0: the touch at once)"),
 )
 LAW_INDEX = ROBUST_FORCE_PARAMS.offset("law")
 IMPEDANCE_LAWS: tuple[str, ...] = ("paper", "robust")
@@ -159,6 +160,15 @@ class RobustForceGains:
         the finger closes on the face at most at ``max(f_d / 2, f_on) / sqrt(k_max D')`` rad/s
         (``f_d`` the demanded force, ``f_on`` the touch threshold, ``D'`` the finger's inertia
         on ``theta1``).
+    touch_press_ramp_s : float
+        ``T_p`` (s), >= 0: the settled touch (docs/guide/stability.md). 0 (default): the first
+        measured force at ``f_on`` starts the force law, from that force. ``> 0``: once the
+        finger rebounds from the face, or the approach's reference is past the face by
+        ``5 (2 M_j / B_j)`` of its speed, the reference stops and the finger is held by the
+        free-space law for ``0.6 T_p`` (its rebound damped), then pressed with a torque
+        ``h_e p`` whose ``p`` ramps to ``max(f_d, f_on)`` over ``T_p`` (held while the finger
+        moves toward the face faster than half the approach speed); the filtered force at
+        ``f_on`` then starts the force law from the force that torque presses with.
     """
 
     integral_rate_per_s: float = param(20.0, range=Range(0.0, 1e4, low_open=True))
@@ -174,6 +184,7 @@ class RobustForceGains:
     reference_lag_s: float = param(0.023, range=Range(0.0, 1.0))
     position_filter_hz: float = param(3.0, range=OPEN_RATE)
     approach_stiffness_n_per_m: float = param(1e5, range=Range(1.0, 1e9))
+    touch_press_ramp_s: float = param(0.0, range=Range(0.0, 1.0))
 
     def __post_init__(self) -> None:
         positive("integral_rate_per_s", self.integral_rate_per_s)
@@ -192,6 +203,7 @@ class RobustForceGains:
         positive("friction_compensation_rate_n_s", self.friction_compensation_rate_n_s)
         non_negative("reference_lag_s", self.reference_lag_s)
         positive("approach_stiffness_n_per_m", self.approach_stiffness_n_per_m)
+        non_negative("touch_press_ramp_s", self.touch_press_ramp_s)
         check_field_ranges(self)
 
     def packed(self, control_period_s: float, lever_arm_m_per_rad: float) -> np.ndarray:
@@ -231,6 +243,7 @@ class RobustForceGains:
             **dict(zip(("p11", "p12", "p21", "p22", "pb1", "pb2"), position, strict=True)),
             "k_touch": self.approach_stiffness_n_per_m,
             "h_e": lever_arm_m_per_rad,
+            "t_press": self.touch_press_ramp_s,
             # inf (no position filter): close at the approach speed from anywhere.
             "w_approach": (
                 0.0
