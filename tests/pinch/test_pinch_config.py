@@ -305,6 +305,9 @@ def test_the_reflex_laws_and_the_sensor_seed_are_keys_like_the_others(capsys) ->
         ("load_reflex.load_tracking_hz=-1", "load_reflex.load_tracking_hz"),
         ("load_reflex.friction=0.5", "load_reflex.friction"),
         ("grasp.centring_stiffness_n_per_m=-1", "grasp.centring_stiffness_n_per_m"),
+        ("grasp.centring_integral_fraction=1", "grasp.centring_integral_fraction"),
+        ("grasp.centring_integral_fraction=-0.1", "grasp.centring_integral_fraction"),
+        ("grasp.centring_integral_fraction=fast", "grasp.centring_integral_fraction"),
     ],
 )
 def test_a_bad_new_key_exits_2_with_one_line(tmp_path, capsys, override: str, key: str) -> None:

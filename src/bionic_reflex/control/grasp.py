@@ -14,11 +14,20 @@ on its own contact's slip and force. The grasp layer combines them:
   loops leave when their models differ from the plant (e.g. the fingers' own weight);
 * the centring: ``u`` adds ``k_x dx``, ``dx = (H_f e_f - H_t e_t) / 2`` the object's sideways
   offset (m, towards the thumb) that the fingers' angle errors ``e = theta - theta1e`` and
-  lever arms ``H`` (m/rad) at their contact angles say. Force loops alone leave the sideways
-  motion of the object together with both fingers without stiffness (a pure force balance
-  holds any position): under noisy force readings the pair drifts sideways until a finger
-  runs out of reach. ``k_x`` (N/m) gives that mode a spring; the balance's integral of the net
-  push (the object's momentum) is its damping;
+  lever arms ``H`` (m/rad) at their contact angles say, and the balance integral adds
+  ``lambda_x k_x dx`` to its rate: ``u_d = k_b (f_finger - f_thumb) + lambda_x k_x dx`` with
+  ``lambda_x = a_x k_b`` (``a_x`` the ``centring_integral_fraction``). Force loops alone leave
+  the sideways motion of the object together with both fingers without stiffness (a pure
+  force balance holds any position): under noisy force readings the pair drifts sideways until
+  a finger runs out of reach. ``k_x`` (N/m) gives that mode a spring; the balance's integral of
+  the net push (the object's momentum) is its damping. But the normal forces' difference is
+  the net push only while the contact normals are level: a held object tilts them as it moves
+  sideways (the pads' paths rise past the design angle, the more the softer the contact), so
+  at rest the forces differ by ``g dx`` (``g`` N/m, the weight's share of the tilt), and an
+  integral of that difference alone winds until it cancels the spring, ``dx`` running away at
+  ``k_b g / k_x`` (1/s). Its centring term makes the mode's integral act on the offset: with
+  force loops that track, the mode ``M s^3 + k_b M s^2 + (k_x - g) s + (lambda_x k_x - k_b g)``
+  is stable for ``k_b g / k_x < lambda_x < k_b``, i.e. ``g < a_x k_x`` and ``a_x < 1``;
 * gravity compensation: the fingers move in the object's plane, so each adds the torque
   ``G'(theta) / (L^T r)`` that its model's weight needs (the paper's law has no gravity term,
   its gravity being normal to the finger plane).
@@ -67,24 +76,41 @@ class GraspBalance:
         position control.
     centring_stiffness_n_per_m : float
         ``k_x`` (N/m) of the centring (module docstring); 0 (default) turns it off.
+    centring_integral_fraction : float
+        ``a_x`` in [0, 1): the centring's integral rate ``lambda_x = a_x k_b`` (1/s) as a
+        fraction of the balance gain (module docstring). 0 is the spring alone, which an
+        offset-dependent force difference (a tilted grasp) defeats; at 1 the sideways mode
+        loses its damping. The default 0.1 holds against a tilt's ``g`` up to ``k_x / 10``
+        (2 N/m at 20 N/m, seven times the tilt of 80 g on a 2 kN/m contact), removes an
+        offset at 2.3 to 2.5 1/s and keeps the mode's damping ratio at 0.37 to 0.64 for 55
+        to 90 g behind the robust loop's 25 Hz reference filter and the 50 Hz motor; a
+        faster integral hunts wider against the joints' stiction (docs/guide/pinch.md).
     """
 
     balance_gain_per_s: float = param(20.0, range=Range(0.0, 1e4))
     gravity_compensation: bool = True
     grasp_time_s: float = param(0.2, range=Range(0.0, 1e6))
     centring_stiffness_n_per_m: float = param(0.0, range=Range(0.0, 1e5))
+    centring_integral_fraction: float = param(0.1, range=Range(0.0, 1.0))
 
     def __post_init__(self) -> None:
         check_field_ranges(self)
+        if self.centring_integral_fraction >= 1.0:
+            raise ValueError(
+                "centring_integral_fraction must be below 1 (at 1 the sideways mode loses its "
+                f"damping), got {self.centring_integral_fraction!r}"
+            )
 
     def packed(self) -> FloatArray:
-        """``(k_b, gravity compensation flag, grasp time, k_x)`` for compiled code."""
+        """``(k_b, gravity compensation flag, grasp time, k_x, lambda_x k_x)`` for compiled code."""
+        k_x = self.centring_stiffness_n_per_m
         return np.array(
             [
                 self.balance_gain_per_s,
                 float(self.gravity_compensation),
                 self.grasp_time_s,
-                self.centring_stiffness_n_per_m,
+                k_x,
+                self.centring_integral_fraction * self.balance_gain_per_s * k_x,
             ]
         )
 
@@ -147,6 +173,9 @@ def grasp_demands(
         return 0.0, 0.0
     grip = demand_f if demand_f > demand_t else demand_t
     u = balance[0] + grasp[0] * dt * (force_f - force_t)
+    if grasp[3] > 0.0:
+        # The centring's integral on the offset (module docstring).
+        u += grasp[4] * dt * offset_m
     if u > grip:
         u = grip
     elif u < -grip:
