@@ -35,7 +35,8 @@ if TYPE_CHECKING:
     from bionic_reflex.scenario.pinch_config import PinchConfig
 
 # The centring spring of the registered real-hand pinches (N/m): at a 1 mm sideways offset it
-# pulls with 20 mN, one RMS of the force sensor's noise, the random push it must outlast.
+# pulls with 20 mN, one RMS of the force sensor's noise, the random push it must outlast. Its
+# integral (grasp.centring_integral_fraction, at its default) holds the grasp's tilt.
 REAL_HAND_CENTRING_N_PER_M = 20.0
 # The laws of the registered real-hand pinches, by the suffix of their names.
 REAL_HAND_LAWS: dict[str, dict[str, Any]] = {
