@@ -53,6 +53,16 @@ law from the measured force. The state carries ``r``, ``r_dot``, ``z`` and ``f_f
 reference, its rate and integral in free space and in the approach, with ``model_reference`` at
 :data:`APPROACHING`); leaving contact resets them. A grasp that starts in contact (``primed``
 false) starts with ``r = f_d``.
+
+**The settled touch** (``touch_press_ramp_s`` ``T_p > 0``; docs/guide/stability.md): a rebound
+from the face (the finger moving away at more than half the approach speed, the reference near
+the face) stops the reference; the free-space law holds the finger there with
+:data:`HOLD_DAMPING` of its rate damping for ``HOLD_RAMPS T_p``, then a press ``h_e p`` is
+added whose ``p`` ramps to ``max(f_d, f_on)`` over ``T_p``, not rising while the finger moves
+toward the face faster than half the approach speed. The touch is the force through the law's
+low-pass at ``f_on``, and the force law starts from the force the torque presses with then
+(bumpless). The state carries the stopped reference and ``p`` (negative in the hold), with
+``model_reference`` at :data:`SETTLING`.
 """
 
 from __future__ import annotations
@@ -84,11 +94,15 @@ from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 
 __all__ = [
     "APPROACHING",
+    "HOLD_DAMPING",
+    "HOLD_RAMPS",
     "IMPEDANCE_LAWS",
+    "LATE_TIME_CONSTANTS",
     "LAW_INDEX",
     "ROBUST_FORCE_PARAMS",
     "ROBUST_FORCE_STATE",
     "ROBUST_FORCE_STATE_FIELDS",
+    "SETTLING",
     "RobustForceControl",
     "RobustForceGains",
     "RobustForceState",
