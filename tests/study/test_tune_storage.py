@@ -27,8 +27,9 @@ from bionic_reflex.study.tune_storage import POSTGRES_DRIVER, STUDY_NAME, storag
 # once; among the slowest, so it is queued first (tests/conftest.py).
 pytestmark = [pytest.mark.xdist_group("tune_storage"), pytest.mark.slow]
 
-# The slip scenario with many integration steps per control period: trials of tens of seconds
-# (two runs each), so a process starts within one trial of the other.
+# The slip scenario with many integration steps per control period: trials of a few seconds
+# (two runs each). The shared budget is six trials, so that the first process cannot finish
+# it before the second has started (a process takes a few seconds to start).
 SPEC = """
 base = "slip-reflex"
 seed = 3
@@ -71,7 +72,7 @@ def test_two_tune_processes_share_one_sqlite_study(tmp_path) -> None:
     with UpdateFinishedTrialError).
     """
     spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC.format(n=2, substeps=150), encoding="utf-8")
+    spec.write_text(SPEC.format(n=6, substeps=25), encoding="utf-8")
     url = f"sqlite:///{tmp_path / 'shared.db'}"
     first = _tune(spec, tmp_path / "a", url)
     procs = [first]
@@ -95,8 +96,8 @@ def test_two_tune_processes_share_one_sqlite_study(tmp_path) -> None:
     ran = [int(stdout.split("ran ")[1].split()[0]) for stdout, _ in results]
     states = _states(url)
     assert states.get("FAIL", 0) == 0 and states.get("RUNNING", 0) == 0, states
-    # Each stops once the study holds 2: the other may be finishing one trial more.
-    assert 2 <= states["COMPLETE"] <= 3 and sum(ran) == states["COMPLETE"], (ran, states)
+    # Each stops once the study holds 6: the other may be finishing one trial more.
+    assert 6 <= states["COMPLETE"] <= 7 and sum(ran) == states["COMPLETE"], (ran, states)
     assert all(n >= 1 for n in ran), ran
     study = optuna.load_study(study_name=STUDY_NAME, storage=url)
     draws = [t.params["reflex.slip_gain_per_s"] for t in study.trials]
