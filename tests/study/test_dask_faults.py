@@ -19,12 +19,12 @@ import pytest
 from bionic_reflex import cli
 from bionic_reflex.study.executors import ClusterError, DaskExecutor
 
-# 24 runs of a few seconds each, one per task, on one worker thread: a sweep of a minute or more.
+# 24 runs of about a second each, one per task, on one worker thread: a sweep of tens of seconds.
 SPEC = """
 base = "step-response"
 batch_runs = 1
 [set]
-"simulation.duration_s" = 6.0
+"simulation.duration_s" = 2.0
 [grid]
 "impedance.desired_damping" = { linspace = [150.0, 250.0, 24] }
 """
