@@ -393,11 +393,6 @@ BAD_INPUTS: dict[str, tuple[list[str], dict[str, str], list[str]]] = {
         {},
         ["reflex.grasp_time_s", "inf"],
     ),
-    "support-on-mujoco": (
-        ["run", "grasp-and-lift", "--backend", "mujoco"],
-        {},
-        ["object.lift_time_s", "mujoco"],
-    ),
     "controller-model-too-few-masses": (
         ["run", "step-response", "--set", "controller_model.link_masses_kg=[0.007]"],
         {},

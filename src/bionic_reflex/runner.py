@@ -163,18 +163,6 @@ def check_backend(config: ScenarioConfig, backend: str) -> None:
     if backend == "mujoco":
         from bionic_reflex.backends.mujoco_model import MAX_TIMESTEP_S
 
-        if config.object.lift_time_s > 0.0:
-            raise ConfigError(
-                f"object.lift_time_s = {config.object.lift_time_s!r}: the mujoco backend does not "
-                "model the support; run it on the builtin backend or set object.lift_time_s = 0"
-            )
-        if config.object.lift_duration_s > 0.0:
-            raise ConfigError(
-                f"object.lift_duration_s = {config.object.lift_duration_s!r}: the mujoco backend "
-                "does not model the loading phase; run it on the builtin backend or set "
-                "object.lift_duration_s = 0"
-            )
-
         check_ranges(config)  # the derived plant step needs a rate in range
         sim = config.simulation
         substeps = int(number(config, "simulation.integration_substeps"))

@@ -393,27 +393,43 @@ def test_paper_claim_checks_accept_the_mujoco_runs(runs, name):
         assert failed in ([], ["initial.creep_rate_m_s"]), str(check)
 
 
-def test_a_supported_object_is_refused():
-    """The object's support (``lift_time_s > 0``) is not modelled in MuJoCo: simulate_mujoco
-    refuses the plant with a ValueError naming the key, before building anything.
+def _open_finger_under_a_lift(lift_time_s: float, lift_duration_s: float) -> SimulationResult:
+    """The finger held open (set-point 0, no force), the object on its support until the lift."""
+    plant = _plant(0.5, can_slip=True)
+    grasped = replace(plant.grasped, lift_time_s=lift_time_s, lift_duration_s=lift_duration_s)
+    plant = replace(plant, grasped=grasped)
+    ctrl = _controller(0.5, 0.0, Schedule.constant(0.0), reflex=False)
+    return simulate_mujoco(plant, ctrl, SimulationOptions(duration_s=0.12, initial_angle_rad=0.0))
 
-    Fails if the support is silently ignored (the object would fall from the start).
+
+def test_the_support_holds_the_object_until_the_lift_then_it_falls_freely():
+    """Nothing grips the object: the support (an upward force of its whole weight on the slide
+    joint) holds it still until ``lift_time_s``; then it falls as ``g (t - t_l)^2 / 2``.
+
+    Fails if the support is ignored (the object falls from the start) or leaves a force after
+    the lift.
     """
-    plant = _plant(0.5, can_slip=True)
-    plant = replace(plant, grasped=replace(plant.grasped, lift_time_s=1.0))
-    ctrl = _controller(0.5, 0.5, Schedule.constant(0.0), reflex=True)
-    with pytest.raises(ValueError, match="lift_time_s"):
-        simulate_mujoco(plant, ctrl, SimulationOptions(duration_s=0.01))
+    lift = 0.05
+    r = _open_finger_under_a_lift(lift, 0.0)
+    before = r.time_s < lift
+    assert float(np.max(np.abs(r.slip_distance_m[before]))) < 1e-9
+    after = r.time_s > lift + 0.02
+    fall = 0.5 * 9.81 * (r.time_s[after] - lift) ** 2
+    assert np.allclose(r.slip_distance_m[after], fall, rtol=0.02, atol=1e-7)
 
 
-def test_a_loading_phase_is_refused():
-    """A loading phase (``lift_duration_s > 0``, here from t = 0 without a support) is not
-    modelled in MuJoCo either: refused naming the key, rather than lifting in one step."""
-    plant = _plant(0.5, can_slip=True)
-    plant = replace(plant, grasped=replace(plant.grasped, lift_duration_s=0.1))
-    ctrl = _controller(0.5, 0.5, Schedule.constant(0.0), reflex=True)
-    with pytest.raises(ValueError, match="lift_duration_s"):
-        simulate_mujoco(plant, ctrl, SimulationOptions(duration_s=0.01))
+def test_a_loading_phase_lets_the_weight_on_as_a_ramp():
+    """With a loading phase of ``D`` the support's force falls linearly to 0 over ``D``: the
+    free object then falls as ``g (t - t_l)^3 / (6 D)`` during the ramp (the built-in model's
+    ``carried_share``).
+
+    Fails if the phase is ignored (a fall of ``g t^2 / 2``, 3 D / t times as far) or lags.
+    """
+    lift, duration = 0.02, 0.1
+    r = _open_finger_under_a_lift(lift, duration)
+    during = (r.time_s > lift + 0.04) & (r.time_s <= lift + duration)
+    fall = 9.81 * (r.time_s[during] - lift) ** 3 / (6.0 * duration)
+    assert np.allclose(r.slip_distance_m[during], fall, rtol=0.03, atol=1e-7)
 
 
 def test_slip_reflex_when_z_is_the_first_contact_tangent():

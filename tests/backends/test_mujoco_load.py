@@ -73,3 +73,31 @@ def test_a_doubled_load_on_mujoco_meets_the_targets_as_on_the_builtin_model():
     assert overshoot <= 0.30
     assert abs(slip[0] - slip[1]) <= 0.3e-3
     assert abs(arrest[0] - arrest[1]) <= 0.010
+
+
+def test_grasp_and_lift_on_mujoco_matches_the_builtin_model():
+    """The paper's laws closing from the open finger, the object on its support until the lift
+    at 1 s, then the 70 g step at 5 s (shortened to 5.5 s), on both backends.
+
+    Measured (15 s, the full run): grip settling 118 ms on both; no slip at the lift; at the
+    5 s step 7.346 mm against 7.35 mm, arrested in 157 against 156 ms. Fails if the support or
+    the lift differ (a fall before 1 s, a slip at the lift) or the grasp differs.
+    """
+    from bionic_reflex.analysis.metrics import scenario_metrics
+    from bionic_reflex.sim.simulate import simulate
+
+    config = resolve("grasp-and-lift", **{"simulation.duration_s": 5.5})
+    b = build(config)
+    mj = simulate_mujoco(b.plant, b.controller, b.options)
+    ref = simulate(b.plant, b.controller, b.options)
+    on_support = mj.time_s < config.object.lift_time_s
+    assert float(np.max(np.abs(mj.slip_distance_m[on_support]))) < 1e-6
+    m_mj, m_ref = scenario_metrics(config, mj), scenario_metrics(config, ref)
+    acq_mj, acq_ref = m_mj["acquisition"], m_ref["acquisition"]
+    assert abs(acq_mj["grip_settling_time_2pct_s"] - acq_ref["grip_settling_time_2pct_s"]) < 0.005
+    assert abs(acq_mj["touch_time_s"] - acq_ref["touch_time_s"]) < 0.005
+    lift_mj, lift_ref = m_mj["reflex"]["lift"], m_ref["reflex"]["lift"]
+    assert lift_mj["slip_distance_m"] < 1e-4 and lift_ref["slip_distance_m"] < 1e-4
+    step_mj, step_ref = m_mj["reflex"]["load_steps"][0], m_ref["reflex"]["load_steps"][0]
+    assert abs(step_mj["slip_distance_to_arrest_m"] - step_ref["slip_distance_to_arrest_m"]) < 2e-4
+    assert abs(step_mj["slip_arrest_time_s"] - step_ref["slip_arrest_time_s"]) < 0.01

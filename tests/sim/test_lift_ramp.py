@@ -111,14 +111,3 @@ def test_a_bad_lift_duration_exits_2_naming_the_key_and_writes_nothing(tmp_path,
     assert len(err.strip().splitlines()) == 1, err
     assert "lift_duration_s" in err
     assert not out.exists()
-
-
-def test_the_mujoco_backend_refuses_a_loading_phase_with_one_line(tmp_path, capsys):
-    out = tmp_path / "out"
-    argv = ["run", "slip-reflex", "--backend", "mujoco", "--set", "object.lift_duration_s=0.1",
-            "--out", str(out)]  # fmt: skip
-    assert cli.main(argv) == 2
-    err = capsys.readouterr().err
-    assert len(err.strip().splitlines()) == 1, err
-    assert "lift_duration_s" in err and "mujoco" in err
-    assert not out.exists()

@@ -41,6 +41,7 @@ from bionic_reflex.backends.mujoco_model import (
 )
 from bionic_reflex.conditions.sensors import CHANNELS, SensorModel, sense
 from bionic_reflex.control import GripController, Measurement
+from bionic_reflex.model.friction import carried_share
 from bionic_reflex.model.plant import GraspPlant
 from bionic_reflex.sim.result import COLUMNS, SimulationResult, blank_fixed_object
 from bionic_reflex.sim.simulate import (
@@ -93,12 +94,16 @@ def simulate_mujoco(
         and ``max_coupling_error_rad``, the largest ``|q_j - L_j theta1 - q0_j|`` over the
         dependent joints and the control periods (rad).
 
+    The object's support (``lift_time_s > 0``) and loading phase (``lift_duration_s > 0``)
+    are an upward force on the object's slide joint, applied each control period at the
+    period's middle: its whole weight before the lift (gravity cancelled, so the object stays
+    where it is and the fingertip's friction carries nothing), then ``(1 - r) m g`` with ``r``
+    the share the grasp carries (:func:`~bionic_reflex.model.friction.carried_share`).
+
     Raises
     ------
     ValueError
-        If the time step is too long, or the plant's object rests on a support
-        (``lift_time_s > 0``) or has a loading phase (``lift_duration_s > 0``), which this
-        backend does not model.
+        If the time step is too long.
     SimulationInterrupted
         If Ctrl-C (KeyboardInterrupt) arrives during the loop; it holds the time reached.
     SimulationError
@@ -107,16 +112,6 @@ def simulate_mujoco(
         object, or the object slides out of the grasp; the message names the time, the
         quantity and its value.
     """
-    if plant.grasped.lift_time_s > 0.0:
-        raise ValueError(
-            f"lift_time_s = {plant.grasped.lift_time_s!r}: the object's support is not modelled "
-            "in MuJoCo; simulate it with the built-in backend"
-        )
-    if plant.grasped.lift_duration_s > 0.0:
-        raise ValueError(
-            f"object.lift_duration_s = {plant.grasped.lift_duration_s!r}: the loading phase is "
-            "not modelled in MuJoCo; simulate it with the built-in backend"
-        )
     reached = [0.0]  # the simulated time (s), for the message of an interrupt
     try:  # Ctrl-C stops the run between two MuJoCo calls, at most one control period late
         return _simulate_mujoco(
@@ -202,6 +197,11 @@ def _simulate_mujoco(
     ]
     pad_radius = built.settings.pad_radius_m
     qpos, qvel = data.qpos, data.qvel
+    grasped = plant.grasped
+    supported = (
+        has_object and slide_v >= 0 and (grasped.lift_time_s > 0.0 or grasped.lift_duration_s > 0.0)
+    )
+    weight_accel = -float(model.opt.gravity[2])
     isfinite = math.isfinite
     col = 0
     report_every = math.ceil(n_periods / 200) if progress is not None else 0
@@ -261,6 +261,13 @@ def _simulate_mujoco(
         if abs(distance) > max_slip:
             _fail(t, "slip_distance_m", f"= {distance:.3g} exceeds the half-height {max_slip:.3g}")
         data.ctrl[act] = tau
+        if supported:
+            middle = t + 0.5 * period
+            share = 0.0
+            if middle >= grasped.lift_time_s:
+                share = carried_share(middle, grasped.lift_time_s, grasped.lift_duration_s)
+            mass = float(model.body_mass[grasp.object_body])
+            data.qfrc_applied[slide_v] = (1.0 - share) * mass * weight_accel
         if rk4:
             mujoco.mj_step(model, data, nstep=substeps)
         else:
