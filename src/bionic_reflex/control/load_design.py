@@ -142,6 +142,17 @@ def estimate_rms(lag: ChannelLag, tracking_hz: float, period_s: float) -> float:
     return float(math.sqrt(kalman_fixed_point(lag, tracking_hz, period_s)[2][0, 0]))
 
 
+def load_settling_time_s(tracking_hz: float) -> float:
+    """The load filter's settling time (s): how long a load must last to end the preload.
+
+    The filter's continuous poles are those of ``s^2 + sqrt(2) omega s + omega^2``
+    (:func:`kalman_fixed_point`: ``omega = 2 pi
+    tracking_hz``, damping ``zeta = 1/sqrt 2``); the usual 2 % settling time is
+    ``4 / (zeta omega)``.
+    """
+    return 4.0 * math.sqrt(2.0) / (2.0 * math.pi * tracking_hz)
+
+
 def kalman_fixed_point(
     lag: ChannelLag, tracking_hz: float, period_s: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -184,4 +195,5 @@ __all__ = [
     "kalman_design",
     "kalman_fixed_point",
     "load_sensing",
+    "load_settling_time_s",
 ]

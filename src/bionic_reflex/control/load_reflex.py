@@ -32,12 +32,15 @@ triggers a fast grip increase. This law does the same with the tangential (shear
 * **Release**: the holding force follows a rising load at once and a falling one with the
   time constant ``load_release_time_s`` (a grip released gently, as people do, and a demand
   the force loop can follow without undershooting into a slip).
-* **Preload**: until the load is measured, the grip holds the preload, ``load_preload_n`` or
-  (0) the initial estimate's force (an object on its support loads the fingertip only at the
-  lift). The load is measured once the estimate reaches half the preload's load, or once the
-  filtered load (not predicted) passes ``load_detection_sigmas`` of its steady-state error RMS:
-  a load far below the preload's ends the preload too, so from then on the grip follows the
-  measured load whatever the initial estimate.
+* **Preload**: until the load is measured, the grip holds at least the preload,
+  ``load_preload_n`` or (0) the initial estimate's force (an object on its support loads the
+  fingertip only at the lift), and follows a load above it at once. The load is measured once
+  the estimate reaches half the preload's load, or the filtered load (not predicted) passes
+  ``load_detection_sigmas`` of its steady-state error RMS (a load far below the preload's), and
+  goes on doing so for the filter's settling time, ``4 / (zeta omega)`` with ``zeta = 1/sqrt 2``
+  and ``omega = 2 pi load_tracking_hz`` (30 ms at 30 Hz): the touch's transient shear, which
+  the filter passes for a few ms, does not end the preload; a sustained load does, and from
+  then on the grip follows the measured load whatever the initial estimate.
 * **Sliding** (the ratio at ``SLIDE_RATIO mu_hat`` or more): the shear is the grip's own
   friction ``mu f_n``, not the load, so it is not predicted over the delay; once the slip
   channel has seen the slip for ``MOTION_TIME_S``, the load is measured from the motion (the
@@ -70,6 +73,7 @@ from bionic_reflex.control.load_design import (
     estimate_rms,
     kalman_design,
     load_sensing,
+    load_settling_time_s,
 )
 from bionic_reflex.control.load_state import (
     LOAD_REFLEX_STATE,
@@ -109,6 +113,7 @@ LOAD_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
     Slot("l_tmotion", unit="s", doc="least slip time that measures the load from the motion"),
     Slot("l_band", unit="N", doc="noise band of the load estimate"),
     Slot("l_detect", unit="N", doc="filtered load that ends the preload, whatever its level"),
+    Slot("l_tload", unit="s", doc="time the load stays measured before the preload ends"),
 )
 _DT, _G, _M_MIN, _M_MAX, _MARGIN = LOAD_REFLEX_PARAMS.offsets("dt", "g", "m_min", "m_max", "margin")
 _LAW = LOAD_REFLEX_PARAMS.offset("law")
@@ -118,8 +123,8 @@ _LT_A, _LT_K, _LT_LEAD, _LN_A, _LN_K, _LN_LEAD = LOAD_REFLEX_PARAMS.offsets(
 _MU0, _M0, _VTH, _KV, _BOOST, _ALIGN, _TMIN, _RELEASE = LOAD_REFLEX_PARAMS.offsets(
     "l_mu0", "l_m0", "l_vth", "l_kv", "l_boost", "l_align", "l_tmin", "l_release"
 )
-_SLIDE, _TMOTION, _BAND, _DETECT = LOAD_REFLEX_PARAMS.offsets(
-    "l_slide", "l_tmotion", "l_band", "l_detect"
+_SLIDE, _TMOTION, _BAND, _DETECT, _TLOAD = LOAD_REFLEX_PARAMS.offsets(
+    "l_slide", "l_tmotion", "l_band", "l_detect", "l_tload"
 )
 # A slip's measurement moves the friction estimate by at most this factor either way.
 MU_STEP = 1.5
@@ -131,7 +136,8 @@ MOTION_TIME_S = 0.003
 BAND_SIGMAS = 1.0
 
 (_XT, _XN, _MU, _HOLDF, _EP, _MU_START, _LEN, _POS, _RING, _LOADED, _PRIMED, _SETTLE, _FRING,
- _IMPULSE, _V0, _MOTION, _COUNT) = LOAD_REFLEX_STATE.offsets(*LOAD_REFLEX_STATE.names)  # fmt: skip
+ _IMPULSE, _V0, _MOTION, _COUNT,
+ _LOADING) = LOAD_REFLEX_STATE.offsets(*LOAD_REFLEX_STATE.names)  # fmt: skip
 
 
 @step_jit
@@ -271,10 +277,14 @@ def load_reflex_step(
     lr_preload = params[_MU0] * params[_M0] * g
     if state[base + _LOADED] < 0.5:
         # Half the preload's load, or a load clear of the filter's noise (a light object
-        # under a heavy preload): the load is measured, and followed from now on.
-        if lr_load >= 0.5 * lr_preload or state[xt] >= params[_DETECT]:
+        # under a heavy preload), for the filter's settling time (not the touch's transient):
+        # the load is measured, and followed from now on. Until then at least the preload.
+        state[base + _LOADING] += params[_DT]
+        if lr_load < 0.5 * lr_preload and state[xt] < params[_DETECT]:
+            state[base + _LOADING] = 0.0
+        if state[base + _LOADING] >= params[_TLOAD] - 0.5 * params[_DT]:
             state[base + _LOADED] = 1.0
-        else:
+        elif lr_load * params[_MU0] < lr_preload * lr_mu_hat:
             lr_load = lr_preload * lr_mu_hat / params[_MU0]
     lr_m_hat = lr_load / (lr_mu_hat * g)
     if lr_m_hat < params[_M_MIN]:
@@ -353,6 +363,7 @@ class LoadReflex:
             "l_tmotion": MOTION_TIME_S,
             "l_band": BAND_SIGMAS * rms,
             "l_detect": lp.load_detection_sigmas * rms,
+            "l_tload": load_settling_time_s(lp.load_tracking_hz),
         }
         for prefix, lag in (("lt", s.tangential), ("ln", s.normal)):
             design = kalman_design(lag, lp.load_tracking_hz, period)
@@ -397,4 +408,5 @@ __all__ = [
     "kalman_design",
     "load_reflex_step",
     "load_sensing",
+    "load_settling_time_s",
 ]

@@ -26,6 +26,7 @@ LOAD_REFLEX_STATE = Layout(
     Slot("l_v0", unit="m/s", doc="slip velocity when the slip channel first saw the slip"),
     Slot("l_motion", unit="N", doc="load measured from the slip's motion (0: none)"),
     Slot("l_count", doc="how many ratios of the slip the mean holds"),
+    Slot("l_loading", unit="s", doc="how long the load has been measured under the preload"),
 )
 LOAD_REFLEX_STATE_FIELDS = {
     "l_xt": "load_filter",
@@ -45,6 +46,7 @@ LOAD_REFLEX_STATE_FIELDS = {
     "l_v0": "slip_start_velocity_m_s",
     "l_motion": "motion_load_n",
     "l_count": "slip_ratio_count",
+    "l_loading": "loading_time_s",
 }
 
 
@@ -69,6 +71,7 @@ class LoadReflexState(NamedTuple):
     slip_start_velocity_m_s: float = 0.0
     motion_load_n: float = 0.0
     slip_ratio_count: float = 0.0
+    loading_time_s: float = 0.0
 
     @property
     def mass_over_mu_estimate_kg(self) -> float:
