@@ -131,3 +131,38 @@ def test_the_load_following_pinch_holds_on_a_held_out_seed() -> None:
     assert 0.0 < float(m["object_drop_m"]) < 1.5e-3  # type: ignore[arg-type]
     # The 40 % margin over the measured load, within the load filter's error.
     assert 1.2 < float(m["internal_force_final_n"]) / _need_n(name) < 1.7  # type: ignore[arg-type]
+
+
+def test_the_touchs_transient_shear_does_not_end_the_load_laws_preload() -> None:
+    # Seed 1001 on a 2.7 kN/m contact without joint friction: the touch's shear passed the
+    # load law's detection level on both contacts (12 ms on the finger), the preload ended and
+    # both grips followed the unloaded contacts down to 0.01 N by the lift, which dropped the
+    # object. The preload now waits for the load to last the filter's settling time.
+    name = "pinch-lift-real-hand-load"
+    frictionless = {
+        f"{finger}.{key}": [0.0, 0.0, 0.0]
+        for finger in ("finger", "thumb")
+        for key in (
+            "joint_coulomb_friction_n_m",
+            "joint_static_friction_n_m",
+            "joint_viscous_friction_n_m_s_per_rad",
+        )
+    }
+    config = PINCH_REGISTRY[name].with_overrides(
+        {"simulation.sensor_seed": 1001, "simulation.duration_s": 2.0,
+         "contact.stiffness_n_per_m": 2700.0, **frictionless}
+    )  # fmt: skip
+    assert config.reflex.estimate_min_kg < config.reflex.initial_estimate_kg  # no floor
+    r = build_pinch(config).simulate()
+    m = pinch_metrics(r, config.support.lift_time_s)
+    lift = config.support.lift_time_s
+    before = (r["time_s"] > 0.5) & (r["time_s"] < lift)
+    preload = 1.4 * config.reflex.initial_estimate_kg * G  # (1 + margin) m0 g
+    assert m["outcome"] == "held"
+    assert 0.0 < float(m["object_drop_m"]) < 1.0e-3  # type: ignore[arg-type]
+    for finger in ("finger", "thumb"):
+        assert np.min(r[f"{finger}_desired_force_n"][before]) > 0.95 * preload
+        # After the lift the preload has ended: the estimate is the measured load's.
+        estimate = r[f"{finger}_estimate_kg"][-1]
+        assert estimate != config.reflex.initial_estimate_kg
+        assert estimate == pytest.approx(0.05, rel=0.2)

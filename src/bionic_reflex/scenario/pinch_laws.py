@@ -49,17 +49,13 @@ REAL_HAND_LAWS: dict[str, dict[str, Any]] = {
     },
     # The load-following reflex on the robust loop, with the single finger's 40 % margin. Its
     # friction prior is the contacts' 0.5: from the default 1.0 (half the grip the load needs)
-    # the first slips at the lift drop the object on some seeds before it has learnt mu. Its
-    # estimate never falls below the initial one: the touch's transient shear ends the law's
-    # preload, and the grip then followed the unloaded contacts down before the lift (to
-    # 0.1 N on MuJoCo, which dropped the object at the lift; docs/guide/pinch.md).
+    # the first slips at the lift drop the object on some seeds before it has learnt mu.
     "load": {
         "finger.force_law": ROBUST,
         "thumb.force_law": ROBUST,
         "finger.reflex_law": "load",
         "thumb.reflex_law": "load",
         "reflex.safety_margin": 0.4,
-        "reflex.estimate_min_kg": ReflexParams().initial_estimate_kg,
         "load_reflex.load_friction_estimate": 0.5,
         "grasp.centring_stiffness_n_per_m": REAL_HAND_CENTRING_N_PER_M,
     },
