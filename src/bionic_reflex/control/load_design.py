@@ -30,7 +30,9 @@ class LoadReflexParams:
     load_friction_estimate : float
         Initial ``mu_hat``, before any slip has measured it (> 0): a low value grips harder.
     load_tracking_hz : float
-        Bandwidth of the load filter (Hz, > 0): the process noise is ``R T (2 pi f)^4``.
+        Bandwidth of the load filter (Hz, > 0): the process noise is ``R T (2 pi f)^4``. Its
+        settling time is how long a load must last to end the preload
+        (:func:`load_settling_time_s`).
     load_detection_sigmas : float
         The slip channel's detection threshold in its noise RMS (> 0).
     load_slip_gain_n_s_per_m : float
