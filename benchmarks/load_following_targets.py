@@ -26,6 +26,7 @@ import numpy as np
 
 from bionic_reflex.analysis import real_hand_claims as claims
 from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.derive import number
 from bionic_reflex.scenario.registry import resolve
 
 FIRST_SEED, N_SEEDS = 1000, 20
@@ -34,7 +35,7 @@ FIRST_SEED, N_SEEDS = 1000, 20
 def release_error(config, result) -> float:
     """|median grip over 1-1.5 s after the step / ((1 + margin) m_after g) - 1|."""
     t0 = config.object.mass_over_mu_times_s[1]
-    need = (1.0 + config.reflex.safety_margin) * config.object.mass_over_mu_kg[1]
+    need = (1.0 + number(config, "reflex.safety_margin")) * config.object.mass_over_mu_kg[1]
     need *= config.object.gravity_m_s2
     w = (result.time_s >= t0 + 1.0) & (result.time_s < t0 + 1.5)
     return float(abs(np.median(result.contact_force_n[w]) / need - 1.0))

@@ -12,6 +12,7 @@ from bionic_reflex import cli
 from bionic_reflex.analysis import real_hand_claims as claims
 from bionic_reflex.backends.mujoco import simulate_mujoco
 from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.derive import number
 from bionic_reflex.scenario.registry import resolve
 
 
@@ -28,7 +29,7 @@ def test_the_load_law_holds_the_40_percent_step_on_mujoco():
     b = build(config)
     r = simulate_mujoco(b.plant, b.controller, b.options, sensors=b.sensors)
     assert claims.slip_distance_claim(config, r).measured[0] <= 0.3e-3
-    need = (1.0 + config.reflex.safety_margin) * 0.07 * 9.81
+    need = (1.0 + number(config, "reflex.safety_margin")) * 0.07 * 9.81
     late = r.time_s > 1.2
     assert abs(np.median(r.contact_force_n[late]) / need - 1.0) <= 0.15
     assert abs(np.median(r.m_over_mu_estimate_kg[late]) / 0.07 - 1.0) <= 0.15

@@ -21,6 +21,7 @@ from bionic_reflex.conditions.sensors import SensorChannel
 from bionic_reflex.control.load_design import ChannelLag, kalman_design, load_sensing
 from bionic_reflex.runner import run_scenario
 from bionic_reflex.scenario.build import build
+from bionic_reflex.scenario.derive import number
 from bionic_reflex.scenario.presets import preset_overrides
 from bionic_reflex.scenario.registry import resolve
 
@@ -64,7 +65,7 @@ def _run(name: str, seed: int, **extra: object):
 
 def _settled(config, result, t0: float, m_after: float) -> float:
     """Median grip 1-1.5 s after ``t0`` over (1 + margin) m g, minus 1."""
-    need = (1.0 + config.reflex.safety_margin) * m_after * G
+    need = (1.0 + number(config, "reflex.safety_margin")) * m_after * G
     w = (result.time_s >= t0 + 1.0) & (result.time_s < t0 + 1.5)
     return float(np.median(result.contact_force_n[w]) / need - 1.0)
 
@@ -152,7 +153,8 @@ def _lift(seed: int, estimate_kg: float, **extra: object):
 
 def _grip_over_need(config, result, t0: float, t1: float) -> float:
     """Median grip in [t0, t1) over (1 + margin) L / mu, minus 1 (mu = 1 is the true one)."""
-    need = (1.0 + config.reflex.safety_margin) * 0.05 * G / config.object.friction_coefficient
+    margin = number(config, "reflex.safety_margin")
+    need = (1.0 + margin) * 0.05 * G / config.object.friction_coefficient
     w = (result.time_s >= t0) & (result.time_s < t1)
     return float(np.median(result.contact_force_n[w]) / need - 1.0)
 

@@ -193,3 +193,32 @@ def test_the_reference_lag_is_the_force_loops_lag_and_an_explicit_number_is_kept
         {"impedance.reference_lag_s": 0.03}
     )
     assert resolved(given).impedance.reference_lag_s == 0.03
+
+
+def test_the_load_law_chosen_on_any_scenario_grips_with_its_40_percent_margin():
+    """``--set reflex.law=load`` alone gives the law's margin; an explicit number is kept.
+
+    With the paper's margin of 0 the law grips at the load it measures, at the edge of
+    slipping: on grasp-and-lift under real-hand (seed 1000, 0.5 N preload, 0.1 s loading phase)
+    the object then slid 7.5 mm at the lift and 14 mm at the 5 s step. With the 40 % margin it
+    does not slip at the lift and slides well under a millimetre at the step.
+    """
+    base = REGISTRY["grasp-and-lift"].with_conditions("real-hand").with_overrides(
+        {
+            "impedance.law": "robust",
+            "reflex.law": "load",
+            "reflex.load_preload_n": 0.5,
+            "object.lift_duration_s": 0.1,
+            "sensors.seed": 1000,
+            "simulation.duration_s": 6.0,
+        }
+    )
+    assert resolved(base).reflex.safety_margin == 0.4
+    assert resolved(base.with_overrides({"reflex.safety_margin": 0.1})).reflex.safety_margin == 0.1
+    held = build(resolved(base)).simulate()
+    edge = build(resolved(base.with_overrides({"reflex.safety_margin": 0.0}))).simulate()
+    lift = base.object.lift_time_s
+    at_lift = float(held.slip_distance_m[held.time_s < lift][-1])
+    assert float(held.slip_distance_m[held.time_s < 5.0][-1]) - at_lift < 1e-4
+    assert float(held.slip_distance_m[-1]) < 1e-3
+    assert float(edge.slip_distance_m[edge.time_s < 5.0][-1]) > 3e-3

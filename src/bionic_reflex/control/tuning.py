@@ -22,6 +22,7 @@ from typing import Any
 
 from bionic_reflex.control.base import whole_periods
 from bionic_reflex.control.impedance import ImpedanceGains
+from bionic_reflex.control.load_reflex import LOAD_LAW
 from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_force import RobustForceGains
 from bionic_reflex.control.robust_force_gains import loop_lag_s
@@ -39,6 +40,12 @@ TOUCH_BAND_SIGMAS = 2.5
 # below it do not let the object slip; below the +14 % step, so that step still slips and is
 # measured; humans hold with 10-40 %).
 ROBUST_SAFETY_MARGIN = 0.10
+# The load-following reflex's margin over the measured load: the buffer a human grip keeps
+# over its slip force, 40 % (Johansson and Westling 1984; docs/guide/load-following.md). It
+# follows the load itself, so the margin is all it has against the shear channel's noise and a
+# load that rises faster than it can follow: at 0 it grips at the edge of slipping and lets the
+# object creep and slide.
+LOAD_SAFETY_MARGIN = 0.40
 # The force reference filter when a reflex sets the demand: the force must follow a reflex's
 # demand faster than a commanded step; 120 Hz arrests the +40 % step within 60 ms in 58 of
 # noise seeds 0-59 (against 40 of 0-49 at 80 Hz) under the 2 ms force delay.
@@ -220,12 +227,15 @@ def rate_damping_n_m_s_per_rad(
 
 @_rule("reflex.safety_margin", "reflex.law")
 def safety_margin(law: str) -> float:
-    """The grip margin: 10 % for the robust reflex, the paper's 0 for its law.
+    """The grip margin: 10 % for the robust reflex, 40 % for the load law, the paper's 0 for its.
 
-    :data:`ROBUST_SAFETY_MARGIN` says why; the paper's law holds at the edge of slipping.
+    :data:`ROBUST_SAFETY_MARGIN` and :data:`LOAD_SAFETY_MARGIN` say why; the paper's law holds at
+    the edge of slipping.
     """
     if law == ROBUST:
         return ROBUST_SAFETY_MARGIN
+    if law == LOAD_LAW:
+        return LOAD_SAFETY_MARGIN
     return float(_default(ReflexParams, "safety_margin"))
 
 

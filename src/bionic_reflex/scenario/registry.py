@@ -174,9 +174,8 @@ def resolve(name_or_config: str | ScenarioConfig, **overrides: Any) -> ScenarioC
 
 # The load-following reflex (reflex.law = "load", control/load_reflex.py) under real-hand, on the
 # robust force loop: the slip-reflex steps (+40 %, +14 %), a doubling and a halving of the load.
-# The 40 % margin is the buffer a human grip keeps over its slip force
-# (docs/guide/load-following.md).
-_LOAD = {"reflex.law": "load", "reflex.safety_margin": 0.4}
+# Its 40 % margin is derived from the law (control/tuning.py: LOAD_SAFETY_MARGIN).
+_LOAD = {"reflex.law": "load"}
 for _suffix, _steps in (("", None), ("-double", (0.05, 0.10)), ("-halve", (0.05, 0.025))):
     _load = REGISTRY["slip-reflex-real-hand-robust"].with_overrides(_LOAD)
     if _steps is not None:
