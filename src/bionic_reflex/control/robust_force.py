@@ -89,6 +89,34 @@ from bionic_reflex.control.robust_force_state import (
     ROBUST_FORCE_STATE_FIELDS,
     RobustForceState,
 )
+from bionic_reflex.control.robust_force_terms import (
+    _DT,
+    _DZ_POS,
+    _F_ON,
+    _H_E,
+    _K_TOUCH,
+    _KI_POS,
+    _P11,
+    _P12,
+    _P21,
+    _P22,
+    _PB1,
+    _PB2,
+    _T_PRESS,
+    _THETA_E,
+    APPROACHING,
+    approach_reference,
+    contact_law,
+    dead_zone,
+    position_torque,
+)  # fmt: skip
+from bionic_reflex.control.robust_touch import (
+    HOLD_DAMPING,
+    HOLD_RAMPS,
+    LATE_TIME_CONSTANTS,
+    SETTLING,
+    settled_touch,
+)
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.finger_kernels import reduced_terms_1dof
 
@@ -112,47 +140,6 @@ __all__ = [
     "robust_force_law",
     "robust_force_step",
 ]
-
-_M_J, _B_J, _K_J, _F_ON, _ACT_GAIN, _TAU_MAX, _THETA_E = ROBUST_FORCE_PARAMS.offsets(
-    "m", "b", "k", "f_on", "act_gain", "tau_max", "theta_e"
-)
-(
-    _LAMBDA, _B_D, _DZ, _Z_MAX, _BETA, _A11, _A12, _A21, _A22, _B1, _B2, _DT, _KI_POS, _DZ_POS,
-    _F_COMP, _F_COMP_RATE, _GAMMA, _P11, _P12, _P21, _P22, _PB1, _PB2, _K_TOUCH, _W_APPROACH, _H_E,
-    _T_PRESS,
-) = ROBUST_FORCE_PARAMS.offsets(*ROBUST_FORCE_PARAMS.names[LAW_INDEX + 1 :])  # fmt: skip
-# The model reference's value in the contact phase before the touch (a force reference is
-# never negative): the law is closing on the face under position control.
-APPROACHING = -1.0
-# The model reference's value in the settled touch's hold and press (touch_press_ramp_s > 0).
-SETTLING = -2.0
-# The settled touch (touch_press_ramp_s > 0). HOLD_RAMPS: the hold after a rebound, in press
-# ramps. LATE_TIME_CONSTANTS: the reference past the face, in free-space time constants
-# 2 M_j / B_j at the approach speed, after which the finger is taken to be on the face, moving
-# or not (held short of it by stiction, or touching below f_on); a still finger is taken to be
-# on it after one. HOLD_DAMPING: the share of the free-space law's rate damping kept in the hold
-# and the press. A finger bouncing between the face and the free-space law's spring does so at
-# 30-50 Hz, where the rate measurement and the motor (5-8 ms late under real-hand's delays)
-# put the damping 60-110 deg behind: in full it pumps the bounce (a frictionless finger on a
-# 60-90 kN/m face hammered it at 3-8 times the preload), without it nothing damps a soft
-# contact's bounce. All three were chosen on seeds 0-1 of the grasp-and-lift Monte Carlo's
-# design draws (docs/guide/load-following.md).
-HOLD_RAMPS = 0.6
-LATE_TIME_CONSTANTS = 5.0
-HOLD_DAMPING = 0.5
-
-
-@step_jit
-def dead_zone(error: float, width: float) -> float:
-    """``error`` with the band ``[-width, width]`` taken out: 0 inside, shifted toward 0 outside.
-
-    Keeps the integrators from winding on noise and on the stiction band (units of ``error``).
-    """
-    if error > width:
-        return error - width
-    if error < -width:
-        return error + width
-    return 0.0
 
 
 @step_jit
@@ -180,141 +167,6 @@ def robust_force_step(
         reference, reference_rate, integral, filtered_force, model_reference, primed,
     )  # fmt: skip
     return tau_a, in_contact, r, r_dot, z, f_f, r_m, primed
-
-
-@step_jit
-def _position_torque(
-    params: FloatArray, dp: float, slope: float, theta: float, dtheta: float, position: float,
-    position_rate: float, position_integral: float, damping_share: float,
-) -> float:  # fmt: skip
-    """The actuator torque (N m) of the paper's free-space law on a moving reference.
-
-    ``position`` (rad) moving at ``position_rate`` (rad/s), plus the position integral (N m),
-    without the paper's cancellation of the measured contact torque (a late force's positive
-    feedback); ``damping_share`` of its rate damping (1: the paper's).
-    """
-    damping = damping_share * params[_B_J]
-    u = (damping * (position_rate - dtheta) + params[_K_J] * (position - theta)) / params[_M_J]
-    tau_a: float = (dp * u + 0.5 * slope * dtheta * dtheta + position_integral) / params[_ACT_GAIN]
-    limit: float = params[_TAU_MAX]
-    if tau_a > limit:
-        return limit
-    if tau_a < -limit:
-        return -limit
-    return tau_a
-
-
-@step_jit
-def _force_law(
-    params: FloatArray, dtheta: float, slope: float, force: float,
-    desired_force: float, reference: float, reference_rate: float, integral: float,
-    filtered_force: float, model_reference: float,
-) -> tuple[float, bool, float, float, float, float, float, bool]:  # fmt: skip
-    """One period of the contact law after the touch, from its state (module docstring)."""
-    dt = params[_DT]
-    r = params[_A11] * reference + params[_A12] * reference_rate + params[_B1] * desired_force
-    r_dot = params[_A21] * reference + params[_A22] * reference_rate + params[_B2] * desired_force
-    filtered_force += params[_BETA] * (force - filtered_force)
-    model_reference += params[_GAMMA] * (r - model_reference)
-    error = dead_zone(model_reference - filtered_force, params[_DZ])
-    integral += params[_LAMBDA] * dt * error
-    limit_z = params[_Z_MAX]
-    if integral > limit_z:
-        integral = limit_z
-    elif integral < -limit_z:
-        integral = -limit_z
-    friction = params[_F_COMP] * r_dot / (abs(r_dot) + params[_F_COMP_RATE])
-    # The lever arm at the object angle, not at the measured one: H(theta) at a late, quantised
-    # angle is a late position feedback of H' f, which pumps the contact resonance (2/s at
-    # 1 kN/m and 5 N). At rest the integrator removes the difference (under 1.5 % at 32 mrad).
-    damping = params[_B_D] * dtheta - 0.5 * slope * dtheta * dtheta
-    tau_reduced = params[_H_E] * (r + integral) + friction - damping
-    tau_a = tau_reduced / params[_ACT_GAIN]
-    limit = params[_TAU_MAX]
-    if tau_a > limit:
-        tau_a = limit
-    elif tau_a < -limit:
-        tau_a = -limit
-    return tau_a, True, r, r_dot, integral, filtered_force, model_reference, True
-
-
-@step_jit
-def _settled_touch(
-    params: FloatArray, dp: float, slope: float, h: float, theta: float, dtheta: float,
-    force: float, desired_force: float, position: float, position_rate: float,
-    position_integral: float, filtered_force: float, settling: bool, speed: float,
-) -> tuple[float, bool, float, float, float, float, float, bool]:  # fmt: skip
-    """The contact phase before the touch with the settled touch (``touch_press_ramp_s > 0``).
-
-    While approaching, ``position`` and ``position_rate`` are the approach's reference (rad,
-    rad/s); while settling, the stopped reference (rad) and the press ramp ``p`` (N, negative
-    during the hold). The touch is the force through the law's low-pass at ``f_on``.
-    """
-    dt = params[_DT]
-    f_on = params[_F_ON]
-    touch_force = filtered_force + params[_BETA] * (force - filtered_force)
-    sign = 1.0 if h >= 0.0 else -1.0
-    target = desired_force if desired_force > f_on else f_on
-    ramp_s = params[_T_PRESS]
-    if touch_force >= f_on:
-        # The touch: the force law starts from the force the finger's torque presses with.
-        pressing = (
-            _position_torque(
-                params, dp, slope, theta, dtheta, position,
-                0.0 if settling else position_rate,
-                position_integral
-                + (params[_H_E] * position_rate if settling and position_rate > 0.0 else 0.0),
-                HOLD_DAMPING if settling else 1.0,
-            )
-            * params[_ACT_GAIN]
-            / params[_H_E]
-        )  # fmt: skip
-        reference = pressing if pressing > 0.0 else 0.0
-        if reference > force:
-            reference = force
-        tau_a, contact, r0, r1, z, f_f, r_m, ready = _force_law(
-            params, dtheta, slope, force, desired_force, reference, 0.0, 0.0,
-            touch_force, reference,
-        )  # fmt: skip
-        return tau_a, contact, r0, r1, z, f_f, r_m, ready
-    if not settling:
-        rate = params[_W_APPROACH] * (params[_THETA_E] - position) * sign
-        if rate < speed:
-            rate = speed
-        rate *= sign
-        next_position = position + dt * rate
-        if abs(rate) <= speed:
-            error = dead_zone(next_position - theta, params[_DZ_POS])
-            position_integral += params[_KI_POS] * dt * error
-        past = sign * (next_position - params[_THETA_E])
-        # A rebound from the face, or a finger that should have reached it long ago.
-        servo_time = 2.0 * params[_M_J] / params[_B_J]
-        rebound = past > -speed * servo_time and sign * dtheta < -0.5 * speed
-        late = past > speed * LATE_TIME_CONSTANTS * servo_time
-        resting = past > speed * servo_time and abs(dtheta) < 0.5 * speed
-        if not (rebound or late or resting):
-            tau_a = _position_torque(
-                params, dp, slope, theta, dtheta, next_position, rate, position_integral, 1.0
-            )
-            return (
-                tau_a, True, next_position, rate, position_integral, touch_force, APPROACHING,
-                True,
-            )  # fmt: skip
-        position = next_position
-        position_rate = 0.0 if resting and not rebound else -HOLD_RAMPS * target
-    # The hold, then the press ramp: held while the finger moves toward the face faster than
-    # half the approach speed (stiction let go), so that the press does not drive it on.
-    ramp = position_rate
-    if ramp > target:
-        ramp = target
-    elif sign * dtheta < 0.5 * speed:
-        ramp += dt * target / ramp_s
-    press = ramp if ramp > 0.0 else 0.0
-    tau_a = _position_torque(
-        params, dp, slope, theta, dtheta, position, 0.0,
-        position_integral + params[_H_E] * press, HOLD_DAMPING,
-    )  # fmt: skip
-    return tau_a, True, position, ramp, position_integral, touch_force, SETTLING, True
 
 
 @step_jit
@@ -364,7 +216,7 @@ def robust_force_law(
         if abs(position_rate) <= speed:
             error = dead_zone(next_position - theta, params[_DZ_POS])
             position_integral += params[_KI_POS] * dt * error
-        tau_a = _position_torque(
+        tau_a = position_torque(
             params, dp, slope, theta, dtheta, next_position, 0.0, position_integral, 1.0
         )
         return tau_a, False, next_position, position_rate, position_integral, force, 0.0, True
@@ -376,7 +228,7 @@ def robust_force_law(
         filtered_force = force
         model_reference = force
     elif params[_T_PRESS] > 0.0 and (not in_contact or approaching or settling):
-        tau_a, contact, r0, r1, z, f_f, r_m, ready = _settled_touch(
+        tau_a, contact, r0, r1, z, f_f, r_m, ready = settled_touch(
             params, dp, slope, h, theta, dtheta, force, desired_force, position, position_rate,
             position_integral, filtered_force, settling, speed,
         )  # fmt: skip
@@ -386,21 +238,16 @@ def robust_force_law(
             # Not touching yet: close on the face at the rate w_a of the gap, never faster than
             # the speed that the hardest contact turns into f_on, and at that speed past it.
             sign = 1.0 if h >= 0.0 else -1.0
-            rate = params[_W_APPROACH] * (params[_THETA_E] - position) * sign
-            if rate < speed:
-                rate = speed
-            rate *= sign
-            next_position = position + dt * rate
-            if abs(rate) <= speed:
-                error = dead_zone(next_position - theta, params[_DZ_POS])
-                position_integral += params[_KI_POS] * dt * error
+            next_position, rate, position_integral = approach_reference(
+                params, sign, speed, theta, position, position_integral
+            )
             press = 0.0
             if sign * (next_position - params[_THETA_E]) > 0.0 and abs(dtheta) < 0.5 * speed:
                 # The reference is past the face and the finger all but still: it is on the
                 # face or nearly, held by stiction below the touch threshold; press with the
                 # threshold's torque.
                 press = params[_H_E] * params[_F_ON]
-            tau_a = _position_torque(
+            tau_a = position_torque(
                 params, dp, slope, theta, dtheta, next_position, rate,
                 position_integral + press, 1.0,
             )  # fmt: skip
@@ -411,7 +258,7 @@ def robust_force_law(
         integral = 0.0
         filtered_force = force
         model_reference = reference
-    tau_a, contact, r0, r1, z, f_f, r_m, ready = _force_law(
+    tau_a, contact, r0, r1, z, f_f, r_m, ready = contact_law(
         params, dtheta, slope, force, desired_force, reference, reference_rate, integral,
         filtered_force, model_reference,
     )  # fmt: skip
