@@ -109,7 +109,7 @@ from bionic_reflex.control.robust_force_terms import (
     contact_law,
     dead_zone,
     position_torque,
-)  # fmt: skip
+)
 from bionic_reflex.control.robust_touch import (
     HOLD_DAMPING,
     HOLD_RAMPS,

@@ -22,7 +22,7 @@ from bionic_reflex.control.robust_force_terms import (
     approach_reference,
     contact_law,
     position_torque,
-)  # fmt: skip
+)
 from bionic_reflex.model.finger import FloatArray
 
 # The model reference's value in the hold and the press.
@@ -36,12 +36,11 @@ SETTLING = -2.0
 # 30-50 Hz, where the rate measurement and the motor (5-8 ms late under real-hand's delays)
 # put the damping 60-110 deg behind: in full it pumps the bounce (a frictionless finger on a
 # 60-90 kN/m face hammered it at 3-8 times the preload), without it nothing damps a soft
-# contact's bounce. All three were chosen on seeds 0-1 of the grasp-and-lift Monte Carlo's
-# design draws (docs/guide/load-following.md).
+# contact's bounce. All three were chosen on seeds 0-1 of 500 design draws of the grasp-and-lift
+# Monte Carlo (docs/guide/stability.md, "The settled touch").
 HOLD_RAMPS = 0.6
 LATE_TIME_CONSTANTS = 5.0
 HOLD_DAMPING = 0.5
-
 
 
 @step_jit
