@@ -189,6 +189,22 @@ def impedance_step(
 
 
 @step_jit
+def actuator_torque(params: FloatArray, tau_reduced: float) -> float:
+    """The actuator torque ``tau_a`` (N m) that gives the reduced torque ``tau_reduced`` (N m).
+
+    ``tau_reduced / r_1`` through the actuation gain, clipped at the torque limit; the robust
+    laws' packed parameters start with these slots too.
+    """
+    tau_a: float = tau_reduced / params[_ACT_GAIN]
+    limit: float = params[_TAU_MAX]
+    if tau_a > limit:
+        return limit
+    if tau_a < -limit:
+        return -limit
+    return tau_a
+
+
+@step_jit
 def impedance_law(
     params: FloatArray, dp: float, slope: float, h: float, theta: float, dtheta: float,
     force: float, setpoint: float, desired_force: float, in_contact: bool,
@@ -215,13 +231,7 @@ def impedance_law(
         tau_d = 0.0
     u = (-params[_B] * dtheta + stiffness * (reference - theta) + tau_d - tau_c) / params[_M]
     tau_reduced = dp * u + 0.5 * slope * dtheta * dtheta + tau_c
-    tau_a = tau_reduced / params[_ACT_GAIN]
-    limit = params[_TAU_MAX]
-    if tau_a > limit:
-        tau_a = limit
-    elif tau_a < -limit:
-        tau_a = -limit
-    return tau_a, in_contact
+    return actuator_torque(params, tau_reduced), in_contact
 
 
 # The law's part of the grip controller's packed state.

@@ -7,6 +7,7 @@ the touch, shared by the law and its settled touch (:mod:`bionic_reflex.control.
 from __future__ import annotations
 
 from bionic_reflex._jit import step_jit
+from bionic_reflex.control.impedance import actuator_torque
 from bionic_reflex.control.robust_force_gains import LAW_INDEX, ROBUST_FORCE_PARAMS
 from bionic_reflex.model.finger import FloatArray
 
@@ -49,13 +50,7 @@ def position_torque(
     """
     damping = damping_share * params[_B_J]
     u = (damping * (position_rate - dtheta) + params[_K_J] * (position - theta)) / params[_M_J]
-    tau_a: float = (dp * u + 0.5 * slope * dtheta * dtheta + position_integral) / params[_ACT_GAIN]
-    limit: float = params[_TAU_MAX]
-    if tau_a > limit:
-        return limit
-    if tau_a < -limit:
-        return -limit
-    return tau_a
+    return actuator_torque(params, dp * u + 0.5 * slope * dtheta * dtheta + position_integral)
 
 
 @step_jit
@@ -107,10 +102,5 @@ def contact_law(
     # 1 kN/m and 5 N). At rest the integrator removes the difference (under 1.5 % at 32 mrad).
     damping = params[_B_D] * dtheta - 0.5 * slope * dtheta * dtheta
     tau_reduced = params[_H_E] * (r + integral) + friction - damping
-    tau_a = tau_reduced / params[_ACT_GAIN]
-    limit = params[_TAU_MAX]
-    if tau_a > limit:
-        tau_a = limit
-    elif tau_a < -limit:
-        tau_a = -limit
+    tau_a = actuator_torque(params, tau_reduced)
     return tau_a, True, r, r_dot, integral, filtered_force, model_reference, True
