@@ -39,6 +39,11 @@ class LoadReflexParams:
         Slip boost per m/s above the threshold (N s/m, >= 0).
     load_slip_boost_limit : float
         Bound of the slip boost as a fraction of the holding force (>= 0).
+    load_arrest_distance_m : float
+        Distance (m, > 0) within which the arrest boost stops a measured slide: the grip
+        surplus ``(m/mu)_hat v^2 / (2 d)`` whose extra friction decelerates the object at
+        ``v^2 / (2 d)``, for the slip speed ``v`` above the threshold (it replaces the slip
+        boost where it is the larger: a fast slide, not a load step's slow slip).
     load_release_time_s : float
         Time constant (s, > 0) with which the holding force follows a falling load; a rising
         load is followed at once.
@@ -53,6 +58,7 @@ class LoadReflexParams:
     load_detection_sigmas: float = param(5.0, range=Range(0.0, 100.0, low_open=True))
     load_slip_gain_n_s_per_m: float = param(60.0, range=Range(0.0, 1e6))
     load_slip_boost_limit: float = param(0.1, range=Range(0.0, 100.0))
+    load_arrest_distance_m: float = param(3e-3, range=Range(0.0, 1.0, low_open=True))
     load_release_time_s: float = param(0.2, range=Range(0.0, 100.0, low_open=True))
     load_preload_n: float = param(0.0, range=Range(0.0, 1e3))
 

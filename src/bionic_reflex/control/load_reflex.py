@@ -28,7 +28,12 @@ triggers a fast grip increase. This law does the same with the tangential (shear
   are a few times the noise); one slip moves it by at most a factor ``MU_STEP``.
 * **Slip backup**: above ``v_th = max(slip_threshold_m_s, load_detection_sigmas sigma_v)`` the
   boost ``load_slip_gain_n_s_per_m (v - v_th)`` (at most ``load_slip_boost_limit`` of the
-  holding force) raises the grip as the other reflexes do.
+  holding force) raises the grip as the other reflexes do. A fast slide (a grip far below the
+  load's, a settled grasp from too low an estimate) gets the larger arrest boost
+  ``m_hat (v - v_th)^2 / (2 load_arrest_distance_m)``: the grip surplus whose friction stops
+  the object within that distance (the slide's kinetic energy over the distance).
+* **Least grip**: the demand is never below the force loop's touch threshold
+  (``least_grip_n``): the loop cannot tell a lower force from no contact, and lets go.
 * **Release**: the holding force follows a rising load at once and a falling one with the
   time constant ``load_release_time_s`` (a grip released gently, as people do, and a demand
   the force loop can follow without undershooting into a slip).
@@ -62,7 +67,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from bionic_reflex._jit import step_jit
-from bionic_reflex._validation import positive
+from bionic_reflex._validation import non_negative, positive
 from bionic_reflex.control.base import whole_periods
 from bionic_reflex.control.layout import Slot
 from bionic_reflex.control.load_design import (
@@ -114,6 +119,8 @@ LOAD_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
     Slot("l_band", unit="N", doc="noise band of the load estimate"),
     Slot("l_detect", unit="N", doc="filtered load that ends the preload, whatever its level"),
     Slot("l_tload", unit="s", doc="time the load stays measured before the preload ends"),
+    Slot("l_fmin", unit="N", doc="least demand: the force loop's touch threshold"),
+    Slot("l_arrest", unit="1/m", doc="1 / (2 d): the boost that stops a slide within d"),
 )
 _DT, _G, _M_MIN, _M_MAX, _MARGIN = LOAD_REFLEX_PARAMS.offsets("dt", "g", "m_min", "m_max", "margin")
 _LAW = LOAD_REFLEX_PARAMS.offset("law")
@@ -123,8 +130,8 @@ _LT_A, _LT_K, _LT_LEAD, _LN_A, _LN_K, _LN_LEAD = LOAD_REFLEX_PARAMS.offsets(
 _MU0, _M0, _VTH, _KV, _BOOST, _ALIGN, _TMIN, _RELEASE = LOAD_REFLEX_PARAMS.offsets(
     "l_mu0", "l_m0", "l_vth", "l_kv", "l_boost", "l_align", "l_tmin", "l_release"
 )
-_SLIDE, _TMOTION, _BAND, _DETECT, _TLOAD = LOAD_REFLEX_PARAMS.offsets(
-    "l_slide", "l_tmotion", "l_band", "l_detect", "l_tload"
+_SLIDE, _TMOTION, _BAND, _DETECT, _TLOAD, _FMIN, _ARREST = LOAD_REFLEX_PARAMS.offsets(
+    "l_slide", "l_tmotion", "l_band", "l_detect", "l_tload", "l_fmin", "l_arrest"
 )
 # A slip's measurement moves the friction estimate by at most this factor either way.
 MU_STEP = 1.5
@@ -318,6 +325,15 @@ def load_reflex_step(
     lr_boost = params[_KV] * lr_excess
     if lr_boost > params[_BOOST] * lr_holding:
         lr_boost = params[_BOOST] * lr_holding
+    # A fast slide (a grip far below the load's): the surplus whose friction stops it within
+    # the arrest distance, (m/mu) v^2 / (2 d), where it is above the slip boost's bound.
+    lr_arrest = params[_ARREST] * lr_m_hat * lr_excess * lr_excess
+    if lr_arrest > lr_boost:
+        lr_boost = lr_arrest
+    # Never below the force loop's touch threshold: a lower demand is one the loop cannot tell
+    # from no contact, and it lets go of the face (the impedance law's release rule).
+    if lr_holding < params[_FMIN]:
+        lr_holding = params[_FMIN]
     return lr_holding + lr_boost, lr_m_hat
 
 
@@ -334,12 +350,18 @@ class LoadReflex:
     sensing : LoadSensing
         The run's sensor figures (:func:`load_sensing`).
     control_period_s : float
+    least_grip_n : float
+        The least demand (N): the force loop's touch threshold ``contact_on_force_n``. A
+        demand at or above it keeps the loop in contact whatever the measured force; below it
+        the loop lets go of the face once the measured force reads as no contact (a grip
+        started from too low an estimate would otherwise not be held at all). 0: no floor.
     """
 
     params: ReflexParams
     load: LoadReflexParams
     sensing: LoadSensing
     control_period_s: float
+    least_grip_n: float = 0.0
     if TYPE_CHECKING:  # derived in __post_init__
         _packed: FloatArray = field(init=False)
 
@@ -364,6 +386,8 @@ class LoadReflex:
             "l_band": BAND_SIGMAS * rms,
             "l_detect": lp.load_detection_sigmas * rms,
             "l_tload": load_settling_time_s(lp.load_tracking_hz),
+            "l_fmin": non_negative("least_grip_n", self.least_grip_n),
+            "l_arrest": 0.5 / lp.load_arrest_distance_m,
         }
         for prefix, lag in (("lt", s.tangential), ("ln", s.normal)):
             design = kalman_design(lag, lp.load_tracking_hz, period)

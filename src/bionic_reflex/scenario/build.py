@@ -227,7 +227,7 @@ def _build(c: ScenarioConfig) -> BuiltScenario:
             if c.reflex.law == "load":
                 s = sensor_model(c)
                 sensing = load_sensing(s.tangential_force, s.contact_force, s.slip_velocity, period)
-                reflex = LoadReflex(params, load, sensing, period)
+                reflex = LoadReflex(params, load, sensing, period, gains.contact_on_force_n)
             elif c.reflex.law == "robust":
                 reflex = RobustReflex(params, robust, period)
             else:

@@ -216,9 +216,8 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
         own = sensors[which] if sensors is not None else SensorModel()
         reduced = _controller_coupling(pf.coupling).reduce(PlanarFinger(pf.finger))
         face = ContactFace.at_angle(reduced, angles[which])
-        impedance = ForceTrackingImpedance(
-            reduced, face, angles[which], finger_gains(config, name, own), pf.actuation_vector
-        )
+        gains = finger_gains(config, name, own)
+        impedance = ForceTrackingImpedance(reduced, face, angles[which], gains, pf.actuation_vector)
         grips.append(
             GripController(
                 finger_force_law(config, name, impedance, period),
@@ -228,7 +227,7 @@ def build_pinch(config: PinchConfig) -> BuiltPinch:
                 period,
             )
         )
-        reflexes.append(finger_reflex(config, name, own, period))
+        reflexes.append(finger_reflex(config, name, own, period, gains.contact_on_force_n))
     balance = section_params(GraspBalance, config.grasp, "grasp")
     controller = PinchController(grips[0], grips[1], reflexes[0], reflexes[1], balance)
     sim: PinchSimulationSection = config.simulation

@@ -100,8 +100,13 @@ def finger_force_law(
     return impedance
 
 
-def finger_reflex(config: PinchConfig, name: str, sensors: SensorModel, period_s: float) -> Reflex:
-    """Finger ``name``'s reflex (its grasp time 0: the grasp layer holds it off before)."""
+def finger_reflex(
+    config: PinchConfig, name: str, sensors: SensorModel, period_s: float, least_grip_n: float
+) -> Reflex:
+    """Finger ``name``'s reflex (its grasp time 0: the grasp layer holds it off before).
+
+    ``least_grip_n`` (N): the finger's touch threshold, the load law's least demand.
+    """
     law = getattr(config, name).reflex_law
     if law not in ALL_REFLEX_LAWS:
         raise ConfigError(
@@ -126,7 +131,7 @@ def finger_reflex(config: PinchConfig, name: str, sensors: SensorModel, period_s
             load = section_params(LoadReflexParams, config.load_reflex, "load_reflex")
             s = sensors
             sensing = load_sensing(s.tangential_force, s.contact_force, s.slip_velocity, period_s)
-            return LoadReflex(shared, load, sensing, period_s)
+            return LoadReflex(shared, load, sensing, period_s, least_grip_n)
     except ValueError as exc:
         raise ConfigError(f"{name}.reflex_law = {law!r}: {exc}") from None
     return BionicReflex(shared, period_s)
