@@ -70,11 +70,13 @@ def test_a_friction_loss_above_the_command_holds_the_finger_on_mujoco(margin: fl
 
 @pytest.mark.slow
 def test_the_real_hand_pinch_holds_on_both_backends_with_joint_friction_and_motor_lag() -> None:
-    # Seed 0 to 5.3 s (through the 70 g step). With the friction the backends differ by more
-    # than the sensors-only tolerances (the drop 0.75 mm built in against 0.43 mm on MuJoCo:
-    # MuJoCo's breakaway is its Coulomb torque and its friction a soft constraint); what they
-    # agree on is the outcome, the squeeze and the estimates.
-    built = build_pinch(pinch_config("pinch-lift-real-hand-robust", {"simulation.duration_s": 5.3}))
+    # Seed 0 through the 70 g step, brought forward from 5 s to 2.5 s (the grip has settled
+    # after the 1 s lift by then; half the run time). With the friction the backends differ by
+    # more than the sensors-only tolerances (the drop 0.73 mm built in against 0.58 mm on
+    # MuJoCo: MuJoCo's breakaway is its Coulomb torque and its friction a soft constraint);
+    # what they agree on is the outcome, the squeeze and the estimates (within 3 %).
+    keys = {"simulation.duration_s": 2.8, "object.mass_times_s": [0.0, 2.5, 10.0]}
+    built = build_pinch(pinch_config("pinch-lift-real-hand-robust", keys))
     assert built.plant.finger.motor_bandwidth_hz == 50.0
     builtin = built.simulate()
     mj = simulate_pinch_mujoco(built.plant, built.controller, built.options, built.sensors)
@@ -82,4 +84,8 @@ def test_the_real_hand_pinch_holds_on_both_backends_with_joint_friction_and_moto
     assert mb["outcome"] == mm["outcome"] == "held"
     assert mb["object_drop_m"] < 1e-3 and mm["object_drop_m"] < 1e-3
     for key in ("internal_force_final_n", "finger_estimate_final_kg", "thumb_estimate_final_kg"):
-        assert mm[key] == pytest.approx(mb[key], rel=0.2)
+        assert mm[key] == pytest.approx(mb[key], rel=0.1)
+    # Both took the step: their estimates rose from the 50 g load toward the 70 g one.
+    for metrics in (mb, mm):
+        assert metrics["finger_estimate_final_kg"] > 0.06
+        assert metrics["thumb_estimate_final_kg"] > 0.06
