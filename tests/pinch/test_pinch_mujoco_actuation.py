@@ -68,7 +68,8 @@ def test_a_friction_loss_above_the_command_holds_the_finger_on_mujoco(margin: fl
         assert travel > 1e-2  # it closes (until its command falls below the friction)
 
 
-@pytest.mark.slow
+# Not queued first (marker slow): it needs the pinch loop, whose first compilation (by the
+# pinch export tests, queued first) would keep this worker waiting for it.
 def test_the_real_hand_pinch_holds_on_both_backends_with_joint_friction_and_motor_lag() -> None:
     # Seed 0 through the 70 g step, brought forward from 5 s to 2.5 s (the grip has settled
     # after the 1 s lift by then; half the run time). With the friction the backends differ by

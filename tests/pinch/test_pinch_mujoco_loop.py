@@ -141,7 +141,8 @@ def test_the_overlay_figure_draws_both_backends_on_every_panel() -> None:
         plt.close(fig)
 
 
-@pytest.mark.slow
+# Not queued first (marker slow): it needs the pinch loop, whose first compilation (by the
+# pinch export tests, queued first) would keep this worker waiting for it.
 def test_mujoco_holds_the_real_hand_pinch_through_the_first_load_step_like_the_built_in_model():
     # On MuJoCo's own pad friction this run (seed 0) was dropped 87 ms after the 70 g step at
     # 5 s: its pads never slipped at the lift, so the robust reflex met the step unprimed, and
