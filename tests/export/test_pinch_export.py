@@ -128,12 +128,12 @@ def _grasp_library(directory, precision):
 
 
 # The registered pinches whose grasp layer the C export carries (the paper's reflex, no
-# centring); the others export their fingers only (test below).
+# centring: the paper's force law's pinches); the others export their fingers only (test below).
 GRASP_EXPORTED = [n for n, c in PINCH_REGISTRY.items() if c.grasp.centring_stiffness_n_per_m == 0]
 
 
 def test_the_exported_grasp_layers_are_the_ideal_pinches():
-    assert len(GRASP_EXPORTED) >= 4 and all("real-hand" not in n for n in GRASP_EXPORTED)
+    assert len(GRASP_EXPORTED) >= 2 and all("real-hand" not in n for n in GRASP_EXPORTED)
     assert all(PINCH_REGISTRY[n].finger.reflex_law == "paper" for n in GRASP_EXPORTED)
 
 

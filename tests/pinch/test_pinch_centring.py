@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from bionic_reflex.analysis.pinch_metrics import pinch_metrics
 from bionic_reflex.control.grasp import GraspBalance, grasp_demands
 from bionic_reflex.scenario.pinch_build import PINCH_REGISTRY, build_pinch
 
@@ -126,3 +127,15 @@ def test_the_load_law_pinch_holds_on_a_soft_contact_with_joint_friction() -> Non
     assert held and 0.0 < offset < band
     drift, _, _ = _soft_lift(0.0)
     assert drift > 2.0 * band
+
+
+@pytest.mark.parametrize("name", sorted(PINCH_REGISTRY))
+def test_every_registered_pinch_holds_its_whole_run(name: str) -> None:
+    # The whole registered schedule (15 s, both load steps). pinch-box-load-steps-robust, without
+    # the centring, ran away sideways over the steps (offset +4 mm at 8 s, -27 mm at 13 s)
+    # and diverged at 13.4 s: the robust loop's integrators leave the sideways mode no
+    # stiffness.
+    run = build_pinch(PINCH_REGISTRY[name]).simulate()
+    x = np.asarray(run["object_x_m"])
+    assert pinch_metrics(run, 1.0)["outcome"] == "held"
+    assert np.max(np.abs(x)) < 5e-3, np.max(np.abs(x))

@@ -34,10 +34,12 @@ from bionic_reflex.scenario.fields import ConfigError
 if TYPE_CHECKING:
     from bionic_reflex.scenario.pinch_config import PinchConfig
 
-# The centring spring of the registered real-hand pinches (N/m): at a 1 mm sideways offset it
-# pulls with 20 mN, one RMS of the force sensor's noise, the random push it must outlast. Its
-# integral (grasp.centring_integral_fraction, at its default) holds the grasp's tilt.
-REAL_HAND_CENTRING_N_PER_M = 20.0
+# The centring spring of the registered pinches on the robust force loop (N/m): at a 1 mm
+# sideways offset it pulls with 20 mN, one RMS of the real-hand force sensor's noise, the random
+# push it must outlast. Its integral (grasp.centring_integral_fraction, at its default) holds the
+# grasp's tilt. The robust loop's integrators take away the stiffness that holds the paper law's
+# pinch sideways: without the spring, the box's sideways mode grows over the load steps.
+CENTRING_N_PER_M = 20.0
 # The laws of the registered real-hand pinches, by the suffix of their names.
 REAL_HAND_LAWS: dict[str, dict[str, Any]] = {
     ROBUST: {
@@ -45,7 +47,7 @@ REAL_HAND_LAWS: dict[str, dict[str, Any]] = {
         "thumb.force_law": ROBUST,
         "finger.reflex_law": ROBUST,
         "thumb.reflex_law": ROBUST,
-        "grasp.centring_stiffness_n_per_m": REAL_HAND_CENTRING_N_PER_M,
+        "grasp.centring_stiffness_n_per_m": CENTRING_N_PER_M,
     },
     # The load-following reflex on the robust loop, with the single finger's 40 % margin. Its
     # friction prior is the contacts' 0.5: from the default 1.0 (half the grip the load needs)
@@ -57,7 +59,7 @@ REAL_HAND_LAWS: dict[str, dict[str, Any]] = {
         "thumb.reflex_law": "load",
         "reflex.safety_margin": 0.4,
         "load_reflex.load_friction_estimate": 0.5,
-        "grasp.centring_stiffness_n_per_m": REAL_HAND_CENTRING_N_PER_M,
+        "grasp.centring_stiffness_n_per_m": CENTRING_N_PER_M,
     },
 }
 
@@ -141,14 +143,22 @@ def robust_variants(registry: dict[str, PinchConfig]) -> dict[str, PinchConfig]:
     """``NAME-robust`` of each scenario: ideal sensing, the robust force loop on both fingers.
 
     Its integral action removes the steady force error that the paper's law leaves against a
-    plant whose torques its model lacks (MuJoCo's model of the pinch: docs/guide/pinch.md).
+    plant whose torques its model lacks (MuJoCo's model of the pinch: docs/guide/pinch.md). The
+    centring is on (:data:`CENTRING_N_PER_M`).
     """
-    laws = {"finger.force_law": ROBUST, "thumb.force_law": ROBUST}
+    laws = {
+        "finger.force_law": ROBUST,
+        "thumb.force_law": ROBUST,
+        "grasp.centring_stiffness_n_per_m": CENTRING_N_PER_M,
+    }
     return {
         f"{name}-robust": replace(
             config.with_overrides(laws),
             name=f"{name}-robust",
-            description=f"{name} with the robust force loop on both fingers (the paper's reflex).",
+            description=(
+                f"{name} with the robust force loop on both fingers (the paper's reflex) and a "
+                f"{CENTRING_N_PER_M:g} N/m centring spring on the grasp's sideways mode."
+            ),
         )
         for name, config in registry.items()
     }
@@ -169,7 +179,7 @@ def real_hand_variants(registry: dict[str, PinchConfig]) -> dict[str, PinchConfi
                 description=(
                     f"{name} under the real-hand sensors, joint friction and motor with the "
                     f"robust force loop and the {suffix} reflex on both fingers and a "
-                    f"{REAL_HAND_CENTRING_N_PER_M:g} N/m centring spring on the grasp's sideways "
+                    f"{CENTRING_N_PER_M:g} N/m centring spring on the grasp's sideways "
                     "mode (docs/guide/pinch.md)."
                 ),
             )
