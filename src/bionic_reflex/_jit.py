@@ -8,6 +8,10 @@ caller's and they allocate nothing, and with the runtime on, each array handed t
 step costs an atomic increment and decrement every period, which made the loop 20-55 % slower
 than with the steps inlined (``benchmarks/bench_slip.py --against``: within 3 % without it).
 
+The pinch plant's kernels (``model/pinch_*``) are compiled the same way: inlined, they made the
+pinch loop's first compilation take about 70 s of CPU instead of 40 s, for no gain in its speed
+(``benchmarks/bench_pinch.py``; the runs bit for bit the same).
+
 This module is a leaf: it imports nothing of ours.
 """
 

@@ -34,6 +34,7 @@ import math
 import numpy as np
 from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex.model import finger_kernels as fk
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.pinch_plant import (
@@ -102,7 +103,7 @@ def finger_terms(
     return dp, bias, tip, jw
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def gravity_1dof(
     lengths: FloatArray, masses: FloatArray, coms: FloatArray, basis: FloatArray,
     offset: FloatArray, theta: float, gx: float, gy: float,
@@ -129,7 +130,7 @@ def gravity_1dof(
     return acc
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def finger_terms_1dof(
     fr: FingerRecord, theta: float, gravity: float
 ) -> tuple[float, float, float, float, float, float, float]:
@@ -169,7 +170,7 @@ def contact_force(
     )
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def contact_force_xy(
     shape: FloatArray, contact: FloatArray, pad: float, tip_x: float, tip_y: float,
     v_x: float, v_y: float, pose: FloatArray, stick: float, out: FloatArray,
@@ -183,7 +184,7 @@ def contact_force_xy(
     return terms[0], terms[1]
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def project_stick(stick: float, contact: FloatArray, normal_force: float) -> float:
     """The stick state clipped to the friction cone ``|k_t s| <= mu f_n`` (m)."""
     limit = float(contact[4] * normal_force / contact[2])
@@ -202,7 +203,7 @@ def support_force(
     return support_terms(shape, support, pose[1], pose[2], pose[3], pose[4], pose[5])
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def joint_acceleration(
     fr: FingerRecord, tau: float, drive: float, rate: float, inertia: float
 ) -> float:
@@ -221,7 +222,7 @@ def joint_acceleration(
     return float((drive - (joint[JOINT_SLIDING] + joint[JOINT_VISCOUS] * rate)) / inertia)
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def _finger_1dof(
     fr: FingerRecord, shape: FloatArray, contact: FloatArray, gravity: float, tau: float,
     theta: float, rate: float, y: FloatArray, o: int, stick: float,
@@ -236,7 +237,7 @@ def _finger_1dof(
     return joint_acceleration(fr, tau, drive, rate, dp1), terms
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def _rates_1dof(
     finger: FingerRecord, thumb: FingerRecord, shape: FloatArray, contact: FloatArray,
     support: FloatArray, support_on: bool, gravity: float, mass: float, tau_f: float,

@@ -1,4 +1,4 @@
-"""Scalar parts of the pinch plant (numba, inlined): no array views, no allocation.
+"""Scalar parts of the pinch plant (numba): no array views, no allocation.
 
 The pad contact and the support on the object's pose as scalars, and a three-link finger's
 reduced terms with its gravity torque in one pass; :mod:`bionic_reflex.model.pinch_kernels`
@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex.model import finger_kernels as fk
 from bionic_reflex.model.finger import FloatArray
 from bionic_reflex.model.pinch_plant import FingerRecord
@@ -23,7 +23,7 @@ from bionic_reflex.model.pinch_shapes import shape_distance, support_point
 ContactTerms = tuple[float, ...]
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def terms_3(
     fr: FingerRecord, theta: float, gx: float, gy: float
 ) -> tuple[float, float, float, float, float, float, float]:
@@ -59,8 +59,7 @@ def terms_3(
     return dp, slope, g, px, py, vx, vy
 
 
-
-@njit(cache=True, inline="always")
+@step_jit
 def store_contact(terms: ContactTerms, out: FloatArray) -> None:
     """The outputs of :func:`contact_terms` into the 1-D ``out``."""
     out[0] = terms[2]
@@ -75,8 +74,7 @@ def store_contact(terms: ContactTerms, out: FloatArray) -> None:
     out[9] = terms[11]
 
 
-
-@njit(cache=True, inline="always")
+@step_jit
 def contact_terms(
     shape: FloatArray, contact: FloatArray, pad: float, tip_x: float, tip_y: float,
     v_x: float, v_y: float, ox: float, oy: float, phi: float, ovx: float, ovy: float,
@@ -123,8 +121,7 @@ def contact_terms(
     )  # fmt: skip
 
 
-
-@njit(cache=True, inline="always")
+@step_jit
 def support_terms(
     shape: FloatArray, support: FloatArray, oy: float, phi: float, ovx: float, ovy: float,
     omega: float,

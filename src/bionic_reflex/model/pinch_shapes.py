@@ -28,6 +28,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba import njit
 
+from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import Range, check_field_ranges, param
 from bionic_reflex.model.finger import FloatArray
 
@@ -146,7 +147,7 @@ class Ellipse:
 Shape = RoundedBox | Cylinder | Ellipse
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def shape_distance(shape: FloatArray, px: float, py: float) -> tuple[float, float, float, float]:
     """Signed distance (m), outward normal ``(nx, ny)`` and curvature (1/m) at body point p."""
     if shape[0] == ELLIPSE:
@@ -172,7 +173,7 @@ def shape_distance(shape: FloatArray, px: float, py: float) -> tuple[float, floa
     return ey - r, 0.0, sy, 0.0
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def support_point(shape: FloatArray, dx: float, dy: float) -> tuple[float, float]:
     """The outline's farthest point along the unit direction ``(dx, dy)`` (body frame, m)."""
     if shape[0] == CIRCLE:
@@ -193,7 +194,7 @@ def distance(shape: Shape, point_m: tuple[float, float]) -> tuple[float, float, 
     return float(d), float(nx), float(ny), float(kappa)
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def _ellipse_root(rm1: float, z0: float, z1: float, g: float) -> float:
     """The root ``u`` of ``((rm1 + 1) z0 / (u + rm1))^2 + (z1 / u)^2 = 1`` by bisection.
 
@@ -222,7 +223,7 @@ def _ellipse_root(rm1: float, z0: float, z1: float, g: float) -> float:
     return u
 
 
-@njit(cache=True, inline="always")
+@step_jit
 def _ellipse_closest(e0: float, e1: float, y0: float, y1: float) -> tuple[float, float]:
     """The closest point of the ellipse ``(x/e0)^2 + (y/e1)^2 = 1`` (``e0 >= e1``), by Eberly.
 
