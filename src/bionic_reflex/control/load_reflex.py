@@ -331,7 +331,8 @@ def load_reflex_step(
     if lr_arrest > lr_boost:
         lr_boost = lr_arrest
     # Never below the force loop's touch threshold: a lower demand is one the loop cannot tell
-    # from no contact, and it lets go of the face (the impedance law's release rule).
+    # from no contact, and it lets go of the face (the impedance law's release rule). Only the
+    # demand is floored; the holding force stored above goes on following the load.
     if lr_holding < params[_FMIN]:
         lr_holding = params[_FMIN]
     return lr_holding + lr_boost, lr_m_hat
