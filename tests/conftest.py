@@ -8,9 +8,11 @@ index-and-data update (and each read) is therefore made under an exclusive lock 
 the cache directory, held only for the file operations.
 
 A fresh tree has no machine code cached, and the workers' first tests compile the same kernels
-at once: each compilation of a cached kernel therefore holds a lock of that kernel's (outside
-the cache directories, so never the file-operation lock above), and a worker that waited for it
-loads what the other compiled from the cache instead of compiling it again. Kernels compiled at
+at once: each compilation of a cached kernel therefore holds a lock of that kernel's (a file of
+its own in the kernel's cache directory, never the file-operation lock above), and a worker that
+waited for it loads what the other compiled from the cache instead of compiling it again. The
+lock files live and go with the cache, so a deleted checkout leaves none in the temporary
+directory. Kernels compiled at
 run time without a cache (the loop with a replaced controller step) take no lock.
 
 The slowest tests (marker ``slow``) are queued first, so that no worker starts one of them
@@ -21,11 +23,10 @@ import contextlib
 import functools
 import hashlib
 import os
-import tempfile
 
 from hypothesis import settings
 
-import bionic_reflex  # (first: sets numba's cache directory before numba is imported)
+import bionic_reflex  # noqa: F401 (first: sets numba's cache directory before numba is imported)
 
 try:
     import fcntl
@@ -37,15 +38,15 @@ from numba.core.compiler_lock import global_compiler_lock
 from numba.core.dispatcher import Dispatcher
 
 LOCK_NAME = "bionic-reflex-cache.lock"
-_TREE = os.path.dirname(os.path.abspath(bionic_reflex.__file__))
 
 
 def compile_lock_path(dispatcher) -> str:
-    """The compile lock of one kernel of this tree (another checkout compiles its own)."""
+    """The compile lock of one kernel: a file in the kernel's cache directory (which numba has
+    made by now), so each checkout, and each cache, has its own."""
     func = dispatcher.py_func
-    key = f"{_TREE}:{func.__module__}.{func.__qualname__}"
+    key = f"{func.__module__}.{func.__qualname__}"
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
-    return os.path.join(tempfile.gettempdir(), f"bionic-reflex-compile-{digest}.lock")
+    return os.path.join(dispatcher._cache._cache_path, f"compile-{digest}.lock")
 
 # On CI (CI=true) hypothesis draws the same examples every run, so a red build is reproducible
 # and never the luck of a new draw; locally it explores new examples each run.

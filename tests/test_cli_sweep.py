@@ -140,7 +140,12 @@ def _stop_after_chunks(proc: subprocess.Popen, out: Path, n: int, sig: int) -> i
         assert time.monotonic() < deadline
         time.sleep(0.01)
     os.killpg(proc.pid, sig)
-    return proc.wait(timeout=60)
+    try:
+        return proc.wait(timeout=120)  # a hang guard: the running tasks take about a second
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)  # no sweep left running after the test
+        proc.wait()
+        raise AssertionError(f"the sweep did not stop: {proc.stderr.read().decode()}") from None
 
 
 def test_interrupted_and_killed_sweep_resumes_to_the_same_table(tmp_path, capsys) -> None:

@@ -7,6 +7,7 @@ executors run the same function on the same arguments, so they give the same res
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import multiprocessing
 import os
@@ -19,10 +20,11 @@ from typing import Any, Protocol
 
 from bionic_reflex._extras import require
 from bionic_reflex.scenario.config import ConfigError
+from bionic_reflex.study.stop_signals import deferred_stop
 from bionic_reflex.study.worker_life import check_workers, usable_cores, worker_init
 
 CONNECT_TIMEOUT_S = 5.0
-POLL_S = 0.05  # how often a Dask sweep looks for finished tasks
+POLL_S = 0.05  # how often an executor looks for finished tasks (and for a Ctrl-C held back)
 CHECK_S = 5.0  # how often, while none finishes, it asks the scheduler for its workers
 WORKER_WAIT_S = 30.0  # default: how long a Dask cluster may have no worker before we give up
 EXECUTORS = ("local", "dask")
@@ -100,41 +102,51 @@ class LocalExecutor:
             for i, args in enumerate(tasks):
                 yield i, fn(*args)
             return
-        # Fork: the workers inherit the compiled kernels; numba's threads are never started here.
-        method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-        self._pool = ProcessPoolExecutor(
-            self._workers,
-            mp_context=multiprocessing.get_context(method),
-            initializer=worker_init,
-            initargs=(os.getpid(),),
-        )
-        pending: dict[Future[Any], int] = {
-            self._pool.submit(fn, *a): i for i, a in enumerate(tasks)
-        }
-        try:
-            while pending:
-                done, _ = wait(pending, return_when=FIRST_COMPLETED)
-                for future in done:
-                    try:
-                        result = future.result()
-                    except BrokenProcessPool:
-                        raise ClusterError(
-                            "a worker process died (killed by a signal, or by the out-of-memory "
-                            f"killer); {RESUME}"
-                        ) from None
-                    yield pending.pop(future), result
-        except KeyboardInterrupt:
-            # Keep the work in progress: cancel what has not started, let the running tasks
-            # (about a second each) finish, hand over their results, then stop.
-            for future in pending:
-                future.cancel()
-            running = [f for f in pending if not f.cancelled()]
-            for future in wait(running).done:
-                if future.exception() is None:
-                    yield pending[future], future.result()
-            raise
-        finally:
-            self.close()
+        # Ctrl-C and SIGTERM are held back to the points below where no lock of the pool is
+        # held: raised anywhere else, they can leave the pool hung (stop_signals.py).
+        with deferred_stop() as stop:
+            # Fork: the workers inherit the compiled kernels; numba's threads never start here.
+            method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+            self._pool = ProcessPoolExecutor(
+                self._workers,
+                mp_context=multiprocessing.get_context(method),
+                initializer=worker_init,
+                initargs=(os.getpid(),),
+            )
+            pending: dict[Future[Any], int] = {
+                self._pool.submit(fn, *a): i for i, a in enumerate(tasks)
+            }
+            try:
+                while pending:
+                    done, _ = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+                    stop.check()
+                    for future in done:
+                        yield pending.pop(future), _result(future)
+                        stop.check()
+            except KeyboardInterrupt:
+                # Keep the work in progress: cancel what has not started, let the running
+                # tasks (about a second each) finish, hand over their results, then stop. A
+                # second Ctrl-C ends the workers instead; their tasks' results are lost.
+                for future in pending:
+                    future.cancel()
+                running = {f for f in pending if not f.cancelled()}
+                while running and not stop.urgent:
+                    done, running = wait(running, timeout=POLL_S)
+                    for future in done:
+                        if future.exception() is None:
+                            yield pending[future], future.result()
+                if running:
+                    self._end_workers()
+                raise
+            finally:
+                self.close()
+
+    def _end_workers(self) -> None:
+        """Send SIGTERM to the pool's workers (they end at once; see worker_init)."""
+        processes = getattr(self._pool, "_processes", None) or {}
+        for process in list(processes.values()):
+            with contextlib.suppress(OSError, ValueError):
+                process.terminate()
 
     def close(self) -> None:
         """Cancel queued tasks and wait for the running ones (each lasts about a second)."""
@@ -228,31 +240,35 @@ class DaskExecutor:
         """
         as_completed = require("sweep", "distributed").as_completed
 
-        futures = [self._client.submit(fn, *args, pure=False) for args in tasks]
-        index = {f.key: i for i, f in enumerate(futures)}
-        finished = as_completed(futures, loop=self._client.loop)
-        workerless_since: float | None = None
-        checked = time.monotonic()
-        try:
-            while not finished.is_empty():
-                done = finished.next_batch(block=False)
-                if not done:
-                    time.sleep(POLL_S)
-                    if time.monotonic() - checked >= min(CHECK_S, self._wait_s):
-                        workerless_since = self._check_workers(workerless_since)
-                        checked = time.monotonic()
-                    continue
-                for future in done:
-                    try:
-                        result = future.result()
-                    except _cluster_faults() as exc:
-                        raise ClusterError(self._lost(exc)) from None
-                    yield index[future.key], result
-        finally:
+        # Ctrl-C and SIGTERM are held back to the polls below, as for the local pool: raised
+        # inside the client's calls, which wait on its event loop's thread, they could hang it.
+        with deferred_stop() as stop:
+            futures = [self._client.submit(fn, *args, pure=False) for args in tasks]
+            index = {f.key: i for i, f in enumerate(futures)}
+            finished = as_completed(futures, loop=self._client.loop)
+            workerless_since: float | None = None
+            checked = time.monotonic()
             try:
-                self._client.cancel([f for f in futures if not f.done()])
-            except Exception:  # the scheduler may be gone; nothing is left to cancel then
-                pass
+                while not finished.is_empty():
+                    stop.check()
+                    done = finished.next_batch(block=False)
+                    if not done:
+                        time.sleep(POLL_S)
+                        if time.monotonic() - checked >= min(CHECK_S, self._wait_s):
+                            workerless_since = self._check_workers(workerless_since)
+                            checked = time.monotonic()
+                        continue
+                    for future in done:
+                        try:
+                            result = future.result()
+                        except _cluster_faults() as exc:
+                            raise ClusterError(self._lost(exc)) from None
+                        yield index[future.key], result
+            finally:
+                try:
+                    self._client.cancel([f for f in futures if not f.done()])
+                except Exception:  # the scheduler may be gone; nothing is left to cancel then
+                    pass
 
     def _check_workers(self, since: float | None) -> float | None:
         """While tasks wait: the time the cluster has been without workers (None if it has some).
@@ -279,6 +295,16 @@ class DaskExecutor:
                 pass
         if hasattr(self, "_log") and self._client.status in ("closed", "closing"):
             self._log.setLevel(self._log_level)
+
+
+def _result(future: Future[Any]) -> Any:
+    """A pool task's result; a worker that died ends the pool (:class:`ClusterError`)."""
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        raise ClusterError(
+            f"a worker process died (killed by a signal, or by the out-of-memory killer); {RESUME}"
+        ) from None
 
 
 def _cluster_faults() -> tuple[type[BaseException], ...]:
