@@ -17,6 +17,7 @@ the export and the hand must run at the same rate: this one is built for 1 kHz.
 # ---------------
 # The paper's slip-reflex scenario at 1 kHz, cut to its first load step and recorded at every
 # control period, so that each recorded sample is one measurement the controller read.
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -52,7 +53,7 @@ print(measurements.shape, "measurements")
 # ``export_controller`` returns the header and source; ``compile_shared`` builds them with
 # ``-std=c99 -Wall -Wextra -Werror -pedantic`` as a shared library, and ``CController`` loads it
 # with ctypes.
-work = Path(tempfile.mkdtemp(prefix="bionic-reflex-export-"))
+work = Path(tempfile.mkdtemp(prefix="bionic-reflex-export-"))  # removed at the end
 exported = export_controller(built.controller, config.name, bionic_reflex.__version__)
 header, source = exported.write(work)
 print(header.name, source.name, f"state: {exported.n_state} reals")
@@ -96,3 +97,6 @@ bottom.set_xlabel("time (s)")
 bottom.legend()
 fig.suptitle("The exported C controller against Python, replaying one run")
 fig.tight_layout()
+
+# The build directory was only for this example (the loaded libraries stay usable):
+shutil.rmtree(work)
