@@ -104,11 +104,12 @@ def _window(t: np.ndarray, start: float, stop: float) -> np.ndarray:
 # Among the slowest tests: queued first (tests/conftest.py), and spread over the workers
 # (pyproject: --dist loadgroup; this module has no module fixture).
 @pytest.mark.slow
-@pytest.mark.parametrize("stiffness", [3_000.0, 10_000.0, 30_000.0], ids=lambda k: f"k={k:g}")
+@pytest.mark.parametrize("stiffness", [3_000.0, 30_000.0], ids=lambda k: f"k={k:g}")
 def test_force_tracking_on_mujoco_meets_figs_4_5(stiffness):
-    """Figs. 4-5 on MuJoCo at 3, 10 and 30 kN/m, same gains: within 1 % of 2 N and 5 N over
-    the last 0.5 s before each next step, 2 % settling within 300 ms of each step, and the
-    fingertip never leaves the object once pressing.
+    """Figs. 4-5 on MuJoCo at 3 and 30 kN/m, same gains: within 1 % of 2 N and 5 N over the
+    last 0.5 s before each next step, 2 % settling within 300 ms of each step, and the
+    fingertip never leaves the object once pressing. (The paper's 10 kN/m is run over its
+    full schedule by test_mujoco_backend.py, with the same bounds.)
 
     Fails if the MuJoCo contact calibration or the coupling makes the force loop miss the
     paper's claims for the stiffness the controller does not know.

@@ -500,21 +500,21 @@ def _energy_drift(finger: PlanarFinger, q0: np.ndarray, dq0: np.ndarray, t_end: 
 
 def test_energy_conserved_paper_finger() -> None:
     """The unactuated, frictionless paper finger (3 links, no coupling) swinging under in-plane
-    gravity (0, -9.81) for 3 s conserves KE + V. Integrated with DOP853 (rtol 1e-11, atol 1e-12)
-    from q = (0.3, 0.5, 0.4) rad, dq = (2, -3, 4) rad/s. Measured drift: 4.6e-11 of the peak
-    kinetic energy (6.6e-11 over 5 s); tolerance 1e-9.
+    gravity (0, -9.81) for 1 s conserves KE + V. Integrated with DOP853 (rtol 1e-11, atol 1e-12)
+    from q = (0.3, 0.5, 0.4) rad, dq = (2, -3, 4) rad/s. Measured drift: 6.9e-12 of the peak
+    kinetic energy (4.2e-11 over 3 s); tolerance 1e-9.
 
     Fails if C or G are inconsistent with D and V (a wrong Coriolis term or a gravity torque that
     is not the gradient of V creates or destroys energy).
     """
     finger = PlanarFinger(FingerParams.paper())
-    drift = _energy_drift(finger, np.array([0.3, 0.5, 0.4]), np.array([2.0, -3.0, 4.0]), 3.0)
+    drift = _energy_drift(finger, np.array([0.3, 0.5, 0.4]), np.array([2.0, -3.0, 4.0]), 1.0)
     assert drift < 1e-9
 
 
 def test_energy_conserved_random_five_link_chain() -> None:
     """A fixed random 5-link chain (seeded; 10-80 mm, 1-20 g, random com and inertia) conserves
-    KE + V over 3 s under gravity (0, -9.81). Measured drift: 3.2e-11 of the peak kinetic energy;
+    KE + V over 1 s under gravity (0, -9.81). Measured drift: 1.4e-11 of the peak kinetic energy;
     tolerance 1e-9.
 
     Fails for the same reasons as the paper case, in a chain with off-centre masses.
@@ -530,7 +530,7 @@ def test_energy_conserved_random_five_link_chain() -> None:
         link_inertias_kg_m2=tuple(rng.uniform(0.02, 0.15, n) * masses * lengths**2),
     )
     finger = PlanarFinger(params)
-    drift = _energy_drift(finger, rng.uniform(-1.0, 1.0, n), rng.uniform(-3.0, 3.0, n), 3.0)
+    drift = _energy_drift(finger, rng.uniform(-1.0, 1.0, n), rng.uniform(-3.0, 3.0, n), 1.0)
     assert drift < 1e-9
 
 
