@@ -19,12 +19,13 @@ import pytest
 from bionic_reflex import cli
 from bionic_reflex.study.executors import ClusterError, DaskExecutor
 
-# 24 runs of about a second each, one per task, on one worker thread: a sweep of tens of seconds.
+# 24 runs of about 0.2 s each, one per task, on one worker thread: a sweep of several seconds,
+# which the kill after the first two stored tasks interrupts with most of it left to run.
 SPEC = """
 base = "step-response"
 batch_runs = 1
 [set]
-"simulation.duration_s" = 2.0
+"simulation.duration_s" = 40.0
 [grid]
 "impedance.desired_damping" = { linspace = [150.0, 250.0, 24] }
 """
