@@ -69,7 +69,6 @@ import numpy as np
 from bionic_reflex._jit import step_jit
 from bionic_reflex._validation import non_negative, positive
 from bionic_reflex.control.base import whole_periods
-from bionic_reflex.control.layout import Slot
 from bionic_reflex.control.load_design import (
     MU_MAX,
     MU_MIN,
@@ -81,47 +80,17 @@ from bionic_reflex.control.load_design import (
     load_settling_time_s,
 )
 from bionic_reflex.control.load_state import (
+    ALL_REFLEX_LAWS,
+    LOAD_LAW,
+    LOAD_LAW_ID,
+    LOAD_REFLEX_PARAMS,
     LOAD_REFLEX_STATE,
     LoadReflexState,
 )
-from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS, ReflexParams
-from bionic_reflex.control.robust_reflex import REFLEX_LAWS
+from bionic_reflex.control.reflex import ReflexParams
 from bionic_reflex.control.robust_reflex_state import HISTORY_LENGTH, MAX_ALIGNMENT_PERIODS
 from bionic_reflex.model.finger import FloatArray
 
-LOAD_LAW = "load"
-# Every reflex law by name; the packed id is the index (0 paper, 1 robust, 2 load).
-ALL_REFLEX_LAWS: tuple[str, ...] = (*REFLEX_LAWS, LOAD_LAW)
-LOAD_LAW_ID = float(ALL_REFLEX_LAWS.index(LOAD_LAW))
-
-
-def _filter_slots(prefix: str, what: str) -> tuple[Slot, ...]:
-    return (
-        Slot(f"{prefix}_model", size=9, doc=f"{what} filter's transition matrix, row-major"),
-        Slot(f"{prefix}_gain", size=3, doc=f"{what} filter's steady-state Kalman gain"),
-        Slot(f"{prefix}_lead", unit="s", doc=f"{what} channel's delay, predicted over"),
-    )
-
-
-LOAD_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
-    *_filter_slots("lt", "tangential"),
-    *_filter_slots("ln", "normal"),
-    Slot("l_mu0", doc="initial friction estimate"),
-    Slot("l_m0", unit="kg", doc="m/mu of the preload (the initial estimate's, or load_preload_n)"),
-    Slot("l_vth", unit="m/s", doc="slip detection threshold"),
-    Slot("l_kv", unit="N s/m", doc="slip boost gain"),
-    Slot("l_boost", doc="slip boost bound per holding force"),
-    Slot("l_align", doc="slip channel's lag behind the tangential one, in periods"),
-    Slot("l_tmin", unit="s", doc="least slip time that measures mu"),
-    Slot("l_release", doc="fraction of a fall in the holding force followed per period"),
-    Slot("l_slide", doc="ratio over mu_hat above which the contact is taken to slide"),
-    Slot("l_tmotion", unit="s", doc="least slip time that measures the load from the motion"),
-    Slot("l_band", unit="N", doc="noise band of the load estimate"),
-    Slot("l_detect", unit="N", doc="filtered load that ends the preload, whatever its level"),
-    Slot("l_tload", unit="s", doc="time the load stays measured before the preload ends"),
-    Slot("l_fmin", unit="N", doc="least demand: the force loop's touch threshold"),
-    Slot("l_arrest", unit="1/m", doc="1 / (2 d): the boost that stops a slide within d"),
-)
 _DT, _G, _M_MIN, _M_MAX, _MARGIN = LOAD_REFLEX_PARAMS.offsets("dt", "g", "m_min", "m_max", "margin")
 _LAW = LOAD_REFLEX_PARAMS.offset("law")
 _LT_A, _LT_K, _LT_LEAD, _LN_A, _LN_K, _LN_LEAD = LOAD_REFLEX_PARAMS.offsets(

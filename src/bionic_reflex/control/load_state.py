@@ -1,11 +1,50 @@
-"""The load-following reflex's packed state (:mod:`.load_reflex`) and its Python record."""
+"""The load-following reflex's layouts (:mod:`.load_reflex`) and its state's Python record.
+
+The law's parameters and state are packed for compiled code; their slots are declared here.
+"""
 
 from __future__ import annotations
 
 from typing import NamedTuple
 
 from bionic_reflex.control.layout import Layout, Slot
+from bionic_reflex.control.reflex import PAPER_REFLEX_PARAMS
+from bionic_reflex.control.robust_reflex import REFLEX_LAWS
 from bionic_reflex.control.robust_reflex_state import HISTORY_LENGTH
+
+LOAD_LAW = "load"
+# Every reflex law by name; the packed id is the index (0 paper, 1 robust, 2 load).
+ALL_REFLEX_LAWS: tuple[str, ...] = (*REFLEX_LAWS, LOAD_LAW)
+LOAD_LAW_ID = float(ALL_REFLEX_LAWS.index(LOAD_LAW))
+
+
+def _filter_slots(prefix: str, what: str) -> tuple[Slot, ...]:
+    return (
+        Slot(f"{prefix}_model", size=9, doc=f"{what} filter's transition matrix, row-major"),
+        Slot(f"{prefix}_gain", size=3, doc=f"{what} filter's steady-state Kalman gain"),
+        Slot(f"{prefix}_lead", unit="s", doc=f"{what} channel's delay, predicted over"),
+    )
+
+
+LOAD_REFLEX_PARAMS = PAPER_REFLEX_PARAMS.extend(
+    *_filter_slots("lt", "tangential"),
+    *_filter_slots("ln", "normal"),
+    Slot("l_mu0", doc="initial friction estimate"),
+    Slot("l_m0", unit="kg", doc="m/mu of the preload (the initial estimate's, or load_preload_n)"),
+    Slot("l_vth", unit="m/s", doc="slip detection threshold"),
+    Slot("l_kv", unit="N s/m", doc="slip boost gain"),
+    Slot("l_boost", doc="slip boost bound per holding force"),
+    Slot("l_align", doc="slip channel's lag behind the tangential one, in periods"),
+    Slot("l_tmin", unit="s", doc="least slip time that measures mu"),
+    Slot("l_release", doc="fraction of a fall in the holding force followed per period"),
+    Slot("l_slide", doc="ratio over mu_hat above which the contact is taken to slide"),
+    Slot("l_tmotion", unit="s", doc="least slip time that measures the load from the motion"),
+    Slot("l_band", unit="N", doc="noise band of the load estimate"),
+    Slot("l_detect", unit="N", doc="filtered load that ends the preload, whatever its level"),
+    Slot("l_tload", unit="s", doc="time the load stays measured before the preload ends"),
+    Slot("l_fmin", unit="N", doc="least demand: the force loop's touch threshold"),
+    Slot("l_arrest", unit="1/m", doc="1 / (2 d): the boost that stops a slide within d"),
+)
 
 # The law's part of the grip controller's packed state (the estimate in use is a_hat).
 LOAD_REFLEX_STATE = Layout(
@@ -79,4 +118,12 @@ class LoadReflexState(NamedTuple):
         return -1.0 / self.a_hat_per_kg
 
 
-__all__ = ["LOAD_REFLEX_STATE", "LOAD_REFLEX_STATE_FIELDS", "LoadReflexState"]
+__all__ = [
+    "ALL_REFLEX_LAWS",
+    "LOAD_LAW",
+    "LOAD_LAW_ID",
+    "LOAD_REFLEX_PARAMS",
+    "LOAD_REFLEX_STATE",
+    "LOAD_REFLEX_STATE_FIELDS",
+    "LoadReflexState",
+]
