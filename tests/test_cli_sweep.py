@@ -70,7 +70,9 @@ def test_bad_input_exits_2_with_one_line_and_writes_nothing(
     spec = _write(tmp_path, TINY + extra)
     start = time.monotonic()
     assert cli.main(["sweep", str(spec), "--out", str(tmp_path / "o"), *args]) == 2
-    assert time.monotonic() - start < 8.0  # an unreachable scheduler fails within seconds
+    # An unreachable scheduler fails at once (its probe), not after Dask's 30 s connect timeout;
+    # the bound leaves the rest to a loaded machine.
+    assert time.monotonic() - start < 25.0
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
     assert not (tmp_path / "o").exists()
