@@ -174,6 +174,9 @@ def _cmd_run(args: argparse.Namespace, completed: list[str]) -> None:
         title = f"{label}: done in {time.perf_counter() - start:.2f} s"
         for line in headline_table(title, headlines(run.config, run.metrics, run.result)):
             print(line)
+        slid_off = run.result.info.get("object_slid_off_s")
+        if slid_off is not None:
+            print(f"  the object slid off the fingertip at t = {slid_off:.3f} s: the run ends")
         if args.verbose:
             rows = detail_rows(run.metrics)
             width = max([len(k) for k, _ in rows] + [6])

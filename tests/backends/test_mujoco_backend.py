@@ -23,6 +23,7 @@ import pytest
 
 from bionic_reflex import CouplingConstraints, FingerParams, PlanarFinger
 from bionic_reflex.analysis.claims import check_claims
+from bionic_reflex.analysis.metrics import grasp_outcome
 from bionic_reflex.backends.mujoco import (
     MujocoSettings,
     build_model,
@@ -393,13 +394,41 @@ def test_paper_claim_checks_accept_the_mujoco_runs(runs, name):
         assert failed in ([], ["initial.creep_rate_m_s"]), str(check)
 
 
-def _open_finger_under_a_lift(lift_time_s: float, lift_duration_s: float) -> SimulationResult:
+def _open_finger_under_a_lift(
+    lift_time_s: float, lift_duration_s: float, duration_s: float = 0.12
+) -> SimulationResult:
     """The finger held open (set-point 0, no force), the object on its support until the lift."""
     plant = _plant(0.5, can_slip=True)
     grasped = replace(plant.grasped, lift_time_s=lift_time_s, lift_duration_s=lift_duration_s)
     plant = replace(plant, grasped=grasped)
     ctrl = _controller(0.5, 0.0, Schedule.constant(0.0), reflex=False)
-    return simulate_mujoco(plant, ctrl, SimulationOptions(duration_s=0.12, initial_angle_rad=0.0))
+    options = SimulationOptions(duration_s=duration_s, initial_angle_rad=0.0)
+    return simulate_mujoco(plant, ctrl, options)
+
+
+def test_an_object_that_slides_off_the_fingertip_ends_the_run_dropped():
+    """Nothing grips the object: it falls freely and leaves the fingertip where the model's
+    object ends (its half-height less the pad's radius, 95 mm), at t = sqrt(2 d / g) = 0.139 s.
+    The run ends there, short of its 0.3 s, with the time in its info, and the grasp outcome is
+    dropped (the built-in model's object has no end; its runs last their duration).
+
+    Fails if the slide off the object raises SimulationError (as it did: the registered
+    slip-reflex-real-hand failed on MuJoCo), or the run goes on past the object's end.
+    """
+    settings = MujocoSettings()
+    reach = settings.object_half_height_m - settings.pad_radius_m
+    r = _open_finger_under_a_lift(0.0, 0.0, duration_s=0.3)
+    expected = math.sqrt(2.0 * reach / 9.81)
+    assert r.info["object_slid_off_s"] == pytest.approx(expected, rel=0.01)
+    # The last record is the last recorded period before the object left (records every
+    # record_period_s).
+    assert 0.0 <= r.info["object_slid_off_s"] - r.time_s[-1] < r.info["record_period_s"]
+    assert r.slip_distance_m[-1] == pytest.approx(reach, rel=0.01)
+    assert np.all(np.isfinite(r.theta1_rad)) and len(r) < 0.3 / T
+    outcome = grasp_outcome(r, Schedule.constant(0.05), 9.81)
+    assert outcome["outcome"] == "dropped"
+    # A run that lasts its duration says so.
+    assert _open_finger_under_a_lift(0.05, 0.0).info["object_slid_off_s"] is None
 
 
 def test_the_support_holds_the_object_until_the_lift_then_it_falls_freely():

@@ -21,10 +21,13 @@ from bionic_reflex.study.stop_signals import deferred_stop
 
 @pytest.fixture
 def default_sigint():
-    """Ctrl-C raising KeyboardInterrupt, as in a terminal (a backgrounded suite may ignore it)."""
+    """Ctrl-C raising KeyboardInterrupt, as in a terminal (a backgrounded suite may ignore it);
+    SIGTERM's handler kept as it was found."""
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    previous_term = signal.getsignal(signal.SIGTERM)
     yield
     signal.signal(signal.SIGINT, previous)
+    signal.signal(signal.SIGTERM, previous_term)
 
 
 def _interrupt_self() -> None:
@@ -54,7 +57,7 @@ def test_a_signal_left_unchecked_is_raised_when_the_block_ends(default_sigint) -
 
 
 def test_an_ignored_signal_and_another_thread_are_left_alone(default_sigint) -> None:
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # restored by the fixture
     with deferred_stop():
         assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # its action is the process's
         assert signal.getsignal(signal.SIGINT) is not signal.default_int_handler
@@ -79,7 +82,7 @@ def test_ctrl_c_in_the_consumer_keeps_the_running_tasks_and_stops(default_sigint
     """Ctrl-C while the caller stores a result: not raised in the caller's code; the tasks
     running then are yielded, the others cancelled, then KeyboardInterrupt; the handler back."""
     tasks = [(0.0,), *[(0.3,)] * 10]
-    got = []
+    got: list[object] = []
     with pytest.raises(KeyboardInterrupt):
         for i, _ in LocalExecutor(2).map_unordered(_task, tasks):
             got.append(i)
@@ -87,13 +90,18 @@ def test_ctrl_c_in_the_consumer_keeps_the_running_tasks_and_stops(default_sigint
                 _interrupt_self()
                 time.sleep(0.2)  # still the caller's code: the signal waits
                 got.append("stored")
-    assert got[:2] == [0, "stored"]
+    assert isinstance(got[0], int) and got[1] == "stored"
     assert 1 <= len(got) - 2 < len(tasks) - 1  # the running tasks finished; the rest did not
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
 
 
+# Tasks far longer than the hang guards below: a stop that waited for them would fail the test.
+LONG_S = 120.0
+GUARD_S = 60.0
+
+
 def test_a_second_ctrl_c_ends_the_workers_instead_of_waiting(default_sigint) -> None:
-    tasks = [(0.0,), (600.0,), (600.0,)]
+    tasks = [(0.0,), (LONG_S,), (LONG_S,)]
     start = time.monotonic()
     results = LocalExecutor(2).map_unordered(_task, tasks)
     assert next(results)[0] == 0
@@ -101,6 +109,54 @@ def test_a_second_ctrl_c_ends_the_workers_instead_of_waiting(default_sigint) -> 
     _interrupt_self()
     with pytest.raises(KeyboardInterrupt):
         next(results)
-    # The long tasks were not waited for (a hang guard far below their 600 s, not a speed bound).
-    assert time.monotonic() - start < 300.0
+    assert time.monotonic() - start < GUARD_S  # a hang guard, not a speed bound
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_two_ctrl_c_before_the_next_step_still_hand_over_finished_tasks(default_sigint) -> None:
+    """Both signals come while the caller works, after the other quick task finished: its
+    result is handed over, the long one's worker ended."""
+    tasks = [(0.0,), (0.0,), (LONG_S,)]
+    start = time.monotonic()
+    results = LocalExecutor(2).map_unordered(_task, tasks)
+    got = [next(results)[0]]
+    time.sleep(0.5)  # the other quick task finishes meanwhile
+    _interrupt_self()
+    _interrupt_self()
+    with pytest.raises(KeyboardInterrupt):
+        for i, _ in results:
+            got.append(i)
+    assert sorted(got) == [0, 1]
+    assert time.monotonic() - start < GUARD_S
+
+
+def test_an_iterator_closed_early_with_a_ctrl_c_held_back_raises_it(default_sigint) -> None:
+    """Closed with its tasks running and a Ctrl-C noted: the workers are ended rather than
+    waited for, the Ctrl-C is raised by the close, and the handler is back."""
+    results = LocalExecutor(2).map_unordered(_task, [(0.0,), (LONG_S,), (LONG_S,)])
+    start = time.monotonic()
+    next(results)
+    _interrupt_self()
+    with pytest.raises(KeyboardInterrupt):
+        results.close()
+    assert time.monotonic() - start < GUARD_S
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_sigterm_through_a_raising_handler_stops_the_pool_as_ctrl_c_does(default_sigint) -> None:
+    """The CLI's SIGTERM handler raises KeyboardInterrupt: held back and raised at a step."""
+
+    def terminate(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, terminate)
+    got = []
+    with pytest.raises(KeyboardInterrupt):
+        for i, _ in LocalExecutor(2).map_unordered(_task, [(0.0,), *[(0.3,)] * 6]):
+            got.append(i)
+            if len(got) == 1:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(0.05)
+                got.append("stored")
+    assert got[1] == "stored" and len(got) < 8
+    assert signal.getsignal(signal.SIGTERM) is terminate

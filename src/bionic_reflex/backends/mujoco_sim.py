@@ -108,9 +108,13 @@ def simulate_mujoco(
         If Ctrl-C (KeyboardInterrupt) arrives during the loop; it holds the time reached.
     SimulationError
         If a measured quantity or command becomes non-finite, ``theta1`` runs away beyond a full
-        turn, MuJoCo reports an unstable state, the fingertip sinks by the pad's radius into the
-        object, or the object slides out of the grasp; the message names the time, the
-        quantity and its value.
+        turn, MuJoCo reports an unstable state, or the fingertip sinks by the pad's radius into
+        the object; the message names the time, the quantity and its value.
+
+    An object that slides off the fingertip (its slide beyond the model's object,
+    ``object_half_height_m`` less the pad's radius) is dropped: the run ends there, shorter
+    than ``options.duration_s``, and ``info["object_slid_off_s"]`` holds the time (s; None for
+    a run that lasts its duration). The built-in model's object has no end.
     """
     reached = [0.0]  # the simulated time (s), for the message of an interrupt
     try:  # Ctrl-C stops the run between two MuJoCo calls, at most one control period late
@@ -204,6 +208,7 @@ def _simulate_mujoco(
     weight_accel = -float(model.opt.gravity[2])
     isfinite = math.isfinite
     col = 0
+    slid_off_at: float | None = None
     report_every = math.ceil(n_periods / 200) if progress is not None else 0
     duration = float(options.duration_s)
     wall = time.perf_counter()
@@ -259,7 +264,10 @@ def _simulate_mujoco(
         if abs(theta) > RUNAWAY_ANGLE_RAD:
             _fail(t, "theta1_rad", f"= {theta:.6g} ran away beyond a full turn (> 2 pi rad)")
         if abs(distance) > max_slip:
-            _fail(t, "slip_distance_m", f"= {distance:.3g} exceeds the half-height {max_slip:.3g}")
+            # The object has slid off the fingertip (the model's object ends here; the built-in
+            # model's has no end): it is dropped, and the run ends with this period's record.
+            slid_off_at = t
+            break
         data.ctrl[act] = tau
         if supported:
             middle = t + 0.5 * period
@@ -281,6 +289,8 @@ def _simulate_mujoco(
     wall = time.perf_counter() - wall
     if progress is not None:
         progress(duration, duration)
+    if slid_off_at is not None:
+        rows = rows[:, :col]
     cal = grasp.calibration
     info = {
         "backend": "mujoco",
@@ -297,6 +307,8 @@ def _simulate_mujoco(
         "cone": "elliptic",
         "sensor_delay_periods": list(sensors.delay_periods(period)),
         "sensor_seed": sensors.seed,
+        # The time (s) the object slid off the fingertip and the run ended, or None.
+        "object_slid_off_s": slid_off_at,
     }
     blank_fixed_object(rows, _ROWS, plant.grasped.can_slip)
     return SimulationResult(**dict(zip(_ROWS, rows, strict=True)), info=info)

@@ -137,23 +137,25 @@ def difference_figure(
     """``other - reference`` of theta1, contact force and slip velocity against time.
 
     Overlaid curves of two backends that agree hide their differences; this shows them. The
-    other run is interpolated onto the reference's samples; the load steps are marked.
+    other run is interpolated onto the reference's samples, over the time both runs cover (a
+    MuJoCo run ends early when the object slides off the fingertip); the load steps are marked.
     """
     fig, axes = panels(3, 7.0, axes)
-    t = reference.time_s
+    both = reference.time_s <= other.time_s[-1] + 1e-12
+    t = reference.time_s[both]
     rows = (
         ("theta1_rad", 1e6, "theta1 (urad)"),
         ("contact_force_n", 1e3, "contact force (mN)"),
         ("slip_velocity_m_s", 1e3, "slip velocity (mm/s)"),
     )
     for ax, (name, scale, label) in zip(axes, rows, strict=True):
-        diff = np.interp(t, other.time_s, getattr(other, name)) - getattr(reference, name)
+        diff = np.interp(t, other.time_s, getattr(other, name)) - getattr(reference, name)[both]
         ax.plot(t, diff * scale, **STYLE)
         ax.set_ylabel(f"diff. {label}")
         ax.grid(True, alpha=0.3)
     axes[0].set_title(f"{run_label(other, 'other')} minus {run_label(reference, 'reference')}")
     axes[-1].set_xlabel("time (s)")
-    load = reference.m_over_mu_kg
+    load = reference.m_over_mu_kg[both]
     if np.isfinite(load).all():  # the load steps, where the backends part most
         steps = steps_in(t, load, "g", 1e3)
         mark_events(axes, [(s, f"m/mu {lab}") for s, lab in steps], labelled=axes[:1])

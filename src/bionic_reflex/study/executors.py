@@ -11,19 +11,19 @@ import contextlib
 import logging
 import multiprocessing
 import os
-import socket
+import queue
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures import Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from bionic_reflex._extras import require
 from bionic_reflex.scenario.config import ConfigError
-from bionic_reflex.study.stop_signals import deferred_stop
+from bionic_reflex.study.dask_probe import CONNECT_TIMEOUT_S, probe_scheduler, unreachable
+from bionic_reflex.study.stop_signals import DeferredStop, deferred_stop
 from bionic_reflex.study.worker_life import check_workers, usable_cores, worker_init
 
-CONNECT_TIMEOUT_S = 5.0
 POLL_S = 0.05  # how often an executor looks for finished tasks (and for a Ctrl-C held back)
 CHECK_S = 5.0  # how often, while none finishes, it asks the scheduler for its workers
 WORKER_WAIT_S = 30.0  # default: how long a Dask cluster may have no worker before we give up
@@ -94,9 +94,12 @@ class LocalExecutor:
     ) -> Iterator[tuple[int, Any]]:
         """Yield ``(i, fn(*tasks[i]))`` as tasks finish.
 
-        On Ctrl-C, tasks not started are cancelled, the running ones finish and are yielded,
-        then the KeyboardInterrupt is re-raised. A worker that dies (killed by a signal, or by
-        the out-of-memory killer) ends the pool: :class:`ClusterError`.
+        On Ctrl-C (or SIGTERM), tasks not started are cancelled, those handed to the workers
+        finish and are yielded, then the KeyboardInterrupt is re-raised; a second Ctrl-C ends
+        the workers at once. While the iterator is open, the signals act only at its steps
+        (:mod:`~bionic_reflex.study.stop_signals`): iterate it to its end or close it. A worker
+        that dies (killed by a signal, or by the out-of-memory killer) ends the pool:
+        :class:`ClusterError`.
         """
         if self._workers == 1:
             for i, args in enumerate(tasks):
@@ -113,40 +116,61 @@ class LocalExecutor:
                 initializer=worker_init,
                 initargs=(os.getpid(),),
             )
-            pending: dict[Future[Any], int] = {
-                self._pool.submit(fn, *a): i for i, a in enumerate(tasks)
-            }
+            # Finished futures arrive in a queue (the pool's thread puts them), so a poll costs
+            # the same however many tasks wait.
+            finished: queue.SimpleQueue[Future[Any]] = queue.SimpleQueue()
+            pending: dict[Future[Any], int] = {}
+            for i, args in enumerate(tasks):
+                future = self._pool.submit(fn, *args)
+                pending[future] = i
+                future.add_done_callback(finished.put)
             try:
                 while pending:
-                    done, _ = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
                     stop.check()
-                    for future in done:
-                        yield pending.pop(future), _result(future)
-                        stop.check()
+                    try:
+                        future = finished.get(timeout=POLL_S)
+                    except queue.Empty:
+                        continue
+                    yield pending.pop(future), _result(future)
             except KeyboardInterrupt:
-                # Keep the work in progress: cancel what has not started, let the running
-                # tasks (about a second each) finish, hand over their results, then stop. A
-                # second Ctrl-C ends the workers instead; their tasks' results are lost.
+                # Keep the work in progress: cancel what has not started, let the tasks handed
+                # to the workers (about a second each) finish, hand over their results, then
+                # stop. A second Ctrl-C ends the workers instead; their tasks' results are lost.
                 for future in pending:
                     future.cancel()
                 running = {f for f in pending if not f.cancelled()}
-                while running and not stop.urgent:
-                    done, running = wait(running, timeout=POLL_S)
+                while running:
+                    done, running = wait(running, timeout=0.0 if stop.urgent else POLL_S)
                     for future in done:
                         if future.exception() is None:
                             yield pending[future], future.result()
-                if running:
-                    self._end_workers()
+                    if stop.urgent:
+                        break
                 raise
             finally:
-                self.close()
+                self._finish(pending, stop)
 
-    def _end_workers(self) -> None:
-        """Send SIGTERM to the pool's workers (they end at once; see worker_init)."""
-        processes = getattr(self._pool, "_processes", None) or {}
-        for process in list(processes.values()):
-            with contextlib.suppress(OSError, ValueError):
-                process.terminate()
+    def _finish(self, pending: dict[Future[Any], int], stop: DeferredStop) -> None:
+        """Cancel the tasks not started and shut the pool down, signals held back.
+
+        The tasks running (a stop that is not Ctrl-C: an error, or the iterator closed early)
+        are waited for, unless a Ctrl-C, SIGTERM or a second Ctrl-C comes: then their workers
+        are ended.
+        """
+        pool = self._pool
+        if pool is None:
+            return
+        for future in pending:
+            future.cancel()
+        running = {f for f in pending if not f.done()}
+        while running and not (stop.requested or stop.urgent):
+            _, running = wait(running, timeout=POLL_S)
+        if running:
+            for process in list((getattr(pool, "_processes", None) or {}).values()):
+                with contextlib.suppress(OSError, ValueError):
+                    process.terminate()  # SIGTERM ends a worker at once (worker_init)
+        pool.shutdown(wait=True, cancel_futures=True)
+        self._pool = None
 
     def close(self) -> None:
         """Cancel queued tasks and wait for the running ones (each lasts about a second)."""
@@ -192,11 +216,11 @@ class DaskExecutor:
         else:
             if not isinstance(scheduler, str) or not scheduler:
                 raise ConfigError("--executor dask needs --scheduler tcp://HOST:PORT")
-            _probe_scheduler(scheduler)
+            probe_scheduler(scheduler)
             try:
                 self._client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
             except Exception as exc:  # the probe passed; anything else is still "cannot reach"
-                raise ConfigError(_unreachable(scheduler, exc)) from None
+                raise ConfigError(unreachable(scheduler, exc)) from None
             self._own = True
         self._address = str(self._client.scheduler.address)
         # The client logs each failed reconnection with a traceback; the failure is reported
@@ -315,56 +339,6 @@ def _cluster_faults() -> tuple[type[BaseException], ...]:
     from distributed.scheduler import KilledWorker
 
     return (CancelledError, CommClosedError, KilledWorker, OSError, TimeoutError)
-
-
-def _unreachable(address: str, exc: BaseException) -> str:
-    reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-    return (
-        f"cannot reach the Dask scheduler at {address!r} within {CONNECT_TIMEOUT_S:g} s ({reason})"
-    )
-
-
-def _probe_scheduler(address: str) -> None:
-    """Connect to ``address`` and shake hands as Dask does; ConfigError if that fails.
-
-    A refused or unroutable TCP address fails at once or within :data:`CONNECT_TIMEOUT_S`; a
-    server that is not a Dask scheduler fails the handshake. No client is left behind.
-    """
-    import asyncio
-
-    comm = require("sweep", "distributed.comm")
-    connect, parse_address = comm.connect, comm.parse_address
-
-    try:
-        scheme, location = parse_address(address)
-    except (ValueError, TypeError) as exc:
-        raise ConfigError(
-            f"--scheduler {address!r} is not an address like tcp://HOST:PORT ({exc})"
-        ) from None
-    if scheme == "tcp":
-        host, _, port = location.rpartition(":")
-        if not host or not port.isdigit():
-            raise ConfigError(f"--scheduler {address!r} is not an address like tcp://HOST:PORT")
-        try:
-            with socket.create_connection((host.strip("[]"), int(port)), CONNECT_TIMEOUT_S):
-                pass
-        except (OSError, ValueError) as exc:
-            raise ConfigError(_unreachable(address, exc)) from None
-
-    async def handshake() -> None:
-        comm = await asyncio.wait_for(
-            connect(address, timeout=CONNECT_TIMEOUT_S), CONNECT_TIMEOUT_S
-        )
-        await comm.close()
-
-    try:
-        asyncio.run(handshake())
-    except (OSError, TimeoutError) as exc:
-        raise ConfigError(_unreachable(address, exc)) from None
-    except Exception:
-        raise ConfigError(
-            f"the server at {address!r} did not answer as a Dask scheduler (handshake failed)"
-        ) from None
 
 
 def make_executor(

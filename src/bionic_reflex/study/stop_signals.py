@@ -15,12 +15,14 @@ the pool is held. A second signal asks for more than the finishing of the runnin
 
 Signals whose action is not a Python function (ignored, or the default action, such as
 SIGTERM's: the process ends, its workers with it) are left as they are, and so is everything
-outside the main thread, where no handler can be set.
+outside the main thread, where no handler can be set. A process forked inside the block (a
+pool's worker) starts with the handlers of before it.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import threading
 from collections.abc import Callable, Iterator
@@ -62,6 +64,25 @@ class DeferredStop:
             self._previous[signum](signum, None)
 
 
+_ACTIVE: list[DeferredStop] = []  # the blocks holding signals back, innermost last
+
+
+def _restore(stop: DeferredStop) -> None:
+    for signum, handler in stop._previous.items():
+        with contextlib.suppress(ValueError):  # off the main thread (a late finalizer)
+            signal.signal(signum, handler)
+
+
+def _after_fork_in_child() -> None:
+    """A process forked inside the block (a pool's worker) gets the handlers of before it."""
+    for stop in reversed(_ACTIVE):
+        _restore(stop)
+    _ACTIVE.clear()
+
+
+os.register_at_fork(after_in_child=_after_fork_in_child)
+
+
 @contextlib.contextmanager
 def deferred_stop(signums: tuple[int, ...] = STOP_SIGNALS) -> Iterator[DeferredStop]:
     """Hold back the Python-level handlers of ``signums`` while the block runs.
@@ -70,7 +91,9 @@ def deferred_stop(signums: tuple[int, ...] = STOP_SIGNALS) -> Iterator[DeferredS
     ------
     DeferredStop
         Poll :meth:`~DeferredStop.check` where stopping is safe. A signal noted but not acted on
-        when the block ends normally is acted on then, after the handlers are restored.
+        when the block ends is acted on then, after the handlers are restored: at once if the
+        block ends normally, and in place of the exception it ends with unless that is a
+        KeyboardInterrupt already.
     """
     stop = DeferredStop()
     if threading.current_thread() is threading.main_thread():
@@ -79,11 +102,17 @@ def deferred_stop(signums: tuple[int, ...] = STOP_SIGNALS) -> Iterator[DeferredS
             if callable(handler):
                 stop._previous[signum] = handler
                 signal.signal(signum, stop.note)
+    _ACTIVE.append(stop)
     try:
         yield stop
-    finally:
-        for signum, handler in stop._previous.items():
-            signal.signal(signum, handler)
+    except BaseException as exc:
+        _ACTIVE.remove(stop)
+        _restore(stop)
+        if not isinstance(exc, KeyboardInterrupt):
+            stop.check()
+        raise
+    _ACTIVE.remove(stop)
+    _restore(stop)
     stop.check()
 
 
