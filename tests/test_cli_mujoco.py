@@ -164,3 +164,27 @@ def test_cli_run_slip_reflex_on_mujoco_meets_figs_6_7(tmp_path):
     assert v[_window(t, first, first + 0.05)].max() > 1e-2  # it did slip
     for start, stop in ((first, second), (second, LOAD_END_S)):
         assert np.all(v[_window(t, start + 0.3, stop)] < 1e-3)
+
+
+def test_the_paper_law_under_real_hand_conditions_drops_the_object_on_mujoco_too(tmp_path, capsys):
+    """`run slip-reflex-real-hand --backend mujoco` (the paper's law, which the real-hand
+    conditions defeat by design): the object slides off the fingertip after the load step, and
+    the run ends there with exit 0, its files, the outcome dropped, and one line saying when.
+
+    The load step comes at 1 s rather than 5 s. Fails if the slide off the model's object is
+    reported as a failed (diverged) simulation, as it was, or the outcome differs from the
+    built-in model's.
+    """
+    argv = ["run", "slip-reflex-real-hand", "--backend", "mujoco", "--out", str(tmp_path)]
+    argv += ["--set", "object.mass_over_mu_times_s=[0.0, 1.0, 3.0]"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    (line,) = [s for s in out.splitlines() if "slid off the fingertip" in s]
+    record = json.loads(next(tmp_path.glob("slip-reflex-real-hand--mujoco*.json")).read_text())
+    slid_off = record["run"]["object_slid_off_s"]
+    assert 1.0 < slid_off < 3.0 and f"t = {slid_off:.3f} s" in line
+    assert record["metrics"]["grasp"]["outcome"] == "dropped"
+    builtin = run_scenario(
+        "slip-reflex-real-hand", object={"mass_over_mu_times_s": [0.0, 1.0, 3.0]}
+    )
+    assert builtin.metrics["grasp"]["outcome"] == "dropped"
