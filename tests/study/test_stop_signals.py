@@ -160,3 +160,29 @@ def test_sigterm_through_a_raising_handler_stops_the_pool_as_ctrl_c_does(default
                 got.append("stored")
     assert got[1] == "stored" and len(got) < 8
     assert signal.getsignal(signal.SIGTERM) is terminate
+
+
+def test_ctrl_c_during_a_dask_map_is_held_back_to_its_next_step(default_sigint) -> None:
+    """The Dask executor holds Ctrl-C back too: not raised in the caller's code, raised at the
+    next step, the remaining tasks cancelled, the handler back."""
+    from distributed import LocalCluster
+
+    from bionic_reflex.study.executors import DaskExecutor
+
+    with LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None
+    ) as cluster:
+        executor = DaskExecutor(cluster.scheduler_address)
+        try:
+            got: list[object] = []
+            with pytest.raises(KeyboardInterrupt):
+                for i, _ in executor.map_unordered(_task, [(0.0,), *[(0.3,)] * 6]):
+                    got.append(i)
+                    if len(got) == 1:
+                        _interrupt_self()
+                        time.sleep(0.2)  # still the caller's code: the signal waits
+                        got.append("stored")
+            assert got[1] == "stored" and len(got) == 2
+            assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        finally:
+            executor.close()

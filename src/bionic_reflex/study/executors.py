@@ -283,6 +283,7 @@ class DaskExecutor:
                             checked = time.monotonic()
                         continue
                     for future in done:
+                        stop.check()  # before each result: the caller's Ctrl-C acts first
                         try:
                             result = future.result()
                         except _cluster_faults() as exc:
