@@ -265,7 +265,7 @@ def _simulate_mujoco(
             _fail(t, "theta1_rad", f"= {theta:.6g} ran away beyond a full turn (> 2 pi rad)")
         if abs(distance) > max_slip:
             # The object has slid off the fingertip (the model's object ends here; the built-in
-            # model's has no end): it is dropped, and the run ends with this period's record.
+            # model's has no end): it is dropped, and the run ends with the records so far.
             slid_off_at = t
             break
         data.ctrl[act] = tau
